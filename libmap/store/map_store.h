@@ -1,0 +1,133 @@
+// The visual memory: one SQLite file holding cameras, teach sequences and their frames (and, as
+// later migrations add them, key images, features, the graph, routes and navigation runs).
+// MapStore is the only way into the file: nothing outside this module issues SQL.
+//
+// Opening a file applies the missing schema migrations in one transaction. A file written by a
+// newer vmap, a SQLite file that is not a vmap map, or a file that is not SQLite is refused and
+// left untouched. Files run in WAL mode with synchronous=NORMAL and foreign keys on.
+//
+// Thread safety: one MapStore per thread. Several processes may open the same file; writers
+// are serialized by SQLite (a busy writer waits up to 5 s, then the call fails).
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "libmap/core/image_io.h"
+#include "libmap/core/status.h"
+#include "libmap/core/types.h"
+
+namespace vmap {
+
+// The application_id of every vmap map ("VMAP" in ASCII).
+inline constexpr int32_t kMapApplicationId = 0x564D4150;
+
+// The newest schema version this build reads and writes.
+int LatestSchemaVersion();
+
+struct OpenOptions {
+  bool create_if_missing = false;  // create an empty map when the file does not exist
+  bool read_only = false;          // never write; a file needing migration is refused
+};
+
+struct NewSequence {
+  std::string name;
+  std::string source_kind;  // "images", "video", "robot" or "sim"
+  std::string source;       // the folder or video path as given
+  std::optional<CameraId> camera;
+  int width = 0;  // pixels, the size of every frame
+  int height = 0;
+};
+
+struct SequenceInfo {
+  SequenceId id;
+  std::string name;
+  std::string source_kind;
+  std::string source;
+  std::optional<CameraId> camera_id;
+  std::optional<Camera> camera;
+  int width = 0;
+  int height = 0;
+  std::string created_at;  // ISO 8601 UTC
+  int64_t frame_count = 0;
+  int64_t odometry_frames = 0;    // frames whose odometry pose is known
+  int64_t referenced_frames = 0;  // frames stored as a path (--reference) rather than bytes
+  int64_t image_bytes = 0;        // sum of the encoded sizes of the frames
+};
+
+// A frame's metadata (everything but the image bytes).
+struct FrameRecord {
+  FrameId id;  // set by the store
+  SequenceId sequence;
+  int64_t index = 0;         // 0-based position in the sequence
+  int64_t source_index = 0;  // position in the source
+  std::string source_name;   // file name; empty for video frames
+  std::optional<double> timestamp;  // seconds
+  std::optional<Pose2> odometry;
+  ImageEncoding encoding = ImageEncoding::kPng;
+  int width = 0, height = 0, channels = 0;
+  int64_t byte_size = 0;
+  std::string sha256;      // hex
+  std::string image_path;  // absolute path when referenced; empty when the bytes are stored
+};
+
+// A write transaction. Commit() makes its changes durable; destroying it without Commit() rolls
+// them back. At most one is open per MapStore.
+class Transaction {
+ public:
+  virtual ~Transaction() = default;
+  virtual Status Commit() = 0;
+};
+
+// Called with (done, total) while a long check runs.
+using ProgressFn = std::function<void(int64_t done, int64_t total)>;
+
+class MapStore {
+ public:
+  virtual ~MapStore() = default;
+
+  // Opens (or creates) the map at `path`. Errors name the file.
+  static StatusOr<std::unique_ptr<MapStore>> Open(const std::filesystem::path& path,
+                                                  const OpenOptions& options = {});
+
+  virtual const std::filesystem::path& path() const = 0;
+  virtual int schema_version() const = 0;
+
+  virtual StatusOr<std::unique_ptr<Transaction>> BeginWrite() = 0;
+
+  // Cameras. FindOrAddCamera returns the id of an identical stored camera when there is one.
+  virtual StatusOr<CameraId> FindOrAddCamera(const Camera& camera) = 0;
+  virtual StatusOr<Camera> GetCamera(CameraId id) = 0;
+
+  // Sequences. Names are unique. DeleteSequence removes its frames (and every record that later
+  // migrations hang on it) and cameras no other sequence uses.
+  virtual StatusOr<SequenceId> AddSequence(const NewSequence& sequence) = 0;
+  virtual Status DeleteSequence(SequenceId id) = 0;
+  virtual StatusOr<std::optional<SequenceInfo>> FindSequence(const std::string& name) = 0;
+  virtual StatusOr<std::vector<SequenceInfo>> ListSequences() = 0;
+
+  // Frames. With frame.image_path empty, `bytes` are stored; otherwise `bytes` is ignored and the
+  // path, size and hash are kept. Indices must be added in order 0, 1, 2, ...
+  virtual StatusOr<FrameId> AddFrame(const FrameRecord& frame, std::string_view bytes) = 0;
+  virtual StatusOr<std::vector<FrameRecord>> ListFrames(SequenceId sequence) = 0;
+  virtual StatusOr<FrameRecord> GetFrame(SequenceId sequence, int64_t index) = 0;
+  // The encoded image of a frame: the stored bytes, or the referenced file after checking that
+  // its size and SHA-256 are those recorded at import (Corruption / NotFound otherwise).
+  virtual StatusOr<std::string> ReadFrameImage(const FrameRecord& frame) = 0;
+
+  // SQLite's integrity and foreign-key checks plus vmap's own consistency rules (frame indices
+  // contiguous, sizes agree with the sequence and camera, stored and referenced images match
+  // their recorded size and hash). Returns the problems found; empty when the map is clean.
+  virtual StatusOr<std::vector<std::string>> Check(const ProgressFn& progress = {}) = 0;
+
+  // Bytes on disk: the database file plus its WAL.
+  virtual int64_t SizeOnDisk() const = 0;
+};
+
+}  // namespace vmap

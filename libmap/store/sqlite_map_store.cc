@@ -1,0 +1,700 @@
+// SQLite implementation of MapStore. Every sqlite3_* call that can fail goes through Check(),
+// which records the statement, the source line and sqlite3_errmsg in the returned Status.
+#include <sqlite3.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+#include <ctime>
+#include <fstream>
+#include <map>
+#include <system_error>
+
+#include "libmap/core/files.h"
+#include "libmap/core/sha256.h"
+#include "libmap/store/map_store.h"
+#include "libmap/store/migrations.h"
+
+namespace vmap {
+
+namespace fs = std::filesystem;
+
+int LatestSchemaVersion() { return internal::Migrations().back().version; }
+
+namespace {
+
+std::string NowIso8601() {
+  const std::time_t t = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+StatusCode CodeFor(int rc) {
+  switch (rc & 0xff) {
+    case SQLITE_CORRUPT:
+    case SQLITE_NOTADB:
+    case SQLITE_FORMAT:
+      return StatusCode::kCorruption;
+    case SQLITE_IOERR:
+    case SQLITE_FULL:
+    case SQLITE_CANTOPEN:
+    case SQLITE_PERM:
+    case SQLITE_READONLY:
+      return StatusCode::kIoError;
+    case SQLITE_BUSY:
+    case SQLITE_LOCKED:
+      return StatusCode::kFailedPrecondition;
+    case SQLITE_CONSTRAINT:
+      return StatusCode::kInvalidArgument;
+    case SQLITE_INTERRUPT:
+      return StatusCode::kCancelled;
+    default:
+      return StatusCode::kInternal;
+  }
+}
+
+// A prepared statement owned by the store's cache; Reset() on every use.
+class Statement {
+ public:
+  Statement(sqlite3* db, sqlite3_stmt* stmt, std::string sql) : db_(db), stmt_(stmt), sql_(std::move(sql)) {}
+  ~Statement() { sqlite3_finalize(stmt_); }
+  Statement(const Statement&) = delete;
+  Statement& operator=(const Statement&) = delete;
+
+  sqlite3_stmt* get() { return stmt_; }
+  const std::string& sql() const { return sql_; }
+  void Reset() {
+    sqlite3_reset(stmt_);
+    sqlite3_clear_bindings(stmt_);
+  }
+
+ private:
+  sqlite3* db_;
+  sqlite3_stmt* stmt_;
+  std::string sql_;
+};
+
+class SqliteMapStore;
+
+class SqliteTransaction : public Transaction {
+ public:
+  explicit SqliteTransaction(SqliteMapStore* store) : store_(store) {}
+  ~SqliteTransaction() override;
+  Status Commit() override;
+
+ private:
+  SqliteMapStore* store_;
+  bool done_ = false;
+};
+
+class SqliteMapStore : public MapStore {
+ public:
+  SqliteMapStore(fs::path path, sqlite3* db, bool read_only)
+      : path_(std::move(path)), db_(db), read_only_(read_only) {}
+  ~SqliteMapStore() override {
+    cache_.clear();
+    sqlite3_close_v2(db_);
+  }
+
+  // Checks, sets up and migrates a freshly opened connection.
+  Status Initialize(bool is_new_file);
+
+  const fs::path& path() const override { return path_; }
+  int schema_version() const override { return schema_version_; }
+
+  StatusOr<std::unique_ptr<Transaction>> BeginWrite() override {
+    if (in_transaction_) return FailedPrecondition("a transaction is already open on " + path_.string());
+    VMAP_RETURN_IF_ERROR(Exec("BEGIN IMMEDIATE", __LINE__));
+    in_transaction_ = true;
+    return std::unique_ptr<Transaction>(new SqliteTransaction(this));
+  }
+
+  StatusOr<CameraId> FindOrAddCamera(const Camera& camera) override;
+  StatusOr<Camera> GetCamera(CameraId id) override;
+  StatusOr<SequenceId> AddSequence(const NewSequence& sequence) override;
+  Status DeleteSequence(SequenceId id) override;
+  StatusOr<std::optional<SequenceInfo>> FindSequence(const std::string& name) override;
+  StatusOr<std::vector<SequenceInfo>> ListSequences() override;
+  StatusOr<FrameId> AddFrame(const FrameRecord& frame, std::string_view bytes) override;
+  StatusOr<std::vector<FrameRecord>> ListFrames(SequenceId sequence) override;
+  StatusOr<FrameRecord> GetFrame(SequenceId sequence, int64_t index) override;
+  StatusOr<std::string> ReadFrameImage(const FrameRecord& frame) override;
+  StatusOr<std::vector<std::string>> Check(const ProgressFn& progress) override;
+  int64_t SizeOnDisk() const override {
+    std::error_code ec;
+    int64_t total = 0;
+    for (const char* suffix : {"", "-wal"}) {
+      const auto n = fs::file_size(path_.string() + suffix, ec);
+      if (!ec) total += int64_t(n);
+    }
+    return total;
+  }
+
+  // Used by SqliteTransaction.
+  Status Exec(const char* sql, int line);
+  void EndTransaction() { in_transaction_ = false; }
+
+ private:
+  Status Error(int rc, const std::string& what, int line) const {
+    return Status(CodeFor(rc), path_.string() + ": " + what + ": " + sqlite3_errmsg(db_) +
+                                   " (sqlite code " + std::to_string(rc) + ", sqlite_map_store.cc:" +
+                                   std::to_string(line) + ")");
+  }
+  // Checks an sqlite3 return code; `what` names the statement.
+  Status CheckRc(int rc, const std::string& what, int line) const {
+    if (rc == SQLITE_OK || rc == SQLITE_ROW || rc == SQLITE_DONE) return Status::Ok();
+    return Error(rc, what, line);
+  }
+  // The cached prepared statement for `sql`, reset and with bindings cleared.
+  StatusOr<Statement*> Prepare(const char* sql, int line);
+  // Steps a statement expected to produce no rows.
+  Status StepDone(Statement* s, int line) {
+    const int rc = sqlite3_step(s->get());
+    Status st = rc == SQLITE_DONE ? Status::Ok() : Error(rc, "'" + s->sql() + "'", line);
+    s->Reset();
+    return st;
+  }
+  StatusOr<int64_t> QueryInt(const char* sql, int line);
+  StatusOr<std::vector<SequenceInfo>> QuerySequences(const char* where_sql, const std::string* name);
+  FrameRecord ReadFrameRow(sqlite3_stmt* s) const;
+
+  fs::path path_;
+  sqlite3* db_;
+  bool read_only_;
+  int schema_version_ = 0;
+  bool in_transaction_ = false;
+  std::map<std::string, std::unique_ptr<Statement>> cache_;
+};
+
+SqliteTransaction::~SqliteTransaction() {
+  if (!done_) {
+    (void)store_->Exec("ROLLBACK", __LINE__);
+    store_->EndTransaction();
+  }
+}
+
+Status SqliteTransaction::Commit() {
+  if (done_) return FailedPrecondition("transaction already finished");
+  done_ = true;
+  Status st = store_->Exec("COMMIT", __LINE__);
+  if (!st.ok()) (void)store_->Exec("ROLLBACK", __LINE__);
+  store_->EndTransaction();
+  return st;
+}
+
+Status SqliteMapStore::Exec(const char* sql, int line) {
+  char* err = nullptr;
+  const int rc = sqlite3_exec(db_, sql, nullptr, nullptr, &err);
+  if (rc == SQLITE_OK) return Status::Ok();
+  std::string msg = err ? err : sqlite3_errmsg(db_);
+  sqlite3_free(err);
+  std::string shown(sql);
+  if (shown.size() > 60) shown = shown.substr(0, 57) + "...";
+  return Status(CodeFor(rc), path_.string() + ": '" + shown + "': " + msg + " (sqlite code " +
+                                 std::to_string(rc) + ", sqlite_map_store.cc:" + std::to_string(line) + ")");
+}
+
+StatusOr<Statement*> SqliteMapStore::Prepare(const char* sql, int line) {
+  auto it = cache_.find(sql);
+  if (it != cache_.end()) {
+    it->second->Reset();
+    return it->second.get();
+  }
+  sqlite3_stmt* stmt = nullptr;
+  const int rc = sqlite3_prepare_v3(db_, sql, -1, SQLITE_PREPARE_PERSISTENT, &stmt, nullptr);
+  if (rc != SQLITE_OK) return Error(rc, std::string("preparing '") + sql + "'", line);
+  auto owned = std::make_unique<Statement>(db_, stmt, sql);
+  Statement* raw = owned.get();
+  cache_.emplace(sql, std::move(owned));
+  return raw;
+}
+
+StatusOr<int64_t> SqliteMapStore::QueryInt(const char* sql, int line) {
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(sql, line));
+  const int rc = sqlite3_step(s->get());
+  if (rc != SQLITE_ROW) {
+    Status st = Error(rc, std::string("'") + sql + "'", line);
+    s->Reset();
+    return st;
+  }
+  const int64_t v = sqlite3_column_int64(s->get(), 0);
+  s->Reset();
+  return v;
+}
+
+Status SqliteMapStore::Initialize(bool is_new_file) {
+  VMAP_RETURN_IF_ERROR(CheckRc(sqlite3_busy_timeout(db_, 5000), "busy_timeout", __LINE__));
+  // Reading the header pragmas does not write; nothing is changed before we know the file is ours.
+  VMAP_ASSIGN_OR_RETURN(const int64_t app_id, QueryInt("PRAGMA application_id", __LINE__));
+  VMAP_ASSIGN_OR_RETURN(const int64_t version, QueryInt("PRAGMA user_version", __LINE__));
+  VMAP_ASSIGN_OR_RETURN(const int64_t objects, QueryInt("SELECT count(*) FROM sqlite_master", __LINE__));
+  const bool empty = app_id == 0 && version == 0 && objects == 0;
+  if (!empty && app_id != kMapApplicationId) {
+    return InvalidArgument(path_.string() + ": a SQLite database but not a vmap map (application_id " +
+                           std::to_string(app_id) + "); left untouched");
+  }
+  const int latest = LatestSchemaVersion();
+  if (version > latest) {
+    return NotSupported(path_.string() + ": written by a newer vmap (schema version " +
+                        std::to_string(version) + "); this vmap supports schema versions up to " +
+                        std::to_string(latest) + ". Upgrade vmap to open it.");
+  }
+  if (read_only_) {
+    if (version < latest) {
+      return FailedPrecondition(path_.string() + ": schema version " + std::to_string(version) +
+                                " needs migrating to " + std::to_string(latest) +
+                                "; open it once with a writing command (e.g. mapctl check)");
+    }
+    schema_version_ = int(version);
+    return Exec("PRAGMA foreign_keys = ON", __LINE__);
+  }
+  (void)is_new_file;
+  VMAP_ASSIGN_OR_RETURN(Statement * jm, Prepare("PRAGMA journal_mode = WAL", __LINE__));
+  {
+    const int rc = sqlite3_step(jm->get());
+    if (rc != SQLITE_ROW) {
+      Status st = Error(rc, "PRAGMA journal_mode = WAL", __LINE__);
+      jm->Reset();
+      return st;
+    }
+    const std::string mode = reinterpret_cast<const char*>(sqlite3_column_text(jm->get(), 0));
+    jm->Reset();
+    if (mode != "wal") return IoError(path_.string() + ": cannot switch to WAL journal (got '" + mode + "')");
+  }
+  VMAP_RETURN_IF_ERROR(Exec("PRAGMA synchronous = NORMAL", __LINE__));
+  VMAP_RETURN_IF_ERROR(Exec("PRAGMA foreign_keys = ON", __LINE__));
+  if (version < latest) {
+    // All missing migrations in one transaction: a failure leaves the file at its old version.
+    VMAP_ASSIGN_OR_RETURN(auto txn, BeginWrite());
+    for (const auto& m : internal::Migrations()) {
+      if (m.version <= version) continue;
+      Status st = Exec(m.sql, __LINE__);
+      if (!st.ok()) return st.WithContext(std::string("migration ") + m.file);
+      const std::string set_version = "PRAGMA user_version = " + std::to_string(m.version);
+      VMAP_RETURN_IF_ERROR(Exec(set_version.c_str(), __LINE__));
+    }
+    const std::string set_app = "PRAGMA application_id = " + std::to_string(kMapApplicationId);
+    VMAP_RETURN_IF_ERROR(Exec(set_app.c_str(), __LINE__));
+    if (version == 0) {
+      VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare("INSERT INTO map_info(key, value) VALUES (?, ?)", __LINE__));
+      for (const auto& [k, v] : {std::pair<std::string, std::string>{"created_by", "vmap " VMAP_VERSION},
+                                 {"created_at", NowIso8601()}}) {
+        sqlite3_bind_text(s->get(), 1, k.c_str(), -1, SQLITE_TRANSIENT);
+        sqlite3_bind_text(s->get(), 2, v.c_str(), -1, SQLITE_TRANSIENT);
+        VMAP_RETURN_IF_ERROR(StepDone(s, __LINE__));
+      }
+    }
+    VMAP_RETURN_IF_ERROR(txn->Commit());
+  }
+  schema_version_ = latest;
+  return Status::Ok();
+}
+
+StatusOr<CameraId> SqliteMapStore::FindOrAddCamera(const Camera& c) {
+  const std::string dist(reinterpret_cast<const char*>(c.distortion.data()), c.distortion.size() * sizeof(double));
+  {
+    VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+        "SELECT camera_id FROM cameras WHERE name = ? AND width = ? AND height = ? AND fx = ? AND "
+        "fy = ? AND cx = ? AND cy = ? AND distortion_count = ? AND distortion IS ?", __LINE__));
+    sqlite3_bind_text(s->get(), 1, c.name.c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_bind_int(s->get(), 2, c.width);
+    sqlite3_bind_int(s->get(), 3, c.height);
+    sqlite3_bind_double(s->get(), 4, c.fx);
+    sqlite3_bind_double(s->get(), 5, c.fy);
+    sqlite3_bind_double(s->get(), 6, c.cx);
+    sqlite3_bind_double(s->get(), 7, c.cy);
+    sqlite3_bind_int(s->get(), 8, int(c.distortion.size()));
+    if (c.distortion.empty()) sqlite3_bind_null(s->get(), 9);
+    else sqlite3_bind_blob(s->get(), 9, dist.data(), int(dist.size()), SQLITE_TRANSIENT);
+    const int rc = sqlite3_step(s->get());
+    if (rc == SQLITE_ROW) {
+      const CameraId id{sqlite3_column_int64(s->get(), 0)};
+      s->Reset();
+      return id;
+    }
+    s->Reset();
+    if (rc != SQLITE_DONE) return Error(rc, "finding a camera", __LINE__);
+  }
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+      "INSERT INTO cameras(name, width, height, fx, fy, cx, cy, distortion_count, distortion) "
+      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)", __LINE__));
+  sqlite3_bind_text(s->get(), 1, c.name.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_int(s->get(), 2, c.width);
+  sqlite3_bind_int(s->get(), 3, c.height);
+  sqlite3_bind_double(s->get(), 4, c.fx);
+  sqlite3_bind_double(s->get(), 5, c.fy);
+  sqlite3_bind_double(s->get(), 6, c.cx);
+  sqlite3_bind_double(s->get(), 7, c.cy);
+  sqlite3_bind_int(s->get(), 8, int(c.distortion.size()));
+  if (c.distortion.empty()) sqlite3_bind_null(s->get(), 9);
+  else sqlite3_bind_blob(s->get(), 9, dist.data(), int(dist.size()), SQLITE_TRANSIENT);
+  VMAP_RETURN_IF_ERROR(StepDone(s, __LINE__));
+  return CameraId{sqlite3_last_insert_rowid(db_)};
+}
+
+StatusOr<Camera> SqliteMapStore::GetCamera(CameraId id) {
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+      "SELECT name, width, height, fx, fy, cx, cy, distortion_count, distortion FROM cameras "
+      "WHERE camera_id = ?", __LINE__));
+  sqlite3_bind_int64(s->get(), 1, id.value);
+  const int rc = sqlite3_step(s->get());
+  if (rc != SQLITE_ROW) {
+    Status st = rc == SQLITE_DONE ? NotFound(path_.string() + ": no camera " + std::to_string(id.value))
+                                  : Error(rc, "reading a camera", __LINE__);
+    s->Reset();
+    return st;
+  }
+  sqlite3_stmt* q = s->get();
+  Camera c;
+  c.name = reinterpret_cast<const char*>(sqlite3_column_text(q, 0));
+  c.width = sqlite3_column_int(q, 1);
+  c.height = sqlite3_column_int(q, 2);
+  c.fx = sqlite3_column_double(q, 3);
+  c.fy = sqlite3_column_double(q, 4);
+  c.cx = sqlite3_column_double(q, 5);
+  c.cy = sqlite3_column_double(q, 6);
+  const int n = sqlite3_column_int(q, 7);
+  const void* blob = sqlite3_column_blob(q, 8);
+  const int bytes = sqlite3_column_bytes(q, 8);
+  if (n > 0 && (blob == nullptr || bytes != n * int(sizeof(double)))) {
+    s->Reset();
+    return Corruption(path_.string() + ": camera " + std::to_string(id.value) + " has a damaged distortion blob");
+  }
+  c.distortion.resize(size_t(n));
+  if (n > 0) std::memcpy(c.distortion.data(), blob, size_t(bytes));
+  s->Reset();
+  return c;
+}
+
+StatusOr<SequenceId> SqliteMapStore::AddSequence(const NewSequence& q) {
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+      "INSERT INTO sequences(name, source_kind, source, camera_id, width, height, created_at) "
+      "VALUES (?, ?, ?, ?, ?, ?, ?)", __LINE__));
+  sqlite3_bind_text(s->get(), 1, q.name.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(s->get(), 2, q.source_kind.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(s->get(), 3, q.source.c_str(), -1, SQLITE_TRANSIENT);
+  if (q.camera) sqlite3_bind_int64(s->get(), 4, q.camera->value);
+  else sqlite3_bind_null(s->get(), 4);
+  sqlite3_bind_int(s->get(), 5, q.width);
+  sqlite3_bind_int(s->get(), 6, q.height);
+  const std::string now = NowIso8601();
+  sqlite3_bind_text(s->get(), 7, now.c_str(), -1, SQLITE_TRANSIENT);
+  const int rc = sqlite3_step(s->get());
+  s->Reset();
+  if (rc == SQLITE_CONSTRAINT_UNIQUE) {
+    return AlreadyExists(path_.string() + ": a sequence named '" + q.name + "' already exists");
+  }
+  if (rc != SQLITE_DONE) return Error(rc, "adding sequence '" + q.name + "'", __LINE__);
+  return SequenceId{sqlite3_last_insert_rowid(db_)};
+}
+
+Status SqliteMapStore::DeleteSequence(SequenceId id) {
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare("DELETE FROM sequences WHERE sequence_id = ?", __LINE__));
+  sqlite3_bind_int64(s->get(), 1, id.value);
+  VMAP_RETURN_IF_ERROR(StepDone(s, __LINE__));
+  return Exec("DELETE FROM cameras WHERE camera_id NOT IN "
+              "(SELECT camera_id FROM sequences WHERE camera_id IS NOT NULL)", __LINE__);
+}
+
+StatusOr<std::vector<SequenceInfo>> SqliteMapStore::QuerySequences(const char* sql, const std::string* name) {
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(sql, __LINE__));
+  if (name) sqlite3_bind_text(s->get(), 1, name->c_str(), -1, SQLITE_TRANSIENT);
+  std::vector<SequenceInfo> out;
+  int rc;
+  while ((rc = sqlite3_step(s->get())) == SQLITE_ROW) {
+    sqlite3_stmt* q = s->get();
+    SequenceInfo info;
+    info.id = SequenceId{sqlite3_column_int64(q, 0)};
+    info.name = reinterpret_cast<const char*>(sqlite3_column_text(q, 1));
+    info.source_kind = reinterpret_cast<const char*>(sqlite3_column_text(q, 2));
+    info.source = reinterpret_cast<const char*>(sqlite3_column_text(q, 3));
+    if (sqlite3_column_type(q, 4) != SQLITE_NULL) info.camera_id = CameraId{sqlite3_column_int64(q, 4)};
+    info.width = sqlite3_column_int(q, 5);
+    info.height = sqlite3_column_int(q, 6);
+    info.created_at = reinterpret_cast<const char*>(sqlite3_column_text(q, 7));
+    info.frame_count = sqlite3_column_int64(q, 8);
+    info.odometry_frames = sqlite3_column_int64(q, 9);
+    info.referenced_frames = sqlite3_column_int64(q, 10);
+    info.image_bytes = sqlite3_column_int64(q, 11);
+    out.push_back(std::move(info));
+  }
+  s->Reset();
+  if (rc != SQLITE_DONE) return Error(rc, "listing sequences", __LINE__);
+  for (auto& info : out) {
+    if (info.camera_id) {
+      VMAP_ASSIGN_OR_RETURN(info.camera, GetCamera(*info.camera_id));
+    }
+  }
+  return out;
+}
+
+#define VMAP_SEQUENCE_COLUMNS                                                              \
+  "SELECT s.sequence_id, s.name, s.source_kind, s.source, s.camera_id, s.width, s.height, " \
+  "s.created_at, count(f.frame_id), count(f.odom_x), count(f.image_path), "                \
+  "coalesce(sum(f.byte_size), 0) FROM sequences s LEFT JOIN frames f USING (sequence_id) "
+
+StatusOr<std::optional<SequenceInfo>> SqliteMapStore::FindSequence(const std::string& name) {
+  VMAP_ASSIGN_OR_RETURN(auto v, QuerySequences(
+      VMAP_SEQUENCE_COLUMNS "WHERE s.name = ? GROUP BY s.sequence_id", &name));
+  if (v.empty()) return std::optional<SequenceInfo>();
+  return std::optional<SequenceInfo>(std::move(v.front()));
+}
+
+StatusOr<std::vector<SequenceInfo>> SqliteMapStore::ListSequences() {
+  return QuerySequences(VMAP_SEQUENCE_COLUMNS "GROUP BY s.sequence_id ORDER BY s.sequence_id", nullptr);
+}
+
+StatusOr<FrameId> SqliteMapStore::AddFrame(const FrameRecord& f, std::string_view bytes) {
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+      "INSERT INTO frames(sequence_id, frame_index, source_index, source_name, timestamp, odom_x, "
+      "odom_y, odom_theta, encoding, width, height, channels, byte_size, sha256, image_path, image) "
+      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", __LINE__));
+  sqlite3_stmt* q = s->get();
+  sqlite3_bind_int64(q, 1, f.sequence.value);
+  sqlite3_bind_int64(q, 2, f.index);
+  sqlite3_bind_int64(q, 3, f.source_index);
+  sqlite3_bind_text(q, 4, f.source_name.c_str(), -1, SQLITE_TRANSIENT);
+  if (f.timestamp) sqlite3_bind_double(q, 5, *f.timestamp);
+  else sqlite3_bind_null(q, 5);
+  if (f.odometry) {
+    sqlite3_bind_double(q, 6, f.odometry->x);
+    sqlite3_bind_double(q, 7, f.odometry->y);
+    sqlite3_bind_double(q, 8, f.odometry->theta);
+  } else {
+    sqlite3_bind_null(q, 6);
+    sqlite3_bind_null(q, 7);
+    sqlite3_bind_null(q, 8);
+  }
+  sqlite3_bind_text(q, 9, ImageEncodingName(f.encoding), -1, SQLITE_STATIC);
+  sqlite3_bind_int(q, 10, f.width);
+  sqlite3_bind_int(q, 11, f.height);
+  sqlite3_bind_int(q, 12, f.channels);
+  sqlite3_bind_int64(q, 13, f.byte_size);
+  sqlite3_bind_text(q, 14, f.sha256.c_str(), -1, SQLITE_TRANSIENT);
+  if (f.image_path.empty()) {
+    sqlite3_bind_null(q, 15);
+    sqlite3_bind_blob64(q, 16, bytes.data(), bytes.size(), SQLITE_STATIC);
+  } else {
+    sqlite3_bind_text(q, 15, f.image_path.c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_bind_null(q, 16);
+  }
+  const int rc = sqlite3_step(q);
+  s->Reset();
+  if (rc != SQLITE_DONE) return Error(rc, "adding frame " + std::to_string(f.index), __LINE__);
+  return FrameId{sqlite3_last_insert_rowid(db_)};
+}
+
+#define VMAP_FRAME_COLUMNS                                                                       \
+  "SELECT frame_id, sequence_id, frame_index, source_index, source_name, timestamp, odom_x, "     \
+  "odom_y, odom_theta, encoding, width, height, channels, byte_size, sha256, image_path FROM frames "
+
+FrameRecord SqliteMapStore::ReadFrameRow(sqlite3_stmt* q) const {
+  FrameRecord f;
+  f.id = FrameId{sqlite3_column_int64(q, 0)};
+  f.sequence = SequenceId{sqlite3_column_int64(q, 1)};
+  f.index = sqlite3_column_int64(q, 2);
+  f.source_index = sqlite3_column_int64(q, 3);
+  f.source_name = reinterpret_cast<const char*>(sqlite3_column_text(q, 4));
+  if (sqlite3_column_type(q, 5) != SQLITE_NULL) f.timestamp = sqlite3_column_double(q, 5);
+  if (sqlite3_column_type(q, 6) != SQLITE_NULL) {
+    f.odometry = Pose2{sqlite3_column_double(q, 6), sqlite3_column_double(q, 7), sqlite3_column_double(q, 8)};
+  }
+  const std::string enc = reinterpret_cast<const char*>(sqlite3_column_text(q, 9));
+  f.encoding = enc == "jpeg" ? ImageEncoding::kJpeg : ImageEncoding::kPng;
+  f.width = sqlite3_column_int(q, 10);
+  f.height = sqlite3_column_int(q, 11);
+  f.channels = sqlite3_column_int(q, 12);
+  f.byte_size = sqlite3_column_int64(q, 13);
+  f.sha256 = reinterpret_cast<const char*>(sqlite3_column_text(q, 14));
+  if (sqlite3_column_type(q, 15) != SQLITE_NULL) {
+    f.image_path = reinterpret_cast<const char*>(sqlite3_column_text(q, 15));
+  }
+  return f;
+}
+
+StatusOr<std::vector<FrameRecord>> SqliteMapStore::ListFrames(SequenceId sequence) {
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+      VMAP_FRAME_COLUMNS "WHERE sequence_id = ? ORDER BY frame_index", __LINE__));
+  sqlite3_bind_int64(s->get(), 1, sequence.value);
+  std::vector<FrameRecord> out;
+  int rc;
+  while ((rc = sqlite3_step(s->get())) == SQLITE_ROW) out.push_back(ReadFrameRow(s->get()));
+  s->Reset();
+  if (rc != SQLITE_DONE) return Error(rc, "listing frames", __LINE__);
+  return out;
+}
+
+StatusOr<FrameRecord> SqliteMapStore::GetFrame(SequenceId sequence, int64_t index) {
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+      VMAP_FRAME_COLUMNS "WHERE sequence_id = ? AND frame_index = ?", __LINE__));
+  sqlite3_bind_int64(s->get(), 1, sequence.value);
+  sqlite3_bind_int64(s->get(), 2, index);
+  const int rc = sqlite3_step(s->get());
+  if (rc != SQLITE_ROW) {
+    Status st = rc == SQLITE_DONE ? NotFound(path_.string() + ": no frame " + std::to_string(index) +
+                                             " in sequence " + std::to_string(sequence.value))
+                                  : Error(rc, "reading a frame", __LINE__);
+    s->Reset();
+    return st;
+  }
+  FrameRecord f = ReadFrameRow(s->get());
+  s->Reset();
+  return f;
+}
+
+StatusOr<std::string> SqliteMapStore::ReadFrameImage(const FrameRecord& f) {
+  std::string bytes;
+  const std::string what = "frame " + std::to_string(f.index) + " (" +
+                           (f.source_name.empty() ? "video" : f.source_name) + ")";
+  if (f.image_path.empty()) {
+    VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare("SELECT image FROM frames WHERE frame_id = ?", __LINE__));
+    sqlite3_bind_int64(s->get(), 1, f.id.value);
+    const int rc = sqlite3_step(s->get());
+    if (rc != SQLITE_ROW) {
+      Status st = rc == SQLITE_DONE ? NotFound(path_.string() + ": " + what + " is gone")
+                                    : Error(rc, "reading " + what, __LINE__);
+      s->Reset();
+      return st;
+    }
+    const void* blob = sqlite3_column_blob(s->get(), 0);
+    const int n = sqlite3_column_bytes(s->get(), 0);
+    if (blob) bytes.assign(static_cast<const char*>(blob), size_t(n));
+    s->Reset();
+    if (int64_t(bytes.size()) != f.byte_size) {
+      return Corruption(path_.string() + ": " + what + ": stored image has " + std::to_string(bytes.size()) +
+                        " bytes, " + std::to_string(f.byte_size) + " were imported");
+    }
+    return bytes;
+  }
+  std::error_code ec;
+  if (!fs::exists(f.image_path, ec)) {
+    return NotFound(f.image_path + ": referenced image of " + what + " is missing (moved or deleted since import)");
+  }
+  VMAP_ASSIGN_OR_RETURN(bytes, ReadFileBytes(f.image_path));
+  if (int64_t(bytes.size()) != f.byte_size || Sha256Hex(bytes) != f.sha256) {
+    return Corruption(f.image_path + ": referenced image of " + what +
+                      " changed since import (size or SHA-256 differs)");
+  }
+  return bytes;
+}
+
+StatusOr<std::vector<std::string>> SqliteMapStore::Check(const ProgressFn& progress) {
+  std::vector<std::string> problems;
+  {
+    VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare("PRAGMA integrity_check(100)", __LINE__));
+    int rc;
+    while ((rc = sqlite3_step(s->get())) == SQLITE_ROW) {
+      const std::string line = reinterpret_cast<const char*>(sqlite3_column_text(s->get(), 0));
+      if (line != "ok") problems.push_back("sqlite integrity: " + line);
+    }
+    s->Reset();
+    if (rc != SQLITE_DONE) return Error(rc, "PRAGMA integrity_check", __LINE__);
+  }
+  if (!problems.empty()) return problems;  // the rules below assume a readable file
+  {
+    VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare("PRAGMA foreign_key_check", __LINE__));
+    int rc;
+    while ((rc = sqlite3_step(s->get())) == SQLITE_ROW) {
+      problems.push_back(std::string("foreign key: row ") + std::to_string(sqlite3_column_int64(s->get(), 1)) +
+                         " of " + reinterpret_cast<const char*>(sqlite3_column_text(s->get(), 0)) +
+                         " refers to a missing row of " +
+                         reinterpret_cast<const char*>(sqlite3_column_text(s->get(), 2)));
+    }
+    s->Reset();
+    if (rc != SQLITE_DONE) return Error(rc, "PRAGMA foreign_key_check", __LINE__);
+  }
+  VMAP_ASSIGN_OR_RETURN(const auto sequences, ListSequences());
+  int64_t total = 0, done = 0;
+  for (const auto& q : sequences) total += q.frame_count;
+  for (const auto& q : sequences) {
+    const std::string seq = "sequence '" + q.name + "'";
+    if (q.camera && (q.camera->width != q.width || q.camera->height != q.height)) {
+      problems.push_back(seq + ": camera is " + std::to_string(q.camera->width) + "x" +
+                         std::to_string(q.camera->height) + " but frames are " + std::to_string(q.width) +
+                         "x" + std::to_string(q.height));
+    }
+    VMAP_ASSIGN_OR_RETURN(const auto frames, ListFrames(q.id));
+    for (size_t i = 0; i < frames.size(); ++i) {
+      const FrameRecord& f = frames[i];
+      const std::string fr = seq + " frame " + std::to_string(f.index);
+      if (f.index != int64_t(i)) {
+        problems.push_back(seq + ": frame indices are not contiguous (expected " + std::to_string(i) +
+                           ", found " + std::to_string(f.index) + ")");
+      }
+      if (f.width != q.width || f.height != q.height) {
+        problems.push_back(fr + ": " + std::to_string(f.width) + "x" + std::to_string(f.height) +
+                           " differs from the sequence size");
+      }
+      auto bytes = ReadFrameImage(f);
+      if (!bytes.ok()) {
+        if (bytes.status().code() != StatusCode::kCorruption && bytes.status().code() != StatusCode::kNotFound) {
+          return bytes.status();
+        }
+        problems.push_back(fr + ": " + bytes.status().message());
+      } else if (Sha256Hex(*bytes) != f.sha256) {
+        problems.push_back(fr + ": stored image is damaged (SHA-256 differs from the one recorded at import)");
+      }
+      ++done;
+      if (progress) progress(done, total);
+    }
+  }
+  return problems;
+}
+
+bool HasSqliteHeader(const fs::path& path, std::string* error) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    *error = std::strerror(errno);
+    return false;
+  }
+  char header[16] = {};
+  in.read(header, 16);
+  return in.gcount() == 16 && std::memcmp(header, "SQLite format 3", 16) == 0;
+}
+
+}  // namespace
+
+StatusOr<std::unique_ptr<MapStore>> MapStore::Open(const fs::path& path, const OpenOptions& options) {
+  std::error_code ec;
+  const bool exists = fs::exists(path, ec);
+  if (!exists && (!options.create_if_missing || options.read_only)) {
+    return NotFound(path.string() + ": no such map");
+  }
+  if (exists) {
+    if (fs::is_directory(path, ec)) return InvalidArgument(path.string() + ": is a directory, not a map");
+    const auto size = fs::file_size(path, ec);
+    if (ec) return IoError(path.string() + ": " + ec.message());
+    std::string error;
+    if (size > 0 && !HasSqliteHeader(path, &error)) {
+      if (!error.empty()) return IoError(path.string() + ": cannot read: " + error);
+      return InvalidArgument(path.string() + ": not a SQLite database (so not a vmap map); left untouched");
+    }
+  }
+  sqlite3* db = nullptr;
+  const int flags = (options.read_only ? SQLITE_OPEN_READONLY : SQLITE_OPEN_READWRITE) |
+                    (exists ? 0 : SQLITE_OPEN_CREATE) | SQLITE_OPEN_NOMUTEX;
+  const int rc = sqlite3_open_v2(path.c_str(), &db, flags, nullptr);
+  if (rc != SQLITE_OK) {
+    std::string msg = db ? sqlite3_errmsg(db) : sqlite3_errstr(rc);
+    sqlite3_close_v2(db);
+    return Status(CodeFor(rc), path.string() + ": cannot open: " + msg);
+  }
+  sqlite3_extended_result_codes(db, 1);
+  auto store = std::make_unique<SqliteMapStore>(path, db, options.read_only);
+  Status st = store->Initialize(!exists);
+  if (!st.ok()) {
+    store.reset();
+    if (!exists) {  // do not leave an empty file behind when creating it failed
+      fs::remove(path, ec);
+      fs::remove(path.string() + "-wal", ec);
+      fs::remove(path.string() + "-shm", ec);
+    }
+    return st;
+  }
+  return std::unique_ptr<MapStore>(std::move(store));
+}
+
+}  // namespace vmap
