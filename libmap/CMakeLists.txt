@@ -20,14 +20,20 @@ function(vmap_add_module name)
   endforeach()
 endfunction()
 
-add_subdirectory(core)
-add_subdirectory(io)
-add_subdirectory(store)
-add_subdirectory(ops)
+# Modules in dependency order. A module folder defines the target vmap_<folder>; later issues add
+# folders (geometry, features, similarity, matching, sim, mapping, ...) to this list.
+set(VMAP_MODULES core io store robot ops geometry features similarity matching sim)
+set(VMAP_PRESENT_MODULES "")
+foreach(m IN LISTS VMAP_MODULES)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${m}/CMakeLists.txt)
+    add_subdirectory(${m})
+    list(APPEND VMAP_PRESENT_MODULES vmap_${m})
+  endif()
+endforeach()
 
 # vmap::map: the whole library.
 add_library(vmap_map INTERFACE)
 add_library(vmap::map ALIAS vmap_map)
-target_link_libraries(vmap_map INTERFACE vmap_core vmap_io vmap_store vmap_ops)
+target_link_libraries(vmap_map INTERFACE ${VMAP_PRESENT_MODULES})
 set_target_properties(vmap_map PROPERTIES EXPORT_NAME map)
 install(TARGETS vmap_map EXPORT vmapTargets)
