@@ -4,4 +4,4 @@ vmap_add_module(ops
   PUBLIC_LIBS vmap_store nlohmann_json::nlohmann_json
   PRIVATE_LIBS vmap_io opencv_videoio opencv_imgcodecs)
 
-# tests: see import_test.cc
+# Tests: libmap/ops/import_test.cc is built in tests/CMakeLists.txt (it uses the synthetic-sequence support library).

@@ -15,4 +15,4 @@ vmap_add_module(store
   PRIVATE_LIBS SQLite::SQLite3)
 target_compile_definitions(vmap_store PRIVATE VMAP_VERSION="${PROJECT_VERSION}")
 
-# tests: see map_store_test.cc
+vmap_add_test(vmap_store_test SOURCES map_store_test.cc LIBS vmap_store SQLite::SQLite3)
