@@ -23,9 +23,10 @@ endfunction()
 # Modules in dependency order. A module folder defines the target vmap_<folder>; later issues add
 # folders (geometry, features, similarity, matching, sim, mapping, ...) to this list.
 set(VMAP_MODULES core io store robot ops geometry features similarity matching sim)
+set(VMAP_SKIP_MODULES "" CACHE STRING "Modules not to build (for working on a subset; e.g. sim;features)")
 set(VMAP_PRESENT_MODULES "")
 foreach(m IN LISTS VMAP_MODULES)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${m}/CMakeLists.txt)
+  if(NOT m IN_LIST VMAP_SKIP_MODULES AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${m}/CMakeLists.txt)
     add_subdirectory(${m})
     list(APPEND VMAP_PRESENT_MODULES vmap_${m})
   endif()

@@ -7,3 +7,10 @@ vmap_add_test(vmap_ops_test
   SOURCES ${PROJECT_SOURCE_DIR}/libmap/ops/import_test.cc
   LIBS vmap_ops vmap_io vmap_test_support opencv_videoio SQLite::SQLite3)
 
+
+vmap_add_test(vmap_cli_test
+  SOURCES cli_test.cc
+  LIBS vmap_core vmap_test_support nlohmann_json::nlohmann_json)
+add_dependencies(vmap_cli_test mapctl navd)
+target_compile_definitions(vmap_cli_test PRIVATE
+  MAPCTL_PATH="$<TARGET_FILE:mapctl>" NAVD_PATH="$<TARGET_FILE:navd>")

@@ -1,1 +1,279 @@
+// Integration tests of the command-line tools: run the built mapctl and navd as a user would and
+// check exit codes, output, and the map file on disk.
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "libmap/core/files.h"
+#include "libmap/core/sha256.h"
+#include "tests/support/synthetic.h"
+
+namespace vmap {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct RunResult {
+  int exit_code = -1;  // -1 when killed by a signal
+  int signal = 0;
+  std::string out, err;
+};
+
+std::string Slurp(const fs::path& p) {
+  auto b = ReadFileBytes(p);
+  return b.ok() ? *b : std::string();
+}
+
+// Runs `argv` with stdout/stderr captured in files under `dir`.
+RunResult RunCommand(const fs::path& dir, const std::vector<std::string>& argv) {
+  const fs::path out = dir / "stdout.txt", err = dir / "stderr.txt";
+  const pid_t pid = fork();
+  if (pid == 0) {
+    const int o = ::open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    const int e = ::open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    dup2(o, 1);
+    dup2(e, 2);
+    std::vector<char*> args;
+    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
+    execv(args[0], args.data());
+    _exit(127);
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  RunResult r;
+  if (WIFEXITED(status)) r.exit_code = WEXITSTATUS(status);
+  if (WIFSIGNALED(status)) r.signal = WTERMSIG(status);
+  r.out = Slurp(out);
+  r.err = Slurp(err);
+  return r;
+}
+
+class CliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::path(::testing::TempDir()) /
+           ("vmap_cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    map_ = (dir_ / "map.db").string();
+  }
+  RunResult Mapctl(std::vector<std::string> args) {
+    args.insert(args.begin(), MAPCTL_PATH);
+    return RunCommand(dir_, args);
+  }
+  std::string Seq(const std::string& name, int frames, int w = 160, int h = 120) {
+    testing::SyntheticOptions so;
+    so.frames = frames;
+    so.width = w;
+    so.height = h;
+    testing::WriteSyntheticSequence(dir_ / name, so);
+    return (dir_ / name).string();
+  }
+  std::string Hash() const { return Sha256Hex(*ReadFileBytes(map_)); }
+
+  fs::path dir_;
+  std::string map_;
+};
+
+TEST_F(CliTest, HelpDescribesEveryOption) {
+  auto r = Mapctl({"--help"});
+  EXPECT_EQ(r.exit_code, 0);
+  for (const char* s : {"import", "inspect", "check", "--quiet", "--version"}) {
+    EXPECT_NE(r.out.find(s), std::string::npos) << s;
+  }
+  r = Mapctl({"import", "--help"});
+  EXPECT_EQ(r.exit_code, 0);
+  for (const char* s : {"--name", "--images", "--video", "--camera", "--odometry", "--every", "--max-frames",
+                        "--replace", "--reference", "--json"}) {
+    EXPECT_NE(r.out.find(s), std::string::npos) << s;
+  }
+  EXPECT_EQ(Mapctl({"inspect", "--help"}).exit_code, 0);
+  EXPECT_EQ(Mapctl({"check", "--help"}).exit_code, 0);
+  auto v = Mapctl({"--version"});
+  EXPECT_NE(v.out.find("schema version"), std::string::npos);
+  auto navd = RunCommand(dir_, {NAVD_PATH, "--help"});
+  EXPECT_EQ(navd.exit_code, 0);
+  EXPECT_NE(navd.out.find("navd"), std::string::npos);
+  EXPECT_EQ(RunCommand(dir_, {NAVD_PATH, "--version"}).exit_code, 0);
+}
+
+TEST_F(CliTest, UsageErrorsExitTwo) {
+  EXPECT_EQ(Mapctl({}).exit_code, 2);
+  EXPECT_EQ(Mapctl({"import", map_}).exit_code, 2);  // --name missing
+  EXPECT_EQ(Mapctl({"import", map_, "--name", "x", "--images", "a", "--video", "b"}).exit_code, 2);
+  EXPECT_EQ(Mapctl({"frobnicate"}).exit_code, 2);
+}
+
+TEST_F(CliTest, ImportInspectCheckJson) {
+  const std::string seq = Seq("run", 8);
+  auto r = Mapctl({"import", map_, "--name", "hall", "--images", seq + "/frames", "--camera", seq + "/camera.yaml",
+                   "--odometry", seq + "/odometry.csv", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["frames"], 8);
+  EXPECT_EQ(j["odometry_frames"], 8);
+  r = Mapctl({"inspect", map_, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["schema_version"], 1);
+  ASSERT_EQ(j["sequences"].size(), 1u);
+  EXPECT_EQ(j["sequences"][0]["name"], "hall");
+  EXPECT_EQ(j["sequences"][0]["frames"], 8);
+  EXPECT_EQ(j["sequences"][0]["odometry_frames"], 8);
+  for (const char* k : {"fx", "fy", "cx", "cy", "width", "height"}) EXPECT_TRUE(j["sequences"][0]["camera"].contains(k));
+  r = Mapctl({"inspect", map_});
+  EXPECT_NE(r.out.find("sequence 'hall'"), std::string::npos);
+  EXPECT_NE(r.out.find("8 of 8 frames"), std::string::npos);
+  r = Mapctl({"check", map_});
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("ok"), std::string::npos);
+  // Plain progress lines when stderr is not a terminal; none with --quiet.
+  r = Mapctl({"import", map_, "--name", "again", "--images", seq + "/frames"});
+  EXPECT_NE(r.err.find("import: 8/8 frames (100%"), std::string::npos) << r.err;
+  r = Mapctl({"-q", "import", map_, "--name", "quiet", "--images", seq + "/frames"});
+  EXPECT_EQ(r.err, "");
+}
+
+TEST_F(CliTest, ErrorsNameTheFile) {
+  const std::string seq = Seq("run", 4);
+  auto r = Mapctl({"import", map_, "--name", "x", "--images", seq + "/nope"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find(seq + "/nope"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(map_));
+  r = Mapctl({"inspect", map_});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("no such map"), std::string::npos);
+  r = Mapctl({"import", map_, "--name", "x", "--images", seq + "/frames", "--json", "--odometry", seq + "/camera.yaml"});
+  EXPECT_EQ(r.exit_code, 1);
+  auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["ok"], false);
+  EXPECT_NE(j["error"].get<std::string>().find("camera.yaml:1"), std::string::npos);
+}
+
+TEST_F(CliTest, DamagedDatabasesGiveCleanErrors) {
+  const std::string seq = Seq("run", 30, 320, 240);
+  ASSERT_EQ(Mapctl({"import", map_, "--name", "hall", "--images", seq + "/frames"}).exit_code, 0);
+  const std::string good = *ReadFileBytes(map_);
+  struct Damage {
+    const char* what;
+    std::string bytes;
+  };
+  std::vector<Damage> damages;
+  damages.push_back({"truncated to half", good.substr(0, good.size() / 2)});
+  damages.push_back({"truncated to 50 bytes", good.substr(0, 50)});
+  std::string header = good;
+  for (int i = 16; i < 100; ++i) header[size_t(i)] = char(0xff);
+  damages.push_back({"header overwritten", header});
+  std::string flipped = good;
+  for (size_t i = 4096; i < flipped.size(); i += 509) flipped[i] = char(~flipped[i]);
+  damages.push_back({"bytes flipped throughout", flipped});
+  std::string blob = good;  // a byte in the middle of the image data
+  blob[blob.size() * 3 / 4] = char(blob[blob.size() * 3 / 4] ^ 1);
+  damages.push_back({"one image byte flipped", blob});
+  for (const auto& d : damages) {
+    { std::ofstream(map_, std::ios::binary | std::ios::trunc) << d.bytes; }
+    auto check = Mapctl({"check", map_});
+    EXPECT_EQ(check.signal, 0) << d.what << ": crashed";
+    EXPECT_TRUE(check.exit_code == 1 || check.exit_code == 3) << d.what << ": exit " << check.exit_code << "\n" << check.out;
+    EXPECT_TRUE(check.err.find(map_) != std::string::npos || check.out.find("problem") != std::string::npos)
+        << d.what << ": " << check.err << check.out;
+    auto inspect = Mapctl({"inspect", map_});
+    EXPECT_EQ(inspect.signal, 0) << d.what << ": crashed";
+    fs::remove(map_ + "-wal");
+    fs::remove(map_ + "-shm");
+  }
+}
+
+TEST_F(CliTest, NewerSchemaRefused) {
+  const std::string seq = Seq("run", 2);
+  ASSERT_EQ(Mapctl({"import", map_, "--name", "hall", "--images", seq + "/frames"}).exit_code, 0);
+  std::string bytes = *ReadFileBytes(map_);
+  bytes[60] = 0; bytes[61] = 0; bytes[62] = 0; bytes[63] = 99;  // user_version, big-endian at offset 60
+  { std::ofstream(map_, std::ios::binary | std::ios::trunc) << bytes; }
+  const std::string before = Hash();
+  auto r = Mapctl({"import", map_, "--name", "more", "--images", seq + "/frames"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("schema version 99"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("supports schema versions up to 1"), std::string::npos) << r.err;
+  EXPECT_EQ(Hash(), before);
+}
+
+// Starts `mapctl import` on a long sequence at low priority, waits for its first progress line
+// and sends `sig`. Returns the child's wait status.
+int InterruptImport(const std::vector<std::string>& argv, int sig) {
+  int pipe_fds[2];
+  EXPECT_EQ(pipe(pipe_fds), 0);
+  const pid_t pid = fork();
+  if (pid == 0) {
+    setpriority(PRIO_PROCESS, 0, 19);  // the parent must win the race to interrupt it
+    dup2(pipe_fds[1], 2);
+    close(pipe_fds[0]);
+    const int devnull = ::open("/dev/null", O_WRONLY);
+    dup2(devnull, 1);
+    std::vector<char*> args;
+    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
+    execv(args[0], args.data());
+    _exit(127);
+  }
+  close(pipe_fds[1]);
+  std::string seen;
+  char buf[256];
+  while (seen.find("frames (5%") == std::string::npos) {
+    const ssize_t n = read(pipe_fds[0], buf, sizeof buf);
+    if (n <= 0) break;
+    seen.append(buf, size_t(n));
+  }
+  kill(pid, sig);
+  // Keep reading until the child is gone: closing the pipe now would kill it with SIGPIPE.
+  while (read(pipe_fds[0], buf, sizeof buf) > 0) {
+  }
+  close(pipe_fds[0]);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return status;
+}
+
+TEST_F(CliTest, KilledImportLeavesMapUnchanged) {
+  const std::string small = Seq("small", 3);
+  ASSERT_EQ(Mapctl({"import", map_, "--name", "kept", "--images", small + "/frames"}).exit_code, 0);
+  const std::string before = Hash();
+  const std::string big = Seq("big", 400, 320, 240);
+  const int status = InterruptImport({MAPCTL_PATH, "import", map_, "--name", "big", "--images", big + "/frames"}, SIGKILL);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the import finished before it could be killed";
+  EXPECT_EQ(WTERMSIG(status), SIGKILL);
+  // The file opens, holds exactly what it held, and the main file is byte-identical.
+  auto r = Mapctl({"inspect", map_, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["sequences"].size(), 1u);
+  EXPECT_EQ(j["sequences"][0]["name"], "kept");
+  EXPECT_EQ(Mapctl({"check", map_}).exit_code, 0);
+  EXPECT_EQ(Hash(), before);
+}
+
+TEST_F(CliTest, CtrlCRollsBackAndSaysSo) {
+  const std::string small = Seq("small", 3);
+  ASSERT_EQ(Mapctl({"import", map_, "--name", "kept", "--images", small + "/frames"}).exit_code, 0);
+  const std::string before = Hash();
+  const std::string big = Seq("big", 400, 320, 240);
+  const int status = InterruptImport({MAPCTL_PATH, "import", map_, "--name", "big", "--images", big + "/frames"}, SIGINT);
+  ASSERT_TRUE(WIFEXITED(status)) << "mapctl died from the signal instead of rolling back";
+  EXPECT_EQ(WEXITSTATUS(status), 130);
+  EXPECT_EQ(Hash(), before);
+  auto r = Mapctl({"inspect", map_, "--json"});
+  EXPECT_EQ(nlohmann::json::parse(r.out)["sequences"].size(), 1u);
+}
+
+}  // namespace
+}  // namespace vmap
