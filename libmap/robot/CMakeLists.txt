@@ -1,9 +1,10 @@
 # The robot interface, the shared kinematics and the real Pioneer 3-DX ARCOS driver
 # (arcos_*: packet framing, SIP decoding, serial/TCP transport, the Robot implementation).
 vmap_add_module(robot
-  SOURCES kinematics.cc arcos_packet.cc
-  HEADERS robot.h kinematics.h arcos_packet.h
+  SOURCES kinematics.cc arcos_packet.cc arcos_sip.cc
+  HEADERS robot.h kinematics.h arcos_packet.h arcos_sip.h
   PUBLIC_LIBS vmap_core)
 
 vmap_add_test(vmap_robot_test SOURCES kinematics_test.cc LIBS vmap_robot)
 vmap_add_test(vmap_arcos_packet_test SOURCES arcos_packet_test.cc LIBS vmap_robot)
+vmap_add_test(vmap_arcos_sip_test SOURCES arcos_sip_test.cc LIBS vmap_robot)
