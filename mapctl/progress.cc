@@ -41,11 +41,14 @@ void Progress::Update(int64_t done, int64_t total) {
     drawn_ = true;
     return;
   }
-  // Plain lines: one per 5 % step, or every 5 s when the total is unknown.
+  // Plain lines: the first, then at most one a second on each new 10 % step (every 5 s when the
+  // total is unknown), and the last.
   bool print = false;
   if (total > 0) {
-    const int step = int(20 * done / total);
-    if (step != last_step_) {
+    const int step = int(10 * done / total);
+    const bool first = last_step_ < 0;
+    if (first || done == total ||
+        (step != last_step_ && now - last_draw_ >= std::chrono::seconds(1))) {
       last_step_ = step;
       print = true;
     }

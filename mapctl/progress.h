@@ -1,5 +1,5 @@
 // Progress reporting for long mapctl commands: a redrawn bar on a terminal (count, rate, ETA),
-// plain lines (every 5 % or 5 s) when stderr is a file or a pipe, nothing with --quiet.
+// plain lines (first, each 10 % at most once a second, last) when stderr is a file or a pipe, nothing with --quiet.
 #pragma once
 
 #include <chrono>

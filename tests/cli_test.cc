@@ -229,7 +229,7 @@ int InterruptImport(const std::vector<std::string>& argv, int sig) {
   close(pipe_fds[1]);
   std::string seen;
   char buf[256];
-  while (seen.find("frames (5%") == std::string::npos) {
+  while (seen.find("import: ") == std::string::npos) {
     const ssize_t n = read(pipe_fds[0], buf, sizeof buf);
     if (n <= 0) break;
     seen.append(buf, size_t(n));
