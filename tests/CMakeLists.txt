@@ -18,3 +18,7 @@ vmap_add_test(vmap_cli_test
 add_dependencies(vmap_cli_test mapctl navd)
 target_compile_definitions(vmap_cli_test PRIVATE
   MAPCTL_PATH="$<TARGET_FILE:mapctl>" NAVD_PATH="$<TARGET_FILE:navd>")
+
+# The installed CMake package works for a program outside the tree.
+add_test(NAME package_consumer COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package/run.sh ${PROJECT_BINARY_DIR})
+set_tests_properties(package_consumer PROPERTIES TIMEOUT 300)

@@ -139,6 +139,11 @@ class SqliteMapStore : public MapStore {
 
  private:
   Status Error(int rc, const std::string& what, int line) const {
+    if (CodeFor(rc) == StatusCode::kCorruption) {
+      return Corruption(path_.string() + ": the map file is damaged (" + sqlite3_errmsg(db_) + ", while " + what +
+                        "; sqlite code " + std::to_string(rc) + ", sqlite_map_store.cc:" + std::to_string(line) +
+                        "); restore it from a backup");
+    }
     return Status(CodeFor(rc), path_.string() + ": " + what + ": " + sqlite3_errmsg(db_) +
                                    " (sqlite code " + std::to_string(rc) + ", sqlite_map_store.cc:" +
                                    std::to_string(line) + ")");
