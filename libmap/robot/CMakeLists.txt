@@ -1,10 +1,16 @@
 # The robot interface, the shared kinematics and the real Pioneer 3-DX ARCOS driver
 # (arcos_*: packet framing, SIP decoding, serial/TCP transport, the Robot implementation).
 vmap_add_module(robot
-  SOURCES kinematics.cc arcos_packet.cc arcos_sip.cc
-  HEADERS robot.h kinematics.h arcos_packet.h arcos_sip.h
-  PUBLIC_LIBS vmap_core)
+  SOURCES kinematics.cc arcos_packet.cc arcos_sip.cc arcos_transport.cc arcos_robot.cc
+          arcos_url.cc
+  HEADERS robot.h kinematics.h arcos_packet.h arcos_sip.h arcos_transport.h arcos_robot.h
+          arcos_url.h
+  PUBLIC_LIBS vmap_core Threads::Threads)
 
 vmap_add_test(vmap_robot_test SOURCES kinematics_test.cc LIBS vmap_robot)
 vmap_add_test(vmap_arcos_packet_test SOURCES arcos_packet_test.cc LIBS vmap_robot)
 vmap_add_test(vmap_arcos_sip_test SOURCES arcos_sip_test.cc LIBS vmap_robot)
+# The driver against a fake robot on a pseudo-terminal and on loopback TCP.
+vmap_add_test(vmap_arcos_robot_test
+  SOURCES arcos_robot_test.cc arcos_fake_robot_test_util.cc
+  LIBS vmap_robot)
