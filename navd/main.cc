@@ -1,17 +1,94 @@
-// navd: the daemon on the robot. It will record teach runs, load a route, localize and drive the
-// Pioneer by visual servoing; for now it answers --help and --version.
+// navd: the daemon on the robot. It records teach runs (for now in the simulator: `navd record
+// --sim WORLD.yaml`) and will load a route, localize and drive the Pioneer by visual servoing.
+// This file only parses options and reports; the work is done by typed library functions.
 #include <CLI/CLI.hpp>
 
+#include <atomic>
+#include <csignal>
 #include <cstdio>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "libmap/sim/record.h"
+
+namespace {
+
+// Set by SIGINT/SIGTERM; the recorder polls it between frames.
+std::atomic<bool> g_interrupted{false};  // NOLINT: the one process-wide signal flag
+void OnSignal(int) { g_interrupted.store(true); }
+
+int RunRecord(const vmap::sim::RecordSimOptions& options, bool json, bool quiet) {
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  auto progress = [&](int64_t frames, double seconds) {
+    if (!quiet && !json && frames % 50 == 0) std::fprintf(stderr, "\r%lld frames, %.1f s", (long long)frames, seconds);
+  };
+  auto result = vmap::sim::RunRecordSim(options, progress, &g_interrupted);
+  if (!quiet && !json) std::fputs("\r", stderr);
+  if (!result.ok()) {
+    // The simulated robot is stopped by the recorder before it returns: report only.
+    std::fprintf(stderr, "navd record: %s\n", result.status().ToString().c_str());
+    return result.status().code() == vmap::StatusCode::kCancelled ? 130 : 1;
+  }
+  const auto& r = *result;
+  if (json) {
+    nlohmann::json j = {{"world", r.world},
+                        {"path", r.path},
+                        {"out", options.out_dir.string()},
+                        {"frames", r.frames},
+                        {"sim_seconds", r.sim_seconds},
+                        {"path_length_m", r.path_length},
+                        {"distance_m", r.distance},
+                        {"reached_end", r.reached_end},
+                        {"odometry_drift_m", r.odometry_drift},
+                        {"max_path_error_m", r.max_path_error},
+                        {"wall_seconds", r.wall_seconds}};
+    std::printf("%s\n", j.dump(2).c_str());
+  } else if (!quiet) {
+    std::printf("recorded %lld frames of path '%s' in world '%s' to %s\n", (long long)r.frames, r.path.c_str(),
+                r.world.c_str(), options.out_dir.string().c_str());
+    std::printf("  %.1f s simulated in %.1f s; drove %.2f m of %.2f m%s; odometry drift %.3f m\n", r.sim_seconds,
+                r.wall_seconds, r.distance, r.path_length, r.reached_end ? "" : " (stopped early)", r.odometry_drift);
+  }
+  return 0;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"navd: vmap navigation daemon (records teach runs and repeats routes by visual servoing)"};
   app.set_version_flag("--version", std::string("navd (vmap) ") + VMAP_VERSION);
-  app.footer("Navigation commands (record, run, replay, status) arrive with the navigation issues.");
+  app.footer("Navigation commands (run, replay, status) arrive with the navigation issues.");
+
+  vmap::sim::RecordSimOptions rec;
+  bool json = false, quiet = false;
+  std::string world, out;
+  CLI::App* record = app.add_subcommand("record", "Record a teach run: images, odometry, ground truth, calibration");
+  record->add_option("--sim", world, "World file (YAML) of the simulator to drive in")->required();
+  record->add_option("--path", rec.path_name, "Teach path of the world (default: its first)");
+  record->add_option("--out", out, "Output folder: frames/, odometry.csv, groundtruth.csv, camera.yaml")->required();
+  record->add_option("--fps", rec.fps, "Frames per second")->capture_default_str();
+  record->add_option("--speed", rec.speed, "Cruise speed, m/s")->capture_default_str();
+  record->add_option("--seed", rec.seed, "Seed of the odometry, sonar and image noise")->capture_default_str();
+  record->add_option("--light", rec.light, "Light changes: gain=G,offset=O,flicker=F,dead=LAMP[@T]");
+  record->add_flag("--color", rec.color, "Colour (BGR) frames instead of grey");
+  record->add_option("--noise", rec.noise_sigma, "Sensor noise, grey levels")->capture_default_str();
+  record->add_option("--exposure", rec.exposure, "Exposure (s) for motion blur; 0 = none")->capture_default_str();
+  record->add_option("--max-seconds", rec.max_seconds, "Stop after this much simulated time (0 = whole path)");
+  record->add_flag("--force", rec.overwrite, "Replace an earlier recording in the output folder");
+  record->add_flag("--json", json, "Print a JSON summary on stdout");
+  record->add_flag("-q,--quiet", quiet, "No progress or summary");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
+  }
+  if (record->parsed()) {
+    rec.world_file = world;
+    rec.out_dir = out;
+    return RunRecord(rec, json, quiet);
   }
   std::fputs(app.help().c_str(), stdout);
   return 0;
