@@ -1,5 +1,6 @@
-# Run as: cmake -DOUT=file.cc -DSQL_FILES="a.sql;b.sql" -P EmbedSql.cmake
+# Run as: cmake -DOUT=file.cc -DSQL_FILES="a.sql|b.sql" -P EmbedSql.cmake
 # Writes a C++ source with every migration as a raw string, in file-name order.
+string(REPLACE "|" ";" SQL_FILES "${SQL_FILES}")
 list(SORT SQL_FILES)
 set(body "")
 set(n 0)

@@ -14,7 +14,7 @@ vmap_add_test(vmap_ops_test
 
 vmap_add_test(vmap_cli_test
   SOURCES cli_test.cc
-  LIBS vmap_core vmap_test_support nlohmann_json::nlohmann_json)
+  LIBS vmap_core vmap_store vmap_test_support nlohmann_json::nlohmann_json)
 add_dependencies(vmap_cli_test mapctl navd)
 target_compile_definitions(vmap_cli_test PRIVATE
   MAPCTL_PATH="$<TARGET_FILE:mapctl>" NAVD_PATH="$<TARGET_FILE:navd>")

@@ -15,6 +15,7 @@
 
 #include "libmap/core/files.h"
 #include "libmap/core/sha256.h"
+#include "libmap/store/map_store.h"
 #include "tests/support/synthetic.h"
 
 namespace vmap {
@@ -125,7 +126,7 @@ TEST_F(CliTest, ImportInspectCheckJson) {
   r = Mapctl({"inspect", map_, "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   j = nlohmann::json::parse(r.out);
-  EXPECT_EQ(j["schema_version"], 1);
+  EXPECT_EQ(j["schema_version"], LatestSchemaVersion());
   ASSERT_EQ(j["sequences"].size(), 1u);
   EXPECT_EQ(j["sequences"][0]["name"], "hall");
   EXPECT_EQ(j["sequences"][0]["frames"], 8);
@@ -204,7 +205,8 @@ TEST_F(CliTest, NewerSchemaRefused) {
   auto r = Mapctl({"import", map_, "--name", "more", "--images", seq + "/frames"});
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("schema version 99"), std::string::npos) << r.err;
-  EXPECT_NE(r.err.find("supports schema versions up to 1"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("supports schema versions up to " + std::to_string(LatestSchemaVersion())), std::string::npos)
+      << r.err;
   EXPECT_EQ(Hash(), before);
 }
 

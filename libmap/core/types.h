@@ -19,6 +19,9 @@ namespace vmap {
 VMAP_DEFINE_ID(CameraId);
 VMAP_DEFINE_ID(SequenceId);
 VMAP_DEFINE_ID(FrameId);
+VMAP_DEFINE_ID(KeyId);
+VMAP_DEFINE_ID(EdgeId);
+VMAP_DEFINE_ID(RouteId);
 #undef VMAP_DEFINE_ID
 
 // A robot pose in the plane of the odometry frame: metres and radians (counter-clockwise).

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "libmap/core/image_io.h"
+#include "libmap/core/matrix_blob.h"
 #include "libmap/core/status.h"
 #include "libmap/core/types.h"
 
@@ -77,6 +78,47 @@ struct FrameRecord {
   std::string image_path;  // absolute path when referenced; empty when the bytes are stored
 };
 
+// A key image: a frame of a sequence chosen as a node of the visual memory.
+struct KeyImageRecord {
+  KeyId id;  // set by the store
+  SequenceId sequence;
+  FrameId frame;          // the source frame
+  int64_t key_index = 0;  // 0, 1, ... in teaching order
+  std::string family;     // "mi", "lines" or "lines+points"
+  ImageEncoding encoding = ImageEncoding::kPng;
+  int width = 0, height = 0, channels = 0;
+  // Filled by ListKeyImages from the source frame and the stored features (ignored on add):
+  int64_t frame_index = 0;
+  std::optional<Pose2> odometry;
+  std::vector<std::pair<std::string, int64_t>> feature_counts;  // (kind, count), by kind
+};
+
+// Features of one kind of a key image: one geometry row per feature (e.g. line segments f32
+// N x 4: x1 y1 x2 y2 pixels; points f32 N x 4: x y size angle) and optional descriptors, one row
+// per feature. Layouts per kind are in schema/FORMAT.md.
+struct FeatureSet {
+  std::string kind;  // "lines", "fast", "orb", ...
+  MatrixBlob geometry;
+  std::optional<MatrixBlob> descriptors;
+};
+
+struct EdgeRecord {
+  EdgeId id;  // set by the store
+  KeyId from, to;
+  std::string kind;  // "sequence", "junction" or "manual"
+  double cost = 1.0;  // metres when known
+  int64_t shared_features = 0;
+};
+
+struct RouteRecord {
+  RouteId id;  // set by the store
+  std::string name;
+  std::string family;
+  std::optional<SequenceId> sequence;  // the teach run it follows, if any
+  std::string created_at;              // set by the store
+  std::vector<KeyId> keys;             // in driving order
+};
+
 // A write transaction. Commit() makes its changes durable; destroying it without Commit() rolls
 // them back. At most one is open per MapStore.
 class Transaction {
@@ -120,6 +162,26 @@ class MapStore {
   // The encoded image of a frame: the stored bytes, or the referenced file after checking that
   // its size and SHA-256 are those recorded at import (Corruption / NotFound otherwise).
   virtual StatusOr<std::string> ReadFrameImage(const FrameRecord& frame) = 0;
+
+  // Key images. DeleteKeyImages removes a sequence's key images with their features, the edges
+  // that touch them and every route that uses one of them.
+  virtual StatusOr<KeyId> AddKeyImage(const KeyImageRecord& key, std::string_view image) = 0;
+  virtual Status DeleteKeyImages(SequenceId sequence) = 0;
+  virtual StatusOr<std::vector<KeyImageRecord>> ListKeyImages(SequenceId sequence) = 0;
+  virtual StatusOr<std::string> ReadKeyImage(KeyId key) = 0;
+
+  // Features of a key image; PutFeatures replaces a set of the same kind.
+  virtual Status PutFeatures(KeyId key, const FeatureSet& features) = 0;
+  virtual StatusOr<std::vector<FeatureSet>> GetFeatures(KeyId key) = 0;
+
+  // The graph.
+  virtual StatusOr<EdgeId> AddEdge(const EdgeRecord& edge) = 0;
+  virtual StatusOr<std::vector<EdgeRecord>> ListEdges() = 0;
+
+  // Routes. PutRoute replaces a route of the same name.
+  virtual StatusOr<RouteId> PutRoute(const RouteRecord& route) = 0;
+  virtual StatusOr<std::optional<RouteRecord>> FindRoute(const std::string& name) = 0;
+  virtual StatusOr<std::vector<RouteRecord>> ListRoutes() = 0;
 
   // SQLite's integrity and foreign-key checks plus vmap's own consistency rules (frame indices
   // contiguous, sizes agree with the sequence and camera, stored and referenced images match

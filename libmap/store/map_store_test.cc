@@ -8,6 +8,8 @@
 #include <gtest/gtest.h>
 
 #include "libmap/core/files.h"
+#include "libmap/core/image_io.h"
+#include "libmap/core/matrix_blob.h"
 #include "libmap/core/sha256.h"
 
 namespace vmap {
@@ -311,6 +313,142 @@ TEST_F(MapStoreTest, CommittedSchemaFixturesOpenAndReadBack) {
     EXPECT_TRUE(problems->empty()) << (*problems)[0];
   }
   EXPECT_GE(seen, 1) << "schema/testdata/v1.db is missing";
+}
+
+}  // namespace
+}  // namespace vmap
+
+namespace vmap {
+namespace {
+
+class VisualMemoryTest : public MapStoreTest {
+ protected:
+  // A sequence of 6 frames with key images on frames 0, 2, 5, with line features.
+  void MakeKeys() {
+    store_ = OpenOrDie(path_);
+    seq_ = AddSequence(*store_, "hall", 6);
+    auto frames = store_->ListFrames(seq_);
+    auto txn = store_->BeginWrite();
+    ASSERT_TRUE(txn.ok());
+    int64_t index = 0;
+    for (int fi : {0, 2, 5}) {
+      KeyImageRecord k;
+      k.sequence = seq_;
+      k.frame = (*frames)[size_t(fi)].id;
+      k.key_index = index++;
+      k.family = "lines";
+      k.width = 4;
+      k.height = 3;
+      k.channels = 1;
+      auto png = EncodePng(cv::Mat(3, 4, CV_8UC1, cv::Scalar(fi * 10)));
+      auto id = store_->AddKeyImage(k, *png);
+      ASSERT_TRUE(id.ok()) << id.status().ToString();
+      keys_.push_back(*id);
+      cv::Mat segs(fi + 1, 4, CV_32F, cv::Scalar(1.5f));
+      cv::Mat desc(fi + 1, 32, CV_8U, cv::Scalar(7));
+      FeatureSet f{"lines", *MatrixBlobFromMat(segs), *MatrixBlobFromMat(desc)};
+      ASSERT_TRUE(store_->PutFeatures(*id, f).ok());
+    }
+    for (size_t i = 0; i + 1 < keys_.size(); ++i) {
+      ASSERT_TRUE(store_->AddEdge({{}, keys_[i], keys_[i + 1], "sequence", 0.5, 20}).ok());
+    }
+    RouteRecord r;
+    r.name = "hall";
+    r.family = "lines";
+    r.sequence = seq_;
+    r.keys = keys_;
+    ASSERT_TRUE(store_->PutRoute(r).ok());
+    ASSERT_TRUE((*txn)->Commit().ok());
+  }
+  std::unique_ptr<MapStore> store_;
+  SequenceId seq_;
+  std::vector<KeyId> keys_;
+};
+
+TEST_F(VisualMemoryTest, KeyImagesFeaturesEdgesRoutesRoundTrip) {
+  MakeKeys();
+  auto keys = store_->ListKeyImages(seq_);
+  ASSERT_TRUE(keys.ok()) << keys.status().ToString();
+  ASSERT_EQ(keys->size(), 3u);
+  EXPECT_EQ((*keys)[2].frame_index, 5);
+  ASSERT_EQ((*keys)[1].feature_counts.size(), 1u);
+  EXPECT_EQ((*keys)[1].feature_counts[0], (std::pair<std::string, int64_t>{"lines", 3}));
+  EXPECT_TRUE((*keys)[2].odometry.has_value() == false);  // frame 5 has no odometry
+  EXPECT_TRUE((*keys)[1].odometry.has_value());
+  auto f = store_->GetFeatures(keys_[2]);
+  ASSERT_TRUE(f.ok());
+  ASSERT_EQ(f->size(), 1u);
+  auto segs = MatFromMatrixBlob((*f)[0].geometry);
+  EXPECT_EQ(segs->rows, 6);
+  EXPECT_FLOAT_EQ(segs->at<float>(5, 3), 1.5f);
+  EXPECT_EQ((*f)[0].descriptors->cols, 32);
+  auto img = DecodeImage(*store_->ReadKeyImage(keys_[1]));
+  EXPECT_EQ(img->pixels.at<uint8_t>(0, 0), 20);
+  auto edges = store_->ListEdges();
+  ASSERT_EQ(edges->size(), 2u);
+  EXPECT_EQ((*edges)[1].from, keys_[1]);
+  EXPECT_DOUBLE_EQ((*edges)[1].cost, 0.5);
+  auto route = store_->FindRoute("hall");
+  ASSERT_TRUE(route.ok() && route->has_value());
+  EXPECT_EQ((*route)->keys, keys_);
+  EXPECT_TRUE(store_->Check()->empty());
+}
+
+TEST_F(VisualMemoryTest, ReplacingKeysDropsTheirRoutesEdgesAndFeatures) {
+  MakeKeys();
+  auto txn = store_->BeginWrite();
+  ASSERT_TRUE(store_->DeleteKeyImages(seq_).ok());
+  ASSERT_TRUE((*txn)->Commit().ok());
+  EXPECT_TRUE(store_->ListKeyImages(seq_)->empty());
+  EXPECT_TRUE(store_->ListEdges()->empty());
+  EXPECT_TRUE(store_->ListRoutes()->empty());
+  EXPECT_TRUE(store_->GetFeatures(keys_[0])->empty());
+}
+
+TEST_F(VisualMemoryTest, DeletingTheSequenceRemovesEverythingHungOnIt) {
+  MakeKeys();
+  auto t2 = store_->BeginWrite();
+  ASSERT_TRUE(store_->DeleteSequence(seq_).ok());
+  ASSERT_TRUE((*t2)->Commit().ok());
+  EXPECT_TRUE(store_->ListRoutes()->empty());
+  EXPECT_TRUE(store_->ListEdges()->empty());
+}
+
+TEST_F(VisualMemoryTest, PutRouteReplacesByName) {
+  MakeKeys();
+  RouteRecord r;
+  r.name = "hall";
+  r.family = "lines";
+  r.keys = {keys_[2], keys_[1]};
+  ASSERT_TRUE(store_->PutRoute(r).ok());
+  auto routes = store_->ListRoutes();
+  ASSERT_EQ(routes->size(), 1u);
+  EXPECT_EQ((*routes)[0].keys, (std::vector<KeyId>{keys_[2], keys_[1]}));
+  EXPECT_FALSE((*routes)[0].sequence.has_value());
+}
+
+TEST_F(VisualMemoryTest, MismatchedFeatureShapesRefused) {
+  MakeKeys();
+  FeatureSet f{"orb", *MatrixBlobFromMat(cv::Mat(5, 4, CV_32F)), *MatrixBlobFromMat(cv::Mat(4, 32, CV_8U))};
+  EXPECT_EQ(store_->PutFeatures(keys_[0], f).code(), StatusCode::kInvalidArgument);
+  FeatureSet bad{"orb", MatrixBlob{5, 4, ElementType::kF32, std::string(10, 'x')}, std::nullopt};
+  EXPECT_EQ(store_->PutFeatures(keys_[0], bad).code(), StatusCode::kCorruption);
+}
+
+TEST_F(VisualMemoryTest, CheckFindsDamagedKeyImage) {
+  MakeKeys();
+  store_.reset();
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
+  ASSERT_EQ(sqlite3_exec(db, "UPDATE key_images SET image = substr(image, 1, 20) WHERE key_index = 1", nullptr,
+                         nullptr, nullptr),
+            SQLITE_OK);
+  sqlite3_close(db);
+  auto s = OpenOrDie(path_, false);
+  auto problems = s->Check();
+  ASSERT_TRUE(problems.ok()) << problems.status().ToString();
+  ASSERT_EQ(problems->size(), 1u);
+  EXPECT_NE((*problems)[0].find("key image 1"), std::string::npos) << (*problems)[0];
 }
 
 }  // namespace

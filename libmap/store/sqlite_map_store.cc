@@ -122,6 +122,17 @@ class SqliteMapStore : public MapStore {
   StatusOr<std::vector<FrameRecord>> ListFrames(SequenceId sequence) override;
   StatusOr<FrameRecord> GetFrame(SequenceId sequence, int64_t index) override;
   StatusOr<std::string> ReadFrameImage(const FrameRecord& frame) override;
+  StatusOr<KeyId> AddKeyImage(const KeyImageRecord& key, std::string_view image) override;
+  Status DeleteKeyImages(SequenceId sequence) override;
+  StatusOr<std::vector<KeyImageRecord>> ListKeyImages(SequenceId sequence) override;
+  StatusOr<std::string> ReadKeyImage(KeyId key) override;
+  Status PutFeatures(KeyId key, const FeatureSet& features) override;
+  StatusOr<std::vector<FeatureSet>> GetFeatures(KeyId key) override;
+  StatusOr<EdgeId> AddEdge(const EdgeRecord& edge) override;
+  StatusOr<std::vector<EdgeRecord>> ListEdges() override;
+  StatusOr<RouteId> PutRoute(const RouteRecord& route) override;
+  StatusOr<std::optional<RouteRecord>> FindRoute(const std::string& name) override;
+  StatusOr<std::vector<RouteRecord>> ListRoutes() override;
   StatusOr<std::vector<std::string>> Check(const ProgressFn& progress) override;
   int64_t SizeOnDisk() const override {
     std::error_code ec;
@@ -165,6 +176,8 @@ class SqliteMapStore : public MapStore {
   StatusOr<int64_t> QueryInt(const char* sql, int line);
   StatusOr<std::vector<SequenceInfo>> QuerySequences(const char* where_sql, const std::string* name);
   FrameRecord ReadFrameRow(sqlite3_stmt* s) const;
+  StatusOr<std::vector<RouteRecord>> QueryRoutes(const std::string* name);
+  Status CheckVisualMemory(std::vector<std::string>* problems);
 
   fs::path path_;
   sqlite3* db_;
@@ -646,8 +659,321 @@ StatusOr<std::vector<std::string>> SqliteMapStore::Check(const ProgressFn& progr
       if (progress) progress(done, total);
     }
   }
+  VMAP_RETURN_IF_ERROR(CheckVisualMemory(&problems));
   return problems;
 }
+
+std::string ColumnText(sqlite3_stmt* q, int col) {
+  const unsigned char* t = sqlite3_column_text(q, col);
+  return t ? reinterpret_cast<const char*>(t) : std::string();
+}
+
+StatusOr<MatrixBlob> ColumnMatrix(sqlite3_stmt* q, int blob, int rows, int cols, int type) {
+  MatrixBlob m;
+  m.rows = sqlite3_column_int(q, rows);
+  m.cols = sqlite3_column_int(q, cols);
+  VMAP_ASSIGN_OR_RETURN(m.type, ParseElementType(ColumnText(q, type)));
+  const void* p = sqlite3_column_blob(q, blob);
+  const int n = sqlite3_column_bytes(q, blob);
+  if (p && n > 0) m.bytes.assign(static_cast<const char*>(p), size_t(n));
+  VMAP_RETURN_IF_ERROR(m.Validate());
+  return m;
+}
+
+}  // namespace
+
+StatusOr<KeyId> SqliteMapStore::AddKeyImage(const KeyImageRecord& k, std::string_view image) {
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+      "INSERT INTO key_images(sequence_id, frame_id, key_index, family, encoding, width, height, channels, image) "
+      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)", __LINE__));
+  sqlite3_stmt* q = s->get();
+  sqlite3_bind_int64(q, 1, k.sequence.value);
+  sqlite3_bind_int64(q, 2, k.frame.value);
+  sqlite3_bind_int64(q, 3, k.key_index);
+  sqlite3_bind_text(q, 4, k.family.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(q, 5, ImageEncodingName(k.encoding), -1, SQLITE_STATIC);
+  sqlite3_bind_int(q, 6, k.width);
+  sqlite3_bind_int(q, 7, k.height);
+  sqlite3_bind_int(q, 8, k.channels);
+  sqlite3_bind_blob64(q, 9, image.data(), image.size(), SQLITE_STATIC);
+  VMAP_RETURN_IF_ERROR(StepDone(s, __LINE__));
+  return KeyId{sqlite3_last_insert_rowid(db_)};
+}
+
+Status SqliteMapStore::DeleteKeyImages(SequenceId sequence) {
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare("DELETE FROM key_images WHERE sequence_id = ?", __LINE__));
+  sqlite3_bind_int64(s->get(), 1, sequence.value);
+  return StepDone(s, __LINE__);
+}
+
+StatusOr<std::vector<KeyImageRecord>> SqliteMapStore::ListKeyImages(SequenceId sequence) {
+  std::vector<KeyImageRecord> out;
+  {
+    VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+        "SELECT k.key_id, k.sequence_id, k.frame_id, k.key_index, k.family, k.encoding, k.width, k.height, "
+        "k.channels, f.frame_index, f.odom_x, f.odom_y, f.odom_theta FROM key_images k "
+        "JOIN frames f USING (frame_id) WHERE k.sequence_id = ? ORDER BY k.key_index", __LINE__));
+    sqlite3_bind_int64(s->get(), 1, sequence.value);
+    int rc;
+    while ((rc = sqlite3_step(s->get())) == SQLITE_ROW) {
+      sqlite3_stmt* q = s->get();
+      KeyImageRecord k;
+      k.id = KeyId{sqlite3_column_int64(q, 0)};
+      k.sequence = SequenceId{sqlite3_column_int64(q, 1)};
+      k.frame = FrameId{sqlite3_column_int64(q, 2)};
+      k.key_index = sqlite3_column_int64(q, 3);
+      k.family = ColumnText(q, 4);
+      k.encoding = ColumnText(q, 5) == "jpeg" ? ImageEncoding::kJpeg : ImageEncoding::kPng;
+      k.width = sqlite3_column_int(q, 6);
+      k.height = sqlite3_column_int(q, 7);
+      k.channels = sqlite3_column_int(q, 8);
+      k.frame_index = sqlite3_column_int64(q, 9);
+      if (sqlite3_column_type(q, 10) != SQLITE_NULL) {
+        k.odometry = Pose2{sqlite3_column_double(q, 10), sqlite3_column_double(q, 11), sqlite3_column_double(q, 12)};
+      }
+      out.push_back(std::move(k));
+    }
+    s->Reset();
+    if (rc != SQLITE_DONE) return Error(rc, "listing key images", __LINE__);
+  }
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+      "SELECT kind, count FROM key_features WHERE key_id = ? ORDER BY kind", __LINE__));
+  for (auto& k : out) {
+    sqlite3_bind_int64(s->get(), 1, k.id.value);
+    int rc;
+    while ((rc = sqlite3_step(s->get())) == SQLITE_ROW) {
+      k.feature_counts.emplace_back(ColumnText(s->get(), 0), sqlite3_column_int64(s->get(), 1));
+    }
+    s->Reset();
+    if (rc != SQLITE_DONE) return Error(rc, "counting features", __LINE__);
+  }
+  return out;
+}
+
+StatusOr<std::string> SqliteMapStore::ReadKeyImage(KeyId key) {
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare("SELECT image FROM key_images WHERE key_id = ?", __LINE__));
+  sqlite3_bind_int64(s->get(), 1, key.value);
+  const int rc = sqlite3_step(s->get());
+  if (rc != SQLITE_ROW) {
+    Status st = rc == SQLITE_DONE ? NotFound(path_.string() + ": no key image " + std::to_string(key.value))
+                                  : Error(rc, "reading a key image", __LINE__);
+    s->Reset();
+    return st;
+  }
+  const void* p = sqlite3_column_blob(s->get(), 0);
+  std::string bytes(p ? static_cast<const char*>(p) : "", size_t(sqlite3_column_bytes(s->get(), 0)));
+  s->Reset();
+  return bytes;
+}
+
+Status SqliteMapStore::PutFeatures(KeyId key, const FeatureSet& f) {
+  VMAP_RETURN_IF_ERROR(f.geometry.Validate());
+  if (f.descriptors) {
+    VMAP_RETURN_IF_ERROR(f.descriptors->Validate());
+    if (f.descriptors->rows != f.geometry.rows) {
+      return InvalidArgument("features '" + f.kind + "': " + std::to_string(f.descriptors->rows) +
+                             " descriptors for " + std::to_string(f.geometry.rows) + " features");
+    }
+  }
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+      "INSERT OR REPLACE INTO key_features(key_id, kind, count, geometry, geometry_rows, geometry_cols, "
+      "geometry_type, descriptors, descriptors_rows, descriptors_cols, descriptors_type) "
+      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", __LINE__));
+  sqlite3_stmt* q = s->get();
+  sqlite3_bind_int64(q, 1, key.value);
+  sqlite3_bind_text(q, 2, f.kind.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_int(q, 3, f.geometry.rows);
+  // A zero-length blob must still be a blob, not NULL.
+  sqlite3_bind_blob64(q, 4, f.geometry.bytes.empty() ? "" : f.geometry.bytes.data(), f.geometry.bytes.size(),
+                      SQLITE_STATIC);
+  sqlite3_bind_int(q, 5, f.geometry.rows);
+  sqlite3_bind_int(q, 6, f.geometry.cols);
+  sqlite3_bind_text(q, 7, ElementTypeCode(f.geometry.type), -1, SQLITE_STATIC);
+  if (f.descriptors) {
+    sqlite3_bind_blob64(q, 8, f.descriptors->bytes.empty() ? "" : f.descriptors->bytes.data(),
+                        f.descriptors->bytes.size(), SQLITE_STATIC);
+    sqlite3_bind_int(q, 9, f.descriptors->rows);
+    sqlite3_bind_int(q, 10, f.descriptors->cols);
+    sqlite3_bind_text(q, 11, ElementTypeCode(f.descriptors->type), -1, SQLITE_STATIC);
+  } else {
+    for (int i = 8; i <= 11; ++i) sqlite3_bind_null(q, i);
+  }
+  return StepDone(s, __LINE__);
+}
+
+StatusOr<std::vector<FeatureSet>> SqliteMapStore::GetFeatures(KeyId key) {
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+      "SELECT kind, geometry, geometry_rows, geometry_cols, geometry_type, descriptors, descriptors_rows, "
+      "descriptors_cols, descriptors_type FROM key_features WHERE key_id = ? ORDER BY kind", __LINE__));
+  sqlite3_bind_int64(s->get(), 1, key.value);
+  std::vector<FeatureSet> out;
+  int rc;
+  while ((rc = sqlite3_step(s->get())) == SQLITE_ROW) {
+    sqlite3_stmt* q = s->get();
+    FeatureSet f;
+    f.kind = ColumnText(q, 0);
+    auto g = ColumnMatrix(q, 1, 2, 3, 4);
+    if (!g.ok()) {
+      s->Reset();
+      return g.status().WithContext(path_.string() + ": key image " + std::to_string(key.value) + " features '" + f.kind + "'");
+    }
+    f.geometry = std::move(g).value();
+    if (sqlite3_column_type(q, 5) != SQLITE_NULL) {
+      auto d = ColumnMatrix(q, 5, 6, 7, 8);
+      if (!d.ok()) {
+        s->Reset();
+        return d.status().WithContext(path_.string() + ": key image " + std::to_string(key.value) + " descriptors '" + f.kind + "'");
+      }
+      f.descriptors = std::move(d).value();
+    }
+    out.push_back(std::move(f));
+  }
+  s->Reset();
+  if (rc != SQLITE_DONE) return Error(rc, "reading features", __LINE__);
+  return out;
+}
+
+StatusOr<EdgeId> SqliteMapStore::AddEdge(const EdgeRecord& e) {
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+      "INSERT INTO edges(from_key, to_key, kind, cost, shared_features, created_at) VALUES (?, ?, ?, ?, ?, ?)",
+      __LINE__));
+  sqlite3_stmt* q = s->get();
+  sqlite3_bind_int64(q, 1, e.from.value);
+  sqlite3_bind_int64(q, 2, e.to.value);
+  sqlite3_bind_text(q, 3, e.kind.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_double(q, 4, e.cost);
+  sqlite3_bind_int64(q, 5, e.shared_features);
+  const std::string now = NowIso8601();
+  sqlite3_bind_text(q, 6, now.c_str(), -1, SQLITE_TRANSIENT);
+  VMAP_RETURN_IF_ERROR(StepDone(s, __LINE__));
+  return EdgeId{sqlite3_last_insert_rowid(db_)};
+}
+
+StatusOr<std::vector<EdgeRecord>> SqliteMapStore::ListEdges() {
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+      "SELECT edge_id, from_key, to_key, kind, cost, shared_features FROM edges ORDER BY edge_id", __LINE__));
+  std::vector<EdgeRecord> out;
+  int rc;
+  while ((rc = sqlite3_step(s->get())) == SQLITE_ROW) {
+    sqlite3_stmt* q = s->get();
+    out.push_back({EdgeId{sqlite3_column_int64(q, 0)}, KeyId{sqlite3_column_int64(q, 1)},
+                   KeyId{sqlite3_column_int64(q, 2)}, ColumnText(q, 3), sqlite3_column_double(q, 4),
+                   sqlite3_column_int64(q, 5)});
+  }
+  s->Reset();
+  if (rc != SQLITE_DONE) return Error(rc, "listing edges", __LINE__);
+  return out;
+}
+
+StatusOr<RouteId> SqliteMapStore::PutRoute(const RouteRecord& r) {
+  {
+    VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare("DELETE FROM routes WHERE name = ?", __LINE__));
+    sqlite3_bind_text(s->get(), 1, r.name.c_str(), -1, SQLITE_TRANSIENT);
+    VMAP_RETURN_IF_ERROR(StepDone(s, __LINE__));
+  }
+  RouteId id;
+  {
+    VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+        "INSERT INTO routes(name, family, sequence_id, created_at) VALUES (?, ?, ?, ?)", __LINE__));
+    sqlite3_bind_text(s->get(), 1, r.name.c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_bind_text(s->get(), 2, r.family.c_str(), -1, SQLITE_TRANSIENT);
+    if (r.sequence) sqlite3_bind_int64(s->get(), 3, r.sequence->value);
+    else sqlite3_bind_null(s->get(), 3);
+    const std::string now = NowIso8601();
+    sqlite3_bind_text(s->get(), 4, now.c_str(), -1, SQLITE_TRANSIENT);
+    VMAP_RETURN_IF_ERROR(StepDone(s, __LINE__));
+    id = RouteId{sqlite3_last_insert_rowid(db_)};
+  }
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+      "INSERT INTO route_keys(route_id, position, key_id) VALUES (?, ?, ?)", __LINE__));
+  for (size_t i = 0; i < r.keys.size(); ++i) {
+    sqlite3_bind_int64(s->get(), 1, id.value);
+    sqlite3_bind_int64(s->get(), 2, int64_t(i));
+    sqlite3_bind_int64(s->get(), 3, r.keys[i].value);
+    VMAP_RETURN_IF_ERROR(StepDone(s, __LINE__));
+  }
+  return id;
+}
+
+StatusOr<std::vector<RouteRecord>> SqliteMapStore::QueryRoutes(const std::string* name) {
+  std::vector<RouteRecord> out;
+  {
+    VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+        name ? "SELECT route_id, name, family, sequence_id, created_at FROM routes WHERE name = ?"
+             : "SELECT route_id, name, family, sequence_id, created_at FROM routes ORDER BY route_id",
+        __LINE__));
+    if (name) sqlite3_bind_text(s->get(), 1, name->c_str(), -1, SQLITE_TRANSIENT);
+    int rc;
+    while ((rc = sqlite3_step(s->get())) == SQLITE_ROW) {
+      sqlite3_stmt* q = s->get();
+      RouteRecord r;
+      r.id = RouteId{sqlite3_column_int64(q, 0)};
+      r.name = ColumnText(q, 1);
+      r.family = ColumnText(q, 2);
+      if (sqlite3_column_type(q, 3) != SQLITE_NULL) r.sequence = SequenceId{sqlite3_column_int64(q, 3)};
+      r.created_at = ColumnText(q, 4);
+      out.push_back(std::move(r));
+    }
+    s->Reset();
+    if (rc != SQLITE_DONE) return Error(rc, "listing routes", __LINE__);
+  }
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+      "SELECT key_id FROM route_keys WHERE route_id = ? ORDER BY position", __LINE__));
+  for (auto& r : out) {
+    sqlite3_bind_int64(s->get(), 1, r.id.value);
+    int rc;
+    while ((rc = sqlite3_step(s->get())) == SQLITE_ROW) r.keys.push_back(KeyId{sqlite3_column_int64(s->get(), 0)});
+    s->Reset();
+    if (rc != SQLITE_DONE) return Error(rc, "reading a route", __LINE__);
+  }
+  return out;
+}
+
+StatusOr<std::optional<RouteRecord>> SqliteMapStore::FindRoute(const std::string& name) {
+  VMAP_ASSIGN_OR_RETURN(auto v, QueryRoutes(&name));
+  if (v.empty()) return std::optional<RouteRecord>();
+  return std::optional<RouteRecord>(std::move(v.front()));
+}
+
+StatusOr<std::vector<RouteRecord>> SqliteMapStore::ListRoutes() { return QueryRoutes(nullptr); }
+
+Status SqliteMapStore::CheckVisualMemory(std::vector<std::string>* problems) {
+  VMAP_ASSIGN_OR_RETURN(const auto sequences, ListSequences());
+  for (const auto& q : sequences) {
+    VMAP_ASSIGN_OR_RETURN(const auto keys, ListKeyImages(q.id));
+    const std::string seq = "sequence '" + q.name + "'";
+    for (size_t i = 0; i < keys.size(); ++i) {
+      const auto& k = keys[i];
+      const std::string key = seq + " key image " + std::to_string(k.key_index);
+      if (k.key_index != int64_t(i)) {
+        problems->push_back(seq + ": key image indices are not contiguous (expected " + std::to_string(i) +
+                            ", found " + std::to_string(k.key_index) + ")");
+      }
+      auto frame = GetFrame(q.id, k.frame_index);
+      if (!frame.ok() || frame->id != k.frame) problems->push_back(key + ": its source frame is not in the sequence");
+      auto image = ReadKeyImage(k.id);
+      if (!image.ok()) return image.status();
+      auto decoded = DecodeImage(*image);
+      if (!decoded.ok()) {
+        problems->push_back(key + ": stored image is damaged: " + decoded.status().message());
+      } else if (decoded->pixels.cols != k.width || decoded->pixels.rows != k.height) {
+        problems->push_back(key + ": stored image size differs from its record");
+      }
+      auto features = GetFeatures(k.id);
+      if (!features.ok()) {
+        if (features.status().code() != StatusCode::kCorruption) return features.status();
+        problems->push_back(key + ": " + features.status().message());
+      }
+    }
+  }
+  VMAP_ASSIGN_OR_RETURN(const auto routes, ListRoutes());
+  for (const auto& r : routes) {
+    if (r.keys.empty()) problems->push_back("route '" + r.name + "' has no key images");
+  }
+  return Status::Ok();
+}
+
+namespace {
 
 bool HasSqliteHeader(const fs::path& path, std::string* error) {
   std::ifstream in(path, std::ios::binary);
