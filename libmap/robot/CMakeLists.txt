@@ -10,7 +10,12 @@ vmap_add_module(robot
 vmap_add_test(vmap_robot_test SOURCES kinematics_test.cc LIBS vmap_robot)
 vmap_add_test(vmap_arcos_packet_test SOURCES arcos_packet_test.cc LIBS vmap_robot)
 vmap_add_test(vmap_arcos_sip_test SOURCES arcos_sip_test.cc LIBS vmap_robot)
-# The driver against a fake robot on a pseudo-terminal and on loopback TCP.
-vmap_add_test(vmap_arcos_robot_test
-  SOURCES arcos_robot_test.cc arcos_fake_robot_test_util.cc
-  LIBS vmap_robot)
+# A fake ARCOS robot (pty or loopback TCP) for tests, here and in navd's end-to-end tests.
+# Test-only: not installed, not part of vmap::map.
+if(VMAP_BUILD_TESTS)
+  add_library(vmap_arcos_fake STATIC arcos_fake_robot_test_util.cc)
+  target_link_libraries(vmap_arcos_fake PUBLIC vmap_robot PRIVATE vmap_warnings)
+endif()
+
+# The driver against the fake robot on a pseudo-terminal and on loopback TCP.
+vmap_add_test(vmap_arcos_robot_test SOURCES arcos_robot_test.cc LIBS vmap_arcos_fake vmap_robot)

@@ -29,6 +29,13 @@ Pose2 Compose(const Pose2& a, const Pose2& b) {
   return {a.x + c * b.x - s * b.y, a.y + s * b.x + c * b.y, WrapAngle(a.theta + b.theta)};
 }
 
+// A gap in our own sending longer than comm_stall_ms may have let the robot's watchdog stop it;
+// it would resume the old setpoint on our next packet (ARCOS.md section 6), so zero it first.
+bool CommStalled(std::chrono::steady_clock::time_point last_send,
+                 std::chrono::steady_clock::time_point now, int comm_stall_ms) {
+  return MsBetween(last_send, now) > comm_stall_ms;
+}
+
 }  // namespace
 
 Status ArcosOptions::Validate() const {
@@ -137,13 +144,6 @@ Status ArcosRobot::SendSetpointLocked() {
 Status ArcosRobot::SendStopLocked() {
   VMAP_RETURN_IF_ERROR(SendZeroVelocityLocked());
   return SendIntLocked(Command::kEnable, 0);
-}
-
-// A gap in our own sending longer than comm_stall_ms may have let the robot's watchdog stop it;
-// it would resume the old setpoint on our next packet (ARCOS.md section 6), so zero it first.
-static bool CommStalled(std::chrono::steady_clock::time_point last_send,
-                        std::chrono::steady_clock::time_point now, int comm_stall_ms) {
-  return MsBetween(last_send, now) > comm_stall_ms;
 }
 
 void ArcosRobot::FaultLocked(Status fault) {
@@ -403,6 +403,9 @@ Status ArcosRobot::Sync() {
         last_problem = "no reply to SYNC" + std::to_string(state);
         state = 0;
         restart = true;
+        if (misses == 2 && transport_->is_serial() && options_.close_at_other_bauds) {
+          VMAP_RETURN_IF_ERROR(CloseAtOtherBauds());
+        }
         continue;
       }
       const Packet& p = **pk;
@@ -440,6 +443,25 @@ Status ArcosRobot::Sync() {
       restart = true;
     }
   }
+}
+
+Status ArcosRobot::CloseAtOtherBauds() {
+  // A robot left open at another rate by an earlier session's HOSTBAUD hears nothing we send at
+  // ours: CLOSE it at each standard rate, then come back (ARIA's tryHarderToConnect, ARCOS.md
+  // section 4.1). Garbage at the robot's real rate fails its checksum and is ignored.
+  const int home = transport_->baud();
+  for (int rate : {9600, 38400, 115200, 19200, 57600}) {
+    if (rate == home) continue;
+    VMAP_RETURN_IF_ERROR(transport_->SetBaud(rate));
+    {
+      std::lock_guard lock(mutex_);
+      VMAP_RETURN_IF_ERROR(SendLocked(*EncodeInt(Command::kClose, 1)));
+    }
+    VMAP_RETURN_IF_ERROR(transport_->Drain());  // out at this rate before the next change
+  }
+  VMAP_RETURN_IF_ERROR(transport_->SetBaud(home));
+  parser_.Reset();
+  return Status::Ok();
 }
 
 Status ArcosRobot::SwitchBaud() {

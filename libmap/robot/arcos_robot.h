@@ -50,6 +50,9 @@ struct ArcosOptions {
   // velocities are sent first and the stale setpoint is dropped. Normally > refresh_ms.
   int comm_stall_ms = 1000;
   int write_timeout_ms = 500;     // one packet must be accepted by the link within this
+  // Serial only: after 2 unanswered SYNCs, send CLOSE once at each other standard rate (a robot
+  // left at 38400 by a crashed session hears nothing at 9600).
+  bool close_at_other_bauds = true;
   bool switch_baud = true;        // serial only: HOSTBAUD to switch_to_baud when AutoBaud == 2
   int switch_to_baud = 38400;
   int config_timeout_ms = 1000;   // wait for the CONFIGpac before a baud switch
@@ -105,6 +108,7 @@ class ArcosRobot final : public Robot {
   Status OpenAndHandshake();
   Status Sync();
   Status SwitchBaud();
+  Status CloseAtOtherBauds();
   // Reads until a packet arrives or the deadline passes (nullopt). Caller thread only, before
   // the I/O thread starts.
   StatusOr<std::optional<Packet>> ReadPacketUntil(Clock::time_point deadline);

@@ -328,10 +328,22 @@ TEST_P(ArcosFakeRobotTest, DeadRobotFailsTheHandshakeClearly) {
   EXPECT_NE(robot.status().message().find(is_serial() ? "serial" : "tcp 127.0.0.1"),
             std::string::npos)
       << robot.status().ToString();
-  // Three SYNC0 attempts, never anything else.
+  // Three SYNC0 attempts; on serial, after the second one, CLOSE at the 4 other standard rates
+  // (a pty carries them whatever the rate).
   auto r = fake->received();
-  EXPECT_EQ(r.size(), 3u) << Describe(r);
-  for (const auto& x : r) EXPECT_TRUE(Is(x.packet, Command::kSync0));
+  std::vector<int> ids;
+  for (const auto& x : r) ids.push_back(x.packet.id);
+  if (is_serial()) {
+    EXPECT_EQ(ids, (std::vector<int>{0, 0, 2, 2, 2, 2, 0})) << Describe(r);
+    EXPECT_TRUE(IsInt(r[2].packet, Command::kClose, 1));
+  } else {
+    EXPECT_EQ(ids, (std::vector<int>{0, 0, 0})) << Describe(r);
+  }
+  for (const auto& x : r) {
+    if (Is(x.packet, Command::kSync0)) {
+      EXPECT_TRUE(x.packet.data.empty());
+    }
+  }
 }
 
 TEST_P(ArcosFakeRobotTest, UnknownSubclassIsRefused) {
@@ -479,6 +491,7 @@ TEST(ArcosTcp, ReconnectAfterDropSendsZeroFirstAndKeepsOdometry) {
   Status s = (*robot)->Reconnect();
   ASSERT_TRUE(s.ok()) << s.ToString();
   EXPECT_EQ(fake.sessions(), 2);
+  Settle(fake);
   std::vector<Received> second;
   for (const auto& x : fake.received()) {
     if (x.session == 2) second.push_back(x);
