@@ -14,3 +14,7 @@ if(VMAP_BUILD_BENCHMARKS)
   target_link_libraries(vmap_sim_bench PRIVATE vmap_sim benchmark::benchmark vmap_warnings)
   target_compile_definitions(vmap_sim_bench PRIVATE VMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
+
+# A developer tool: one rendered view of a world to a PNG (README frames).
+add_executable(vmap_sim_snapshot snapshot_main.cc)
+target_link_libraries(vmap_sim_snapshot PRIVATE vmap_sim vmap_warnings)

@@ -21,8 +21,9 @@ double Ramp(double current, double target, double up, double down, double dt) {
 SimPioneer::SimPioneer(const World& world, const Pose2& world_from_base, SimPioneerOptions options)
     : world_(world), options_(std::move(options)), truth_(world_from_base), rng_counter_(HashMix(options_.seed)) {
   const auto uniform = [&]() { return double(HashMix(rng_counter_++) >> 11) * (1.0 / 9007199254740992.0); };
-  left_scale_ = 1.0 + options_.scale_error * (2.0 * uniform() - 1.0);
-  right_scale_ = 1.0 + options_.scale_error * (2.0 * uniform() - 1.0);
+  const double common = options_.scale_error * (2.0 * uniform() - 1.0);
+  left_scale_ = 1.0 + common + options_.differential_error * (2.0 * uniform() - 1.0);
+  right_scale_ = 1.0 + common + options_.differential_error * (2.0 * uniform() - 1.0);
 }
 
 double SimPioneer::Gaussian() {

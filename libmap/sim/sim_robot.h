@@ -37,11 +37,14 @@ struct SimPioneerOptions {
   double step = 0.01;          // s: integration step (100 Hz)
   double track = 0.33;         // m: wheel separation of a P3-DX
   double radius = 0.25;        // m: collision radius (RobotRadius 250 mm)
-  // Odometry error: each wheel's encoder scale is off by a fixed random factor drawn once in
-  // [-scale_error, scale_error], and each step's wheel travel gets zero-mean noise of standard
-  // deviation slip_noise * sqrt(|travel| * 1 m) (slip).
-  double scale_error = 0.002;
-  double slip_noise = 0.002;
+  // Odometry error: the encoders' scale is off by a fixed random factor drawn once per robot,
+  // common to both wheels in [-scale_error, scale_error] (distance error) plus a per-wheel part
+  // in [-differential_error, differential_error] (heading drift, amplified by track / distance);
+  // each step's wheel travel also gets zero-mean noise of standard deviation
+  // slip_noise * sqrt(|travel| * 1 m) (slip). Defaults give about 1-3 % of the distance driven.
+  double scale_error = 0.005;
+  double differential_error = 0.0005;
+  double slip_noise = 0.0005;
   // Sonar: 5000 mm = no echo; beams are three rays over +-beam_half_angle; echoes from walls hit
   // at more than max_incidence from the normal are lost (specular reflection).
   double sonar_height = 0.2;          // m

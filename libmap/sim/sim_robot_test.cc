@@ -33,6 +33,7 @@ World Open() {
 SimPioneerOptions Exact() {
   SimPioneerOptions o;
   o.scale_error = 0;
+  o.differential_error = 0;
   o.slip_noise = 0;
   o.sonar_noise_mm = 0;
   o.limits.max_accel = o.limits.max_decel = o.limits.max_omega_accel = 1e9;  // instant

@@ -563,7 +563,7 @@ class Builder {
       }
       VMAP_ASSIGN_OR_RETURN(double h, r_.Positive(n, "height", wall_height_, what));
       VMAP_ASSIGN_OR_RETURN(b.intensity, r_.Number(n, "intensity", 0.35, what));
-      VMAP_ASSIGN_OR_RETURN(b.range, r_.Positive(n, "range", 3.0, what));
+      VMAP_ASSIGN_OR_RETURN(b.range, r_.Positive(n, "range", 1.5, what));
       VMAP_ASSIGN_OR_RETURN(bool dead, r_.Bool(n, "dead", false, what));
       if (dead) b.dead_from = 0.0;
       b.position = Vector3d(at.x(), at.y(), h - 0.05);
@@ -574,9 +574,10 @@ class Builder {
       Vector2d c = at;
       AppendBox(c, Vector3d(size[0], size[1], 0.03), 0.0, panel, Mat(panel), bulb, &faces, nullptr);
       for (Surface& f : faces) {
-        for (auto& p : f.corners) p.z() += h - 0.03;
-        f.origin.z() += h - 0.03;
-        if (f.normal.z() > 0.5) f.normal = -f.normal;  // the "top" faces the floor
+        const bool cap = f.normal.z() > 0.5;
+        for (auto& p : f.corners) p.z() += h - 0.03 - (cap ? 0.03 : 0.0);
+        f.origin.z() += h - 0.03 - (cap ? 0.03 : 0.0);
+        if (cap) f.normal = -f.normal;  // the box's top becomes the glowing underside
       }
       world_.surfaces.insert(world_.surfaces.end(), faces.begin(), faces.end());
     }

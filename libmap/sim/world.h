@@ -47,7 +47,7 @@ struct Bulb {
   std::string name;
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  // m
   double intensity = 0.35;  // added light level at distance 0 (1 = a texture shown as is)
-  double range = 3.0;      // m: the distance at which its contribution halves
+  double range = 1.5;      // m: the distance at which its contribution halves
   // The bulb is dead from this time (s) on: 0 = always dead, infinity = always works.
   double dead_from = std::numeric_limits<double>::infinity();
   bool DeadAt(double t) const { return t >= dead_from; }
