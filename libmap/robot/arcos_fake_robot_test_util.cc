@@ -73,7 +73,7 @@ FakeRobot::FakeRobot(Link link, FakeConfig config) : link_(link), config_(std::m
     }
     port_ = ntohs(addr.sin_port);
   }
-  x_mm_ = config_.start_x_raw * 0.485;  // raw counter start, in the fake's mm
+  x_mm_ = config_.start_x_raw * (config_.subclass == "p3dx" ? 0.485 : 1.0);  // raw start, mm
   if (config_.start_open) {
     synced_ = true;
     open_ = true;
@@ -186,7 +186,7 @@ void FakeRobot::SendSip() {
   }
   const double dist_conv = config_.subclass == "p3dx" ? 0.485 : 1.0;
   Packet sip;
-  sip.id = kSipStopped;
+  sip.id = motors_ && (vel_ != 0 || rvel_ != 0) ? kSipMoving : kSipStopped;
   auto& d = sip.data;
   PutU16(&d, static_cast<int>(std::lround(x_mm_ / dist_conv)) & 0x7FFF);
   PutU16(&d, static_cast<int>(std::lround(y_mm_ / dist_conv)) & 0x7FFF);
@@ -236,6 +236,7 @@ void FakeRobot::HandlePacket(const Packet& p) {
   if (!open_) {
     if (!config_.answer_sync) return;
     if (p.id <= 2 && p.data.empty() && !(synced_ && p.id == 1)) {
+      if (config_.inject_garbage) SendBytes({0xFA, 0x00, 0xFB, 0xFA, 0xFB, 0x07, 0x01, 0x55});
       if (p.id == 2) {  // SYNC2: name, class, subclass
         Packet reply{2, {}};
         PutStr(&reply.data, config_.name);

@@ -26,7 +26,8 @@ struct FakeConfig {
   bool start_open = false;     // already OPEN from an earlier client: answers with SIPs
   bool answer_sync = true;     // false: a dead robot that never answers
   bool close_socket_on_close = false;  // as AMRISim does on CLOSE (TCP only)
-  bool inject_garbage = false;  // junk bytes and a corrupted SIP before every SIP
+  // Junk bytes before every handshake reply, junk and a corrupted SIP before every SIP.
+  bool inject_garbage = false;
   int sip_period_ms = 50;
   int auto_baud = 2;           // CONFIGpac AutoBaud
   uint16_t start_x_raw = 32600;  // close to the 15-bit wrap

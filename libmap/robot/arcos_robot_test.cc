@@ -510,6 +510,26 @@ TEST(ArcosTcp, ReconnectAfterDropSendsZeroFirstAndKeepsOdometry) {
   EXPECT_TRUE((*robot)->SetVelocity(0.1, 0.0).ok());
 }
 
+TEST(ArcosTcp, P3dxShSubclassUsesUnitDistConv) {
+  FakeConfig config;
+  config.subclass = "p3dx-sh";
+  config.start_x_raw = 32700;
+  FakeRobot fake(FakeRobot::Link::kTcp, config);
+  ASSERT_TRUE(fake.ok()) << fake.setup_error();
+  auto robot = ArcosRobot::Connect(fake.factory(), FastOptions());
+  ASSERT_TRUE(robot.ok()) << robot.status().ToString();
+  Settle(fake);
+  EXPECT_DOUBLE_EQ((*robot)->factors().dist_mm_per_unit, 1.0);
+  const double x0 = fake.x_mm();
+  ASSERT_TRUE((*robot)->SetVelocity(0.4, 0.0).ok());
+  std::this_thread::sleep_for(milliseconds(500));
+  auto st = (*robot)->Read();
+  ASSERT_TRUE(st.ok()) << st.status().ToString();
+  const double travel_mm = fake.x_mm() - x0;
+  EXPECT_GT(travel_mm, 150.0);  // crossed the 15-bit wrap at 32767 units = mm
+  EXPECT_NEAR(st->odometry.x * 1000.0, travel_mm, 25.0);
+}
+
 TEST(ArcosTcp, SimulatorThatHangsUpOnCloseIsReopened) {
   FakeConfig config;
   config.start_open = true;
