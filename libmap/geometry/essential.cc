@@ -1,0 +1,62 @@
+#include "libmap/geometry/essential.h"
+
+#include <string>
+
+#include <opencv2/calib3d.hpp>
+
+namespace vmap {
+
+std::vector<cv::Point2d> NormalizePoints(const std::vector<cv::Point2f>& pixels, const Camera& camera) {
+  std::vector<cv::Point2d> out;
+  if (pixels.empty()) return out;
+  const cv::Matx33d k(camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1);
+  std::vector<cv::Point2d> in(pixels.begin(), pixels.end());
+  cv::undistortPoints(in, out, k, camera.distortion);
+  return out;
+}
+
+Status EssentialRansacOptions::Validate() const {
+  if (!(threshold_px > 0.0)) return InvalidArgument("essential RANSAC: threshold_px must be positive");
+  if (!(confidence > 0.0 && confidence < 1.0)) {
+    return InvalidArgument("essential RANSAC: confidence must be in (0, 1)");
+  }
+  return Status::Ok();
+}
+
+StatusOr<EssentialRansacResult> EstimateEssentialRansac(const std::vector<cv::Point2f>& a,
+                                                        const std::vector<cv::Point2f>& b,
+                                                        const Camera& camera,
+                                                        const EssentialRansacOptions& options) {
+  VMAP_RETURN_IF_ERROR(options.Validate());
+  if (a.size() != b.size()) {
+    return InvalidArgument("essential RANSAC: " + std::to_string(a.size()) + " points against " +
+                           std::to_string(b.size()));
+  }
+  if (!(camera.fx > 0.0 && camera.fy > 0.0)) {
+    return InvalidArgument("essential RANSAC: the camera has no focal length");
+  }
+  if (a.size() < 5) {
+    return FailedPrecondition("essential RANSAC needs at least 5 correspondences, got " + std::to_string(a.size()));
+  }
+  const std::vector<cv::Point2d> na = NormalizePoints(a, camera);
+  const std::vector<cv::Point2d> nb = NormalizePoints(b, camera);
+  const double focal = 0.5 * (camera.fx + camera.fy);
+  cv::Mat mask;
+  // Normalized coordinates: identity intrinsics, threshold scaled from pixels.
+  cv::Mat e = cv::findEssentialMat(na, nb, 1.0, cv::Point2d(0, 0), cv::RANSAC, options.confidence,
+                                   options.threshold_px / focal, mask);
+  if (e.rows < 3 || e.cols != 3 || mask.empty()) {
+    return FailedPrecondition("essential RANSAC: no essential matrix fits " + std::to_string(a.size()) +
+                              " correspondences");
+  }
+  EssentialRansacResult result;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) result.essential(r, c) = e.at<double>(r, c);  // first solution
+  }
+  result.inlier_mask.assign(mask.ptr<uint8_t>(), mask.ptr<uint8_t>() + a.size());
+  for (uint8_t m : result.inlier_mask) result.num_inliers += m ? 1 : 0;
+  for (auto& m : result.inlier_mask) m = m ? 1 : 0;
+  return result;
+}
+
+}  // namespace vmap

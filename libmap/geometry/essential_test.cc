@@ -1,0 +1,77 @@
+#include "libmap/geometry/essential.h"
+
+#include <random>
+
+#include <gtest/gtest.h>
+#include <opencv2/calib3d.hpp>
+
+#include "libmap/geometry/synthetic_scene_test_util.h"
+
+namespace vmap {
+namespace {
+
+Camera TestCamera() {
+  Camera c;
+  c.width = 640;
+  c.height = 480;
+  c.fx = c.fy = 500;
+  c.cx = 320;
+  c.cy = 240;
+  return c;
+}
+
+TEST(EssentialTest, NormalizePointsUndoesDistortion) {
+  Camera c = TestCamera();
+  c.distortion = {-0.29, 0.08, 0.0, 0.0};
+  std::vector<cv::Point3d> rays = {{0.1, -0.2, 1.0}, {-0.4, 0.3, 1.0}, {0.0, 0.0, 1.0}};
+  std::vector<cv::Point2d> px;
+  const cv::Matx33d k(c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1);
+  cv::projectPoints(rays, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), k, c.distortion, px);
+  std::vector<cv::Point2f> pxf(px.begin(), px.end());
+  const auto n = NormalizePoints(pxf, c);
+  ASSERT_EQ(n.size(), rays.size());
+  for (size_t i = 0; i < rays.size(); ++i) {
+    EXPECT_NEAR(n[i].x, rays[i].x, 1e-4);
+    EXPECT_NEAR(n[i].y, rays[i].y, 1e-4);
+  }
+}
+
+TEST(EssentialTest, RansacSeparatesOutliers) {
+  const auto cams = testing::ThreeCameras();
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> ux(-4, 4), uy(-3, 3), uz(4, 12), upx(0, 640), upy(0, 480);
+  std::normal_distribution<double> noise(0, 0.3);
+  std::vector<cv::Point2f> a, b;
+  std::vector<bool> outlier;
+  while (a.size() < 300) {
+    const Eigen::Vector3d x(ux(rng), uy(rng), uz(rng));
+    Eigen::Vector2d pa = cams[0].Project(x), pb = cams[2].Project(x);
+    if (pa.x() < 0 || pa.x() > 640 || pa.y() < 0 || pa.y() > 480) continue;
+    if (pb.x() < 0 || pb.x() > 640 || pb.y() < 0 || pb.y() > 480) continue;
+    const bool out = a.size() % 10 < 4;  // 40 %
+    if (out) pb = Eigen::Vector2d(upx(rng), upy(rng));
+    a.emplace_back(pa.x() + noise(rng), pa.y() + noise(rng));
+    b.emplace_back(pb.x() + noise(rng), pb.y() + noise(rng));
+    outlier.push_back(out);
+  }
+  auto r = EstimateEssentialRansac(a, b, TestCamera());
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  int tp = 0, fp = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    if (r->inlier_mask[i]) (outlier[i] ? fp : tp)++;
+  }
+  EXPECT_GT(static_cast<double>(tp) / 180.0, 0.95);
+  EXPECT_LT(static_cast<double>(fp) / (tp + fp), 0.05);
+  EXPECT_EQ(r->num_inliers, tp + fp);
+}
+
+TEST(EssentialTest, RejectsBadInput) {
+  std::vector<cv::Point2f> a(4), b(4);
+  EXPECT_EQ(EstimateEssentialRansac(a, b, TestCamera()).status().code(), StatusCode::kFailedPrecondition);
+  std::vector<cv::Point2f> c(5);
+  EXPECT_EQ(EstimateEssentialRansac(a, c, TestCamera()).status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(EstimateEssentialRansac(c, c, Camera{}).status().code(), StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace vmap
