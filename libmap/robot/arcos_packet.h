@@ -98,7 +98,9 @@ StatusOr<int> DecodeIntArgument(std::span<const uint8_t> data);
 // take packets with Next(). It hunts for FA FB, reads COUNT, waits for COUNT more bytes and
 // checks the checksum; it never looks for a header inside a packet. After a bad checksum or an
 // impossible COUNT it drops only the first header byte and hunts again from the next byte, so a
-// real packet that started inside the rejected bytes is still found.
+// real packet that started inside the rejected bytes is still found. (No byte is lost this way;
+// a junk header with a large COUNT only delays the packets behind it until COUNT bytes arrived,
+// at most 258 bytes, where ARIA would instead time the partial packet out after 100 ms.)
 class PacketParser {
  public:
   void Feed(std::span<const uint8_t> bytes);

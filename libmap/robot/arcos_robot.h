@@ -1,6 +1,7 @@
 // The real Pioneer 3-DX behind the Robot interface: an ARCOS client that needs no ARIA
 // (../shared/ARCOS.md). Connect() runs the SYNC0/1/2 handshake with echoes and retries (CLOSE
-// and restart when the robot is already open and answers with SIPs), reads name/class/subclass,
+// and restart when the robot is already open and answers with SIPs; on serial, after two
+// unanswered SYNCs, CLOSE once at every other standard rate), reads name/class/subclass,
 // picks the conversion factors from the subclass, sends OPEN, zero velocities, accelerations,
 // optionally switches a serial link to 38400 baud (HOSTBAUD), ENABLE 1, and waits for the first
 // SIP. Then one I/O thread reads SIPs and re-sends the motion setpoint (VEL + RVEL, or VEL2)
