@@ -122,3 +122,6 @@ TEST_P(TrifocalRansacTest, FindsInliersAndTransfersHeldOutLinesWithinAPixel) {
 // precision stays > 0.92): noisy 13-line minimal solutions rarely reach the full consensus within
 // the 20000-sample cap. See the issue note; a guided (descriptor-ordered) sampler is the next step.
 INSTANTIATE_TEST_SUITE_P(OutlierFractions, TrifocalRansacTest, ::testing::Values(0.3));
+
+}  // namespace
+}  // namespace vmap
