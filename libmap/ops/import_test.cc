@@ -9,6 +9,8 @@
 #include <gtest/gtest.h>
 
 #include "libmap/core/files.h"
+#include "libmap/core/image_io.h"
+#include "libmap/core/matrix_blob.h"
 #include "libmap/core/sha256.h"
 #include "libmap/ops/inspect.h"
 #include "libmap/store/map_store.h"
@@ -299,6 +301,61 @@ TEST_F(ImportTest, OptionsValidate) {
   o.video_file = dir_ / "x.avi";
   o.reference = true;
   EXPECT_NE(o.Validate().message().find("--reference"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace vmap
+
+namespace vmap {
+namespace {
+
+TEST_F(ImportTest, InspectReportsKeyImagesSpacingAndRoutes) {
+  ASSERT_TRUE(RunImport(Options()).ok());
+  {
+    auto store = MapStore::Open(map_);
+    ASSERT_TRUE(store.ok());
+    auto seq = *(*store)->FindSequence("hall");
+    auto frames = (*store)->ListFrames(seq->id);
+    auto txn = (*store)->BeginWrite();
+    std::vector<KeyId> keys;
+    int64_t index = 0;
+    for (int fi : {0, 4, 10}) {  // odometry x = 0.05 * i: spacings 0.2 m and 0.3 m
+      KeyImageRecord k;
+      k.sequence = seq->id;
+      k.frame = (*frames)[size_t(fi)].id;
+      k.key_index = index++;
+      k.family = "lines";
+      k.width = 2;
+      k.height = 2;
+      k.channels = 1;
+      auto id = (*store)->AddKeyImage(k, *EncodePng(cv::Mat(2, 2, CV_8UC1, cv::Scalar(3))));
+      ASSERT_TRUE(id.ok());
+      keys.push_back(*id);
+      ASSERT_TRUE((*store)->PutFeatures(*id, {"lines", *MatrixBlobFromMat(cv::Mat(fi + 2, 4, CV_32F)), std::nullopt}).ok());
+    }
+    ASSERT_TRUE((*store)->AddEdge({{}, keys[0], keys[1], "sequence", 0.2, 10}).ok());
+    RouteRecord r{{}, "hall", "lines", seq->id, "", keys};
+    ASSERT_TRUE((*store)->PutRoute(r).ok());
+    ASSERT_TRUE((*txn)->Commit().ok());
+  }
+  auto s = RunInspect(map_);
+  ASSERT_TRUE(s.ok()) << s.status().ToString();
+  const auto j = SummaryToJson(*s);
+  const auto& q = j["sequences"][0];
+  EXPECT_EQ(q["key_images"], 3);
+  EXPECT_EQ(q["key_family"], "lines");
+  EXPECT_NEAR(q["key_features"]["lines"].get<double>(), (2 + 6 + 12) / 3.0, 1e-9);
+  EXPECT_NEAR(q["key_spacing_m"]["mean"].get<double>(), 0.25, 1e-9);
+  EXPECT_NEAR(q["key_spacing_m"]["min"].get<double>(), 0.2, 1e-9);
+  EXPECT_NEAR(q["key_spacing_m"]["max"].get<double>(), 0.3, 1e-9);
+  ASSERT_EQ(j["routes"].size(), 1u);
+  EXPECT_EQ(j["routes"][0]["name"], "hall");
+  EXPECT_EQ(j["routes"][0]["key_images"], 3);
+  EXPECT_EQ(j["routes"][0]["sequence"], "hall");
+  EXPECT_EQ(j["edges"]["sequence"], 1);
+  const std::string text = SummaryToText(*s);
+  EXPECT_NE(text.find("key images 3 (lines, 7 lines per key image)"), std::string::npos) << text;
+  EXPECT_NE(text.find("0.25 m apart (min 0.20, max 0.30)"), std::string::npos) << text;
 }
 
 }  // namespace

@@ -1,6 +1,8 @@
 #include "libmap/ops/inspect.h"
 
+#include <cmath>
 #include <cstdio>
+#include <map>
 #include <sstream>
 
 namespace vmap {
@@ -11,13 +13,64 @@ StatusOr<MapSummary> RunInspect(const std::filesystem::path& map_path) {
   s.path = map_path;
   s.schema_version = store->schema_version();
   VMAP_ASSIGN_OR_RETURN(s.sequences, store->ListSequences());
+  for (const auto& q : s.sequences) {
+    VMAP_ASSIGN_OR_RETURN(const auto keys, store->ListKeyImages(q.id));
+    KeySummary k;
+    k.count = int64_t(keys.size());
+    if (!keys.empty()) k.family = keys.front().family;
+    std::map<std::string, int64_t> totals;
+    for (const auto& key : keys) {
+      for (const auto& [kind, n] : key.feature_counts) totals[kind] += n;
+    }
+    for (const auto& [kind, n] : totals) k.mean_features.emplace_back(kind, double(n) / double(keys.size()));
+    bool all_odometry = keys.size() >= 2;
+    for (const auto& key : keys) all_odometry = all_odometry && key.odometry.has_value();
+    if (all_odometry) {
+      // Distance driven between key images: the odometry path length over the frames between them.
+      VMAP_ASSIGN_OR_RETURN(const auto frames, store->ListFrames(q.id));
+      std::vector<double> along(frames.size(), 0.0);
+      for (size_t i = 1; i < frames.size(); ++i) {
+        double step = 0.0;
+        if (frames[i].odometry && frames[i - 1].odometry) {
+          step = std::hypot(frames[i].odometry->x - frames[i - 1].odometry->x,
+                            frames[i].odometry->y - frames[i - 1].odometry->y);
+        }
+        along[i] = along[i - 1] + step;
+      }
+      double sum = 0.0, lo = 1e300, hi = 0.0;
+      for (size_t i = 1; i < keys.size(); ++i) {
+        const double d = along[size_t(keys[i].frame_index)] - along[size_t(keys[i - 1].frame_index)];
+        sum += d;
+        lo = std::min(lo, d);
+        hi = std::max(hi, d);
+      }
+      k.spacing_mean_m = sum / double(keys.size() - 1);
+      k.spacing_min_m = lo;
+      k.spacing_max_m = hi;
+    }
+    s.keys.push_back(std::move(k));
+  }
+  VMAP_ASSIGN_OR_RETURN(const auto routes, store->ListRoutes());
+  for (const auto& r : routes) {
+    RouteSummary rs{r.name, r.family, "", int64_t(r.keys.size())};
+    for (const auto& q : s.sequences) {
+      if (r.sequence && q.id == *r.sequence) rs.sequence = q.name;
+    }
+    s.routes.push_back(std::move(rs));
+  }
+  VMAP_ASSIGN_OR_RETURN(const auto edges, store->ListEdges());
+  std::map<std::string, int64_t> by_kind;
+  for (const auto& e : edges) ++by_kind[e.kind];
+  s.edges_by_kind.assign(by_kind.begin(), by_kind.end());
   s.size_on_disk = store->SizeOnDisk();
   return s;
 }
 
 nlohmann::json SummaryToJson(const MapSummary& s) {
   nlohmann::json seqs = nlohmann::json::array();
-  for (const auto& q : s.sequences) {
+  for (size_t i = 0; i < s.sequences.size(); ++i) {
+    const SequenceInfo& q = s.sequences[i];
+    const KeySummary& k = s.keys[i];
     nlohmann::json cam = nullptr;
     if (q.camera) {
       cam = {{"fx", q.camera->fx}, {"fy", q.camera->fy}, {"cx", q.camera->cx}, {"cy", q.camera->cy},
@@ -35,11 +88,29 @@ nlohmann::json SummaryToJson(const MapSummary& s) {
                     {"created_at", q.created_at},
                     {"referenced_frames", q.referenced_frames},
                     {"image_bytes", q.image_bytes}});
+    nlohmann::json& js = seqs.back();
+    js["key_images"] = k.count;
+    js["key_family"] = k.family.empty() ? nlohmann::json(nullptr) : nlohmann::json(k.family);
+    js["key_features"] = nlohmann::json::object();
+    for (const auto& [kind, mean] : k.mean_features) js["key_features"][kind] = mean;
+    js["key_spacing_m"] = k.spacing_mean_m ? nlohmann::json{{"mean", *k.spacing_mean_m},
+                                                            {"min", *k.spacing_min_m},
+                                                            {"max", *k.spacing_max_m}}
+                                           : nlohmann::json(nullptr);
   }
+  nlohmann::json routes = nlohmann::json::array();
+  for (const auto& r : s.routes) {
+    routes.push_back({{"name", r.name}, {"key_images", r.key_images}, {"family", r.family},
+                      {"sequence", r.sequence.empty() ? nlohmann::json(nullptr) : nlohmann::json(r.sequence)}});
+  }
+  nlohmann::json edges = nlohmann::json::object();
+  for (const auto& [kind, n] : s.edges_by_kind) edges[kind] = n;
   return {{"path", s.path.string()},
           {"schema_version", s.schema_version},
           {"size_on_disk", s.size_on_disk},
-          {"sequences", seqs}};
+          {"sequences", seqs},
+          {"routes", routes},
+          {"edges", edges}};
 }
 
 namespace {
@@ -58,7 +129,9 @@ std::string SummaryToText(const MapSummary& s) {
   out << "map " << s.path.string() << "\n";
   out << "  schema version " << s.schema_version << ", " << HumanBytes(s.size_on_disk) << " on disk, "
       << s.sequences.size() << (s.sequences.size() == 1 ? " sequence" : " sequences") << "\n";
-  for (const auto& q : s.sequences) {
+  for (size_t i = 0; i < s.sequences.size(); ++i) {
+    const SequenceInfo& q = s.sequences[i];
+    const KeySummary& k = s.keys[i];
     out << "\nsequence '" << q.name << "'\n";
     out << "  frames     " << q.frame_count << " (" << q.width << "x" << q.height << ", "
         << HumanBytes(q.image_bytes);
@@ -79,6 +152,34 @@ std::string SummaryToText(const MapSummary& s) {
     std::snprintf(buf, sizeof buf, "%lld of %lld frames (%.0f%%)", static_cast<long long>(q.odometry_frames),
                   static_cast<long long>(q.frame_count), pct);
     out << "  odometry   " << buf << "\n";
+    if (k.count == 0) {
+      out << "  key images none (run mapctl select-keys)\n";
+    } else {
+      out << "  key images " << k.count << " (" << k.family;
+      for (const auto& [kind, mean] : k.mean_features) {
+        std::snprintf(buf, sizeof buf, ", %.0f %s", mean, kind.c_str());
+        out << buf;
+      }
+      out << " per key image)\n";
+      if (k.spacing_mean_m) {
+        std::snprintf(buf, sizeof buf, "%.2f m apart (min %.2f, max %.2f)", *k.spacing_mean_m, *k.spacing_min_m,
+                      *k.spacing_max_m);
+        out << "  spacing    " << buf << "\n";
+      }
+    }
+  }
+  if (!s.routes.empty()) {
+    out << "\nroutes\n";
+    for (const auto& r : s.routes) {
+      out << "  '" << r.name << "': " << r.key_images << " key images, " << r.family;
+      if (!r.sequence.empty()) out << ", follows sequence '" << r.sequence << "'";
+      out << "\n";
+    }
+  }
+  if (!s.edges_by_kind.empty()) {
+    out << "\ngraph edges";
+    for (const auto& [kind, n] : s.edges_by_kind) out << "  " << kind << " " << n;
+    out << "\n";
   }
   return out.str();
 }

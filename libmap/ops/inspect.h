@@ -2,6 +2,8 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
+#include <utility>
 #include <string>
 #include <vector>
 
@@ -12,17 +14,38 @@
 
 namespace vmap {
 
+// The key-image selection of one sequence.
+struct KeySummary {
+  int64_t count = 0;
+  std::string family;  // empty when the sequence has no key images
+  std::vector<std::pair<std::string, double>> mean_features;  // (kind, mean count per key image)
+  // Odometry distance between consecutive key images, metres; set when every key image has odometry.
+  std::optional<double> spacing_mean_m, spacing_min_m, spacing_max_m;
+};
+
+struct RouteSummary {
+  std::string name;
+  std::string family;
+  std::string sequence;  // the teach run it follows; empty for planned routes
+  int64_t key_images = 0;
+};
+
 struct MapSummary {
   std::filesystem::path path;
   int schema_version = 0;
   int64_t size_on_disk = 0;  // bytes: database plus WAL
   std::vector<SequenceInfo> sequences;
+  std::vector<KeySummary> keys;  // one per sequence, same order
+  std::vector<RouteSummary> routes;
+  std::vector<std::pair<std::string, int64_t>> edges_by_kind;  // ("sequence", n), ...
 };
 
 StatusOr<MapSummary> RunInspect(const std::filesystem::path& map_path);
 
 // The --json object: {"path", "schema_version", "size_on_disk", "sequences": [{"name", "frames",
-// "camera": {fx, fy, cx, cy, width, height, distortion} | null, "odometry_frames", ...}]}.
+// "camera": {fx, fy, cx, cy, width, height, distortion} | null, "odometry_frames", "key_images",
+// "key_family", "key_features": {kind: mean}, "key_spacing_m": {mean, min, max} | null, ...}],
+// "routes": [{"name", "key_images", "family", "sequence"}], "edges": {kind: count}}.
 nlohmann::json SummaryToJson(const MapSummary& summary);
 // A readable multi-line summary.
 std::string SummaryToText(const MapSummary& summary);
