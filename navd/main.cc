@@ -8,8 +8,11 @@
 #include <cstdio>
 #include <string>
 
+#include <unistd.h>
+
 #include <nlohmann/json.hpp>
 
+#include "libmap/io/calibration.h"
 #include "libmap/sim/record.h"
 
 namespace {
@@ -21,11 +24,13 @@ void OnSignal(int) { g_interrupted.store(true); }
 int RunRecord(const vmap::sim::RecordSimOptions& options, bool json, bool quiet) {
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
+  // A live counter on a terminal only; logs and pipes get the summary alone.
+  const bool live = !quiet && !json && ::isatty(STDERR_FILENO);
   auto progress = [&](int64_t frames, double seconds) {
-    if (!quiet && !json && frames % 50 == 0) std::fprintf(stderr, "\r%lld frames, %.1f s", (long long)frames, seconds);
+    if (live && frames % 15 == 0) std::fprintf(stderr, "\rrecording: %lld frames, %.1f s", (long long)frames, seconds);
   };
   auto result = vmap::sim::RunRecordSim(options, progress, &g_interrupted);
-  if (!quiet && !json) std::fputs("\r", stderr);
+  if (live) std::fputs("\r\033[K", stderr);
   if (!result.ok()) {
     // The simulated robot is stopped by the recorder before it returns: report only.
     std::fprintf(stderr, "navd record: %s\n", result.status().ToString().c_str());
@@ -63,7 +68,7 @@ int main(int argc, char** argv) {
 
   vmap::sim::RecordSimOptions rec;
   bool json = false, quiet = false;
-  std::string world, out;
+  std::string world, out, camera_file;
   CLI::App* record = app.add_subcommand("record", "Record a teach run: images, odometry, ground truth, calibration");
   record->add_option("--sim", world, "World file (YAML) of the simulator to drive in")->required();
   record->add_option("--path", rec.path_name, "Teach path of the world (default: its first)");
@@ -76,6 +81,11 @@ int main(int argc, char** argv) {
   record->add_option("--noise", rec.noise_sigma, "Sensor noise, grey levels")->capture_default_str();
   record->add_option("--exposure", rec.exposure, "Exposure (s) for motion blur; 0 = none")->capture_default_str();
   record->add_option("--max-seconds", rec.max_seconds, "Stop after this much simulated time (0 = whole path)");
+  record->add_option("--camera", camera_file, "Calibration YAML (OpenCV or ROS) of the simulated camera");
+  record->add_option("--camera-height", rec.camera.mount.height, "Camera height above the floor, m")
+      ->capture_default_str();
+  record->add_option("--camera-delta", rec.camera.mount.delta, "Camera offset ahead of the rotation centre, m")
+      ->capture_default_str();
   record->add_flag("--force", rec.overwrite, "Replace an earlier recording in the output folder");
   record->add_flag("--json", json, "Print a JSON summary on stdout");
   record->add_flag("-q,--quiet", quiet, "No progress or summary");
@@ -88,6 +98,14 @@ int main(int argc, char** argv) {
   if (record->parsed()) {
     rec.world_file = world;
     rec.out_dir = out;
+    if (!camera_file.empty()) {
+      auto camera = vmap::LoadCameraYaml(camera_file);
+      if (!camera.ok()) {
+        std::fprintf(stderr, "navd record: %s\n", camera.status().ToString().c_str());
+        return 1;
+      }
+      rec.camera.intrinsics = *camera;
+    }
     return RunRecord(rec, json, quiet);
   }
   std::fputs(app.help().c_str(), stdout);

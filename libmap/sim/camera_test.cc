@@ -9,7 +9,7 @@
 namespace vmap::sim {
 namespace {
 
-TEST(Camera, KnownPointProjectsToExpectedPixel) {
+TEST(SimCamera, KnownPointProjectsToExpectedPixel) {
   const SimCamera cam = DefaultSimCamera();  // fx = fy = 520, c = (319.5, 239.5), h 0.45, delta 0.1
   // Robot at (1, 2) facing +y: the camera centre is at (1, 2.1, 0.45), its right is +x.
   const Pose2 robot{1.0, 2.0, std::numbers::pi / 2};
@@ -28,7 +28,7 @@ TEST(Camera, KnownPointProjectsToExpectedPixel) {
   EXPECT_FALSE(ProjectPoint(cam, cam_from_world, Eigen::Vector3d(1.0, 1.0, 0.45)).has_value());
 }
 
-TEST(Camera, RotationCentreOffsetFollowsEq46) {
+TEST(SimCamera, RotationCentreOffsetFollowsEq46) {
   // Turning in place moves the camera centre sideways by delta * omega (4.6): after a small
   // rotation d theta, the centre moved by delta * d theta along the robot's left (-x_cam).
   const CameraMount mount{0.45, 0.1};
@@ -41,7 +41,7 @@ TEST(Camera, RotationCentreOffsetFollowsEq46) {
   EXPECT_NEAR((c0 - Eigen::Vector3d(0.1, 0, 0.45)).norm(), 0.0, 1e-12);
 }
 
-TEST(Camera, DistortionMatchesOpenCv) {
+TEST(SimCamera, DistortionMatchesOpenCv) {
   SimCamera cam = DefaultSimCamera();
   cam.intrinsics.distortion = {-0.25, 0.08, 0.001, -0.0005, 0.0};
   const Pose2 robot{0, 0, 0};

@@ -44,7 +44,7 @@ int CountLines(const fs::path& p) {
   return n;
 }
 
-TEST(RecordSim, ShortTeachRunInRoomImportsAsIs) {
+TEST(SimRecord, ShortTeachRunInRoomImportsAsIs) {
   const fs::path dir = FreshDir("record");
   auto r = RunRecordSim(ShortRoomRun(dir / "run"));
   ASSERT_TRUE(r.ok()) << r.status().ToString();
@@ -85,7 +85,7 @@ TEST(RecordSim, ShortTeachRunInRoomImportsAsIs) {
   fs::remove_all(dir);
 }
 
-TEST(RecordSim, RefusesToMixWithAnEarlierRecordingUnlessForced) {
+TEST(SimRecord, RefusesToMixWithAnEarlierRecordingUnlessForced) {
   const fs::path dir = FreshDir("twice");
   RecordSimOptions o = ShortRoomRun(dir);
   o.max_seconds = 0.4;
@@ -104,7 +104,7 @@ TEST(RecordSim, RefusesToMixWithAnEarlierRecordingUnlessForced) {
   fs::remove_all(dir);
 }
 
-TEST(RecordSim, BadOptionsAreErrorsNamingTheProblem) {
+TEST(SimRecord, BadOptionsAreErrorsNamingTheProblem) {
   const fs::path dir = FreshDir("bad");
   RecordSimOptions o = ShortRoomRun(dir);
   o.path_name = "nowhere";
@@ -127,7 +127,7 @@ TEST(RecordSim, BadOptionsAreErrorsNamingTheProblem) {
   fs::remove_all(dir);
 }
 
-TEST(RecordSim, LightSpecParses) {
+TEST(SimRecord, LightSpecParses) {
   auto l = ParseLightSpec("gain=0.8,offset=-10,flicker=0.05,dead=lamp1,dead=lamp2@5");
   ASSERT_TRUE(l.ok()) << l.status().ToString();
   EXPECT_DOUBLE_EQ(l->gain, 0.8);

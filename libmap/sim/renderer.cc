@@ -33,11 +33,26 @@ Renderer::Renderer(const World& world, SimCamera camera)
   colour_.create(k.height, k.width, CV_8UC3);
   inv_depth_.assign(size_t(k.width) * size_t(k.height), 0.0f);
   if (!k.distortion.empty()) {
-    // For each distorted output pixel, the ideal pinhole pixel it sees.
+    // For each distorted output pixel, the ideal pinhole pixel it sees: undistort the pixel grid
+    // (iteratively, to a hundredth of a pixel).
     const cv::Mat km = (cv::Mat_<double>(3, 3) << k.fx, 0, k.cx, 0, k.fy, k.cy, 0, 0, 1);
     const cv::Mat d(1, int(k.distortion.size()), CV_64F, const_cast<double*>(k.distortion.data()));
-    cv::initUndistortRectifyMap(km, d, cv::noArray(), km, cv::Size(k.width, k.height), CV_32FC1, distort_map_x_,
-                                distort_map_y_);
+    std::vector<cv::Point2f> grid, ideal;
+    grid.reserve(size_t(k.width) * size_t(k.height));
+    for (int y = 0; y < k.height; ++y) {
+      for (int x = 0; x < k.width; ++x) grid.emplace_back(float(x), float(y));
+    }
+    cv::undistortPoints(grid, ideal, km, d, cv::noArray(), km,
+                        cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 50, 1e-4));
+    distort_map_x_.create(k.height, k.width, CV_32FC1);
+    distort_map_y_.create(k.height, k.width, CV_32FC1);
+    for (int y = 0; y < k.height; ++y) {
+      for (int x = 0; x < k.width; ++x) {
+        const cv::Point2f& p = ideal[size_t(y) * size_t(k.width) + size_t(x)];
+        distort_map_x_.at<float>(y, x) = p.x;
+        distort_map_y_.at<float>(y, x) = p.y;
+      }
+    }
   }
 }
 

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include "libmap/core/files.h"
 #include "libmap/core/image_io.h"
 
 namespace vmap::sim {
@@ -42,7 +43,7 @@ FrameEffects Clean() {
   return fx;
 }
 
-TEST(Renderer, DecalAppearsWhereTheCameraProjectsIt) {
+TEST(SimRenderer, DecalAppearsWhereTheCameraProjectsIt) {
   const World world = TestWorld();
   Renderer r(world, DefaultSimCamera());
   // Robot at (4, 1.7) facing +x, turned a little: the decal centre (10, 2, 1) is off-centre.
@@ -63,7 +64,55 @@ TEST(Renderer, DecalAppearsWhereTheCameraProjectsIt) {
   EXPECT_NEAR(std::sqrt(m.m00), 520 * 0.2 / z, 2.0);
 }
 
-TEST(Renderer, DepthBufferHoldsInverseDepthAndNearerBoxesHide) {
+TEST(SimRenderer, DistortedCameraDrawsWhereTheDistortedProjectionSays) {
+  const World world = TestWorld();
+  SimCamera cam = DefaultSimCamera();
+  cam.intrinsics.distortion = {-0.3, 0.1, 0.0, 0.0, 0.0};
+  Renderer r(world, cam);
+  const Pose2 robot{5.0, 1.7, 0.25};  // the decal lands far from the image centre
+  const cv::Mat img = r.Render(robot, 0.0, Clean());
+  const cv::Moments m = cv::moments(img > 128, true);
+  ASSERT_GT(m.m00, 50);
+  const auto px = ProjectPoint(cam, CamFromWorld(robot, cam.mount), Eigen::Vector3d(10 - 0.005, 2, 1));
+  ASSERT_TRUE(px.has_value());
+  EXPECT_GT(std::abs(px->x() - 319.5), 90);
+  EXPECT_NEAR(m.m10 / m.m00, px->x(), 1.0);
+  EXPECT_NEAR(m.m01 / m.m00, px->y(), 1.0);
+}
+
+TEST(SimRenderer, ImageFileTextures) {
+  const std::string dir = testing::TempDir();
+  cv::Mat checker(64, 64, CV_8UC3, cv::Scalar(0, 0, 255));  // red with a blue quarter
+  checker(cv::Rect(0, 0, 32, 32)).setTo(cv::Scalar(255, 0, 0));
+  auto png = EncodePng(checker);
+  ASSERT_TRUE(png.ok());
+  const std::string file = dir + "/vmap_sim_texture.png";
+  ASSERT_TRUE(WriteFileAtomic(file, *png).ok());
+  std::string text = kTestWorld;
+  text.insert(text.find("paths:"), "  - {wall: w.1, at: 2.0, bottom: 0.5, width: 1.0, height: 1.0, material: photo}\n");
+  auto w = ParseWorld(text, "render-test.yaml", dir);
+  ASSERT_FALSE(w.ok());  // 'photo' is not defined yet
+  text.insert(text.find("materials:\n") + 11, "  photo: {type: image, file: vmap_sim_texture.png}\n");
+  w = ParseWorld(text, "render-test.yaml", dir);
+  ASSERT_TRUE(w.ok()) << w.status().ToString();
+  FrameEffects fx = Clean();
+  fx.color = true;
+  Renderer r(*w, DefaultSimCamera());
+  const cv::Mat img = r.Render({7.0, 2.0, 0.0}, 0.0, fx);
+  // Seen from the front the image's top-left quarter (blue) is at the top left.
+  const auto px = [&](double y, double z) {
+    return *ProjectPoint(r.camera(), CamFromWorld({7.0, 2.0, 0.0}, r.camera().mount), Eigen::Vector3d(9.99, y, z));
+  };
+  const Eigen::Vector2d top_left = px(2.25, 1.25), bottom_right = px(1.75, 0.75);
+  const cv::Vec3b a = img.at<cv::Vec3b>(int(top_left.y()), int(top_left.x()));
+  const cv::Vec3b b = img.at<cv::Vec3b>(int(bottom_right.y()), int(bottom_right.x()));
+  EXPECT_GT(a[0], 200);  // blue
+  EXPECT_LT(a[2], 50);
+  EXPECT_GT(b[2], 200);  // red
+  EXPECT_LT(b[0], 50);
+}
+
+TEST(SimRenderer, DepthBufferHoldsInverseDepthAndNearerBoxesHide) {
   const World world = TestWorld("boxes:\n  - {center: [7, 2], size: [0.4, 0.4, 2.0], material: grey}\n");
   Renderer r(world, DefaultSimCamera());
   const cv::Mat img = r.Render({1.0, 2.0, 0.0}, 0.0, Clean());
@@ -75,7 +124,7 @@ TEST(Renderer, DepthBufferHoldsInverseDepthAndNearerBoxesHide) {
   EXPECT_EQ(cv::countNonZero(img > 200), 0);
 }
 
-TEST(Renderer, SameSeedSameBytesOtherSeedOtherBytes) {
+TEST(SimRenderer, SameSeedSameBytesOtherSeedOtherBytes) {
   const World world = [] {
     auto w = LoadWorld(std::string(VMAP_SOURCE_DIR) + "/data/worlds/room.yaml");
     EXPECT_TRUE(w.ok()) << w.status().ToString();
@@ -100,7 +149,7 @@ TEST(Renderer, SameSeedSameBytesOtherSeedOtherBytes) {
   EXPECT_NE(*png_a, *png_c);
 }
 
-TEST(Renderer, LightGainDeadBulbAndNoise) {
+TEST(SimRenderer, LightGainDeadBulbAndNoise) {
   const std::string lit =
       "lights:\n  - {name: l1, at: [2, 2], intensity: 0.8}\n  - {name: l2, at: [8, 2], intensity: 0.8}\n";
   // A grey mat on the black floor, lit by two bulbs.
@@ -134,7 +183,7 @@ TEST(Renderer, LightGainDeadBulbAndNoise) {
   EXPECT_NEAR(sd[0], 3.0, 0.4);
 }
 
-TEST(Renderer, ColourAndMotionBlur) {
+TEST(SimRenderer, ColourAndMotionBlur) {
   auto w = LoadWorld(std::string(VMAP_SOURCE_DIR) + "/data/worlds/room.yaml");
   ASSERT_TRUE(w.ok()) << w.status().ToString();
   Renderer r(*w, DefaultSimCamera());
@@ -161,7 +210,7 @@ TEST(Renderer, ColourAndMotionBlur) {
   EXPECT_GT(cv::norm(gy_blur, cv::NORM_L1), 0.3 * cv::norm(gy_sharp, cv::NORM_L1));
 }
 
-TEST(Renderer, PeopleMoveAcrossTheImage) {
+TEST(SimRenderer, PeopleMoveAcrossTheImage) {
   const World world = TestWorld("people:\n  - {from: [6, 0.6], to: [6, 3.4], speed: 1.0, material: white}\n");
   Renderer r(world, DefaultSimCamera());
   const Pose2 pose{1.0, 2.0, 0.0};

@@ -20,7 +20,7 @@ paths:
 
 StatusOr<World> Parse(const std::string& text) { return ParseWorld(text, "test.yaml", "."); }
 
-TEST(World, ShippedWorldsLoadWithTheirPaths) {
+TEST(SimWorld, ShippedWorldsLoadWithTheirPaths) {
   struct Expect {
     const char* file;
     size_t min_paths;
@@ -45,7 +45,7 @@ TEST(World, ShippedWorldsLoadWithTheirPaths) {
   }
 }
 
-TEST(World, JunctionPathsShareAStretch) {
+TEST(SimWorld, JunctionPathsShareAStretch) {
   auto w = LoadWorld(kWorlds + "junction.yaml");
   ASSERT_TRUE(w.ok()) << w.status().ToString();
   // Each path shares at least one waypoint-to-waypoint stretch midpoint with another path.
@@ -63,7 +63,7 @@ TEST(World, JunctionPathsShareAStretch) {
   EXPECT_GE(sharing, 3);
 }
 
-TEST(World, SmallWorldGeometry) {
+TEST(SimWorld, SmallWorldGeometry) {
   auto w = Parse(kSmallWorld);
   ASSERT_TRUE(w.ok()) << w.status().ToString();
   EXPECT_EQ(w->name, "small");
@@ -76,7 +76,7 @@ TEST(World, SmallWorldGeometry) {
   EXPECT_NEAR(Clearance(w->obstacles, {2, 1}, 0, 0.4), 1.0, 1e-9);
 }
 
-TEST(World, OpenDoorLetsRaysThroughAndClosedDoorDoesNot) {
+TEST(SimWorld, OpenDoorLetsRaysThroughAndClosedDoorDoesNot) {
   const std::string base = std::string(kSmallWorld) + "doors:\n";
   auto open = Parse(base + "  - {wall: box.1, at: 1.0, width: 0.9, open: true}\n");
   ASSERT_TRUE(open.ok()) << open.status().ToString();
@@ -86,7 +86,7 @@ TEST(World, OpenDoorLetsRaysThroughAndClosedDoorDoesNot) {
   EXPECT_NEAR(CastRay(closed->obstacles, {2, 1}, {1, 0}, 0.2, 10), 2.0, 1e-9);
 }
 
-TEST(World, PeopleWalkBackAndForth) {
+TEST(SimWorld, PeopleWalkBackAndForth) {
   auto w = Parse(std::string(kSmallWorld) + "people:\n  - {from: [1, 0.5], to: [3, 0.5], speed: 1.0}\n");
   ASSERT_TRUE(w.ok()) << w.status().ToString();
   ASSERT_EQ(w->people.size(), 1u);
@@ -108,7 +108,7 @@ void ExpectError(const std::string& text, const std::string& where, const std::s
   EXPECT_NE(w.status().message().find(what), std::string::npos) << w.status().message();
 }
 
-TEST(World, MalformedFilesNameFileAndLine) {
+TEST(SimWorld, MalformedFilesNameFileAndLine) {
   ExpectError("name: x\nwalls:\n  - {from: [0, 0], to: [1, 0]\n", "test.yaml:", "not valid YAML");
   ExpectError(std::string(kSmallWorld) + "boxes:\n  - {center: [1, 1], size: [1, 1]}\n", "test.yaml:7",
               "3 numbers");
@@ -125,7 +125,7 @@ TEST(World, MalformedFilesNameFileAndLine) {
   ExpectError("name: x\nwalls:\n  - {from: [0, 0], to: [4, 0]}\n", "test.yaml", "no 'paths'");
 }
 
-TEST(World, MissingFileAndMissingImageAreErrors) {
+TEST(SimWorld, MissingFileAndMissingImageAreErrors) {
   auto w = LoadWorld(kWorlds + "no_such_world.yaml");
   ASSERT_FALSE(w.ok());
   EXPECT_EQ(w.status().code(), StatusCode::kNotFound);
