@@ -1,0 +1,74 @@
+// Point features (thesis 2.1.2, 7.2): FAST corners tracked by pyramidal KLT with the isotropic
+// scale + contrast model of [DSRC11], and ORB wide-baseline matching (ratio test + cross-check)
+// for initial localization (the thesis used SURF, absent from Debian's OpenCV).
+//
+// All coordinates are pixels.
+#pragma once
+
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "libmap/core/status.h"
+
+namespace vmap {
+
+struct CornerOptions {
+  int max_corners = 500;
+  int fast_threshold = 12;   // FAST intensity threshold
+  int border_px = 12;        // corners closer to the border are dropped (tracking window)
+  int grid = 8;              // the strongest corners per cell of a grid x grid partition
+};
+
+// FAST-9 with non-maximum suppression; the strongest per grid cell so that corners cover the
+// image. `image`: 8-bit gray or BGR.
+std::vector<cv::Point2f> DetectCorners(const cv::Mat& image, const CornerOptions& options = {});
+
+struct TrackOptions {
+  int window_px = 21;          // pyramidal LK window
+  int pyramid_levels = 3;
+  // [DSRC11] refinement of every LK track against the reference patch, model
+  //   T(u) ~ a I(c + s u) + b   (isotropic scale s, contrast a, brightness b, centre c)
+  // by Gauss-Newton. Plain LK (false) assumes s = 1, a = 1, b = 0; see points.cc for when that is
+  // equivalent.
+  bool scale_contrast_model = true;
+  int patch_radius_px = 6;
+  double max_scale_change = 0.35;    // |s - 1| above this: lost
+  double max_residual = 0.4;         // RMS residual / std of the patch above this: lost
+  double max_forward_backward_px = 1.0;  // LK back-tracking check (plain model only)
+};
+
+struct TrackedPoint {
+  int index = -1;            // into the reference points
+  cv::Point2f position;      // in the current image
+  float scale = 1.0f;        // s of the model (1 with plain LK)
+  float gain = 1.0f;         // a
+  float bias = 0.0f;         // b
+  float residual = 0.0f;     // normalized RMS residual of the patch
+};
+
+// Tracks `points` of `reference` into `current` (same size, 8-bit). `predicted` (optional, same
+// length) initializes LK, e.g. with positions in the previous frame. Lost points are omitted.
+std::vector<TrackedPoint> TrackCorners(const cv::Mat& reference, const cv::Mat& current,
+                                       const std::vector<cv::Point2f>& points, const TrackOptions& options = {},
+                                       const std::vector<cv::Point2f>* predicted = nullptr);
+
+// ORB keypoints and descriptors (CV_8U, 32 bytes per row).
+struct DescribedPoints {
+  std::vector<cv::Point2f> points;
+  cv::Mat descriptors;
+  int size() const { return static_cast<int>(points.size()); }
+};
+DescribedPoints DetectOrb(const cv::Mat& image, int max_points = 1000);
+
+struct PointMatch {
+  int a = -1, b = -1;
+  int distance = 0;
+};
+
+// Brute-force Hamming k=2 with Lowe's ratio test and a cross-check. (At <= 2000 points, brute force
+// with popcount beats an LSH index: building it costs more than it saves.)
+std::vector<PointMatch> MatchDescribedPoints(const DescribedPoints& a, const DescribedPoints& b,
+                                             double ratio = 0.8);
+
+}  // namespace vmap
