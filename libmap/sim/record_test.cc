@@ -127,6 +127,32 @@ TEST(SimRecord, BadOptionsAreErrorsNamingTheProblem) {
   fs::remove_all(dir);
 }
 
+TEST(SimRecord, EveryShippedPathCanBeDriven) {
+  // One frame every 20 s keeps this fast; the robot must reach the end of every path of every
+  // world without leaving its polyline by more than the pure-pursuit corner cut.
+  const fs::path dir = FreshDir("paths");
+  const std::pair<const char*, const char*> paths[] = {
+      {"room", "loop"},           {"corridor", "L"},           {"room_corridor", "through"},
+      {"junction", "west_east"},  {"junction", "west_south"},  {"junction", "south_east"},
+      {"junction", "east_west"}};
+  for (const auto& [world, path] : paths) {
+    SCOPED_TRACE(std::string(world) + " " + path);
+    RecordSimOptions o;
+    o.world_file = std::string(VMAP_SOURCE_DIR) + "/data/worlds/" + world + ".yaml";
+    o.path_name = path;
+    o.out_dir = dir / (std::string(world) + "_" + path);
+    o.fps = 0.05;
+    o.speed = 0.5;
+    auto r = RunRecordSim(o);
+    ASSERT_TRUE(r.ok()) << r.status().ToString();
+    EXPECT_TRUE(r->reached_end);
+    EXPECT_LT(r->max_path_error, 0.2);
+    EXPECT_NEAR(r->distance, r->path_length, 0.05 * r->path_length);
+    EXPECT_LT(r->odometry_drift, 0.05 * r->path_length);
+  }
+  fs::remove_all(dir);
+}
+
 TEST(SimRecord, LightSpecParses) {
   auto l = ParseLightSpec("gain=0.8,offset=-10,flicker=0.05,dead=lamp1,dead=lamp2@5");
   ASSERT_TRUE(l.ok()) << l.status().ToString();

@@ -175,9 +175,10 @@ void Renderer::DrawSurface(const Surface& s, const Eigen::Isometry3d& cam_from_w
 
     auto at_x = [&](double x, double* u, double* v) {
       const double w = iz_row + iz.ax * x;
+      // Clamped so that the float-to-int conversions below stay defined even at the horizon.
       const double inv = 1.0 / std::max(w, 1e-12);
-      *u = (uz_row + uz.ax * x) * inv;
-      *v = (vz_row + vz.ax * x) * inv;
+      *u = std::clamp((uz_row + uz.ax * x) * inv, -1e7, 1e7);
+      *v = std::clamp((vz_row + vz.ax * x) * inv, -1e7, 1e7);
     };
     double ua, va;
     at_x(x_begin, &ua, &va);

@@ -19,17 +19,18 @@ double Ramp(double current, double target, double up, double down, double dt) {
 }  // namespace
 
 SimPioneer::SimPioneer(const World& world, const Pose2& world_from_base, SimPioneerOptions options)
-    : world_(world), options_(std::move(options)), truth_(world_from_base), rng_counter_(HashMix(options_.seed)) {
-  const auto uniform = [&]() { return double(HashMix(rng_counter_++) >> 11) * (1.0 / 9007199254740992.0); };
+    : world_(world), options_(std::move(options)), truth_(world_from_base), odometry_rng_(HashMix(options_.seed)),
+      sonar_rng_(HashMix(options_.seed ^ 0x50A4ull)) {
+  const auto uniform = [&]() { return double(HashMix(odometry_rng_++) >> 11) * (1.0 / 9007199254740992.0); };
   const double common = options_.scale_error * (2.0 * uniform() - 1.0);
   left_scale_ = 1.0 + common + options_.differential_error * (2.0 * uniform() - 1.0);
   right_scale_ = 1.0 + common + options_.differential_error * (2.0 * uniform() - 1.0);
 }
 
-double SimPioneer::Gaussian() {
+double SimPioneer::Gaussian(uint64_t* counter) {
   // Sum of 12 uniforms minus 6: unit variance, deterministic, no library distribution.
   double s = 0;
-  for (int i = 0; i < 12; ++i) s += double(HashMix(rng_counter_++) >> 11) * (1.0 / 9007199254740992.0);
+  for (int i = 0; i < 12; ++i) s += double(HashMix((*counter)++) >> 11) * (1.0 / 9007199254740992.0);
   return s - 6.0;
 }
 
@@ -84,7 +85,7 @@ void SimPioneer::Step(double dt) {
   const WheelSpeeds wheels = WheelsFromUnicycle(v_, omega_, options_.track);
   auto measured = [&](double speed, double scale) {
     const double travel = speed * dt;
-    return (travel * scale + options_.slip_noise * std::sqrt(std::abs(travel)) * Gaussian()) / dt;
+    return (travel * scale + options_.slip_noise * std::sqrt(std::abs(travel)) * Gaussian(&odometry_rng_)) / dt;
   };
   const WheelSpeeds measured_wheels{measured(wheels.left, left_scale_), measured(wheels.right, right_scale_)};
   double v_odo = 0, omega_odo = 0;
@@ -112,7 +113,7 @@ std::array<int, kFrontSonars> SimPioneer::Sonar() {
     if (best >= options_.sonar_max_range) {
       out[size_t(i)] = kSonarNoEchoMm;
     } else {
-      const double mm = best * 1000.0 + options_.sonar_noise_mm * Gaussian();
+      const double mm = best * 1000.0 + options_.sonar_noise_mm * Gaussian(&sonar_rng_);
       out[size_t(i)] = std::clamp(int(std::lround(mm)), 0, kSonarNoEchoMm - 1);
     }
   }

@@ -82,7 +82,9 @@ class SimPioneer final : public Robot {
 
  private:
   void Step(double dt);
-  double Gaussian();
+  // Unit-variance noise from a counter: odometry and sonar draw from separate streams, so that
+  // reading the sonar more or less often does not change the odometry.
+  static double Gaussian(uint64_t* counter);
 
   const World& world_;
   SimPioneerOptions options_;
@@ -96,7 +98,8 @@ class SimPioneer final : public Robot {
   bool motors_enabled_ = false;
   bool stop_button_ = false;
   bool left_stall_ = false, right_stall_ = false;
-  uint64_t rng_counter_ = 0;
+  uint64_t odometry_rng_ = 0;
+  uint64_t sonar_rng_ = 0;
   std::vector<Obstacle> obstacles_;  // scratch
 };
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <numbers>
 #include <set>
 
 #include <yaml-cpp/yaml.h>
@@ -676,7 +677,7 @@ void World::AppendPeopleSurfaces(double t, std::vector<Surface>* out) const {
   for (const Person& p : people) {
     const Eigen::Vector2d d = (p.to - p.from).normalized();
     // Width across the walking direction: the box's x axis is across, y along.
-    AppendBox(p.PositionAt(t), p.size, std::atan2(d.y(), d.x()) + M_PI / 2, p.material,
+    AppendBox(p.PositionAt(t), p.size, std::atan2(d.y(), d.x()) + std::numbers::pi / 2, p.material,
               materials[size_t(p.material)], -1, out, nullptr);
   }
 }
@@ -686,7 +687,7 @@ void World::AppendObstacles(double t, std::vector<Obstacle>* out) const {
   std::vector<Surface> unused;
   for (const Person& p : people) {
     const Eigen::Vector2d d = (p.to - p.from).normalized();
-    AppendBox(p.PositionAt(t), p.size, std::atan2(d.y(), d.x()) + M_PI / 2, p.material,
+    AppendBox(p.PositionAt(t), p.size, std::atan2(d.y(), d.x()) + std::numbers::pi / 2, p.material,
               materials[size_t(p.material)], -1, &unused, out);
   }
 }
