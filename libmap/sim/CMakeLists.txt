@@ -7,7 +7,7 @@ vmap_add_module(sim
 
 vmap_add_test(vmap_sim_test
   SOURCES world_test.cc camera_test.cc renderer_test.cc sim_robot_test.cc record_test.cc
-  LIBS vmap_sim vmap_ops vmap_io opencv_imgcodecs)
+  LIBS vmap_sim vmap_ops vmap_io opencv_imgcodecs opencv_imgproc opencv_features2d opencv_calib3d)
 
 if(VMAP_BUILD_BENCHMARKS)
   add_executable(vmap_sim_bench render_bench.cc)

@@ -5,6 +5,7 @@
 #include <string>
 
 #include <gtest/gtest.h>
+#include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "libmap/core/files.h"
@@ -208,6 +209,41 @@ TEST(SimRenderer, ColourAndMotionBlur) {
   cv::Sobel(sharp, gy_sharp, CV_32F, 0, 1);
   cv::Sobel(blurred, gy_blur, CV_32F, 0, 1);
   EXPECT_GT(cv::norm(gy_blur, cv::NORM_L1), 0.3 * cv::norm(gy_sharp, cv::NORM_L1));
+}
+
+// What the feature code of later issues needs: corners, long straight edges, and plain walls.
+TEST(SimRenderer, FramesHaveCornersStraightEdgesAndPlainWalls) {
+  struct View {
+    const char* world;
+    Pose2 pose;
+    int min_corners, min_lines;
+  };
+  for (const View& v : {View{"room", {1.5, 1.2, 0.35}, 300, 30}, View{"corridor", {0.5, 0.0, 0.0}, 60, 12},
+                        View{"junction", {10.0, -8.0, 1.5708}, 60, 12}}) {
+    SCOPED_TRACE(v.world);
+    auto w = LoadWorld(std::string(VMAP_SOURCE_DIR) + "/data/worlds/" + v.world + ".yaml");
+    ASSERT_TRUE(w.ok()) << w.status().ToString();
+    Renderer r(*w, DefaultSimCamera());
+    FrameEffects fx;  // default noise
+    const cv::Mat img = r.Render(v.pose, 0.0, fx);
+    std::vector<cv::KeyPoint> corners;
+    cv::FAST(img, corners, 20, true);
+    EXPECT_GE(int(corners.size()), v.min_corners);
+    cv::Mat edges;
+    cv::Canny(img, edges, 50, 150);
+    std::vector<cv::Vec4i> lines;
+    cv::HoughLinesP(edges, lines, 1, CV_PI / 180, 60, 60, 3);
+    EXPECT_GE(int(lines.size()), v.min_lines);
+  }
+  // The corridor's walls are plain: a patch of wall has only sensor noise and faint shading.
+  auto corridor = LoadWorld(std::string(VMAP_SOURCE_DIR) + "/data/worlds/corridor.yaml");
+  ASSERT_TRUE(corridor.ok());
+  Renderer r(*corridor, DefaultSimCamera());
+  const cv::Mat img = r.Render({8.0, 0.0, std::numbers::pi / 2}, 0.0, FrameEffects{});  // facing the north wall
+  cv::Scalar mean, sd;
+  cv::meanStdDev(img(cv::Rect(200, 150, 240, 80)), mean, sd);
+  EXPECT_LT(sd[0], 4.0);
+  EXPECT_GT(mean[0], 60.0);
 }
 
 TEST(SimRenderer, PeopleMoveAcrossTheImage) {
