@@ -3,7 +3,10 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <sstream>
+
+#include <unistd.h>
 
 #include "libmap/core/files.h"
 #include "libmap/core/image_io.h"
@@ -97,6 +100,26 @@ Status ClearRecording(const fs::path& dir) {
     }
   }
   if (ec) return IoError(dir.string() + ": cannot remove the earlier recording: " + ec.message());
+  return Status::Ok();
+}
+
+// Writes a frame under a temporary name and renames it: a frame file is whole or absent. No fsync
+// per frame (it would double the recording time); RunRecordSim syncs once before the CSVs.
+Status WriteFrame(const fs::path& path, const std::string& bytes) {
+  const fs::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out.write(bytes.data(), std::streamsize(bytes.size()));
+    out.close();
+    if (!out) {
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      return IoError(tmp.string() + ": cannot write");
+    }
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) return IoError(path.string() + ": cannot write: " + ec.message());
   return Status::Ok();
 }
 
@@ -263,7 +286,7 @@ StatusOr<RecordSimResult> RunRecordSim(const RecordSimOptions& o, const RecordPr
     VMAP_ASSIGN_OR_RETURN(std::string png, EncodePng(image));
     char name[32];
     std::snprintf(name, sizeof(name), "%06lld.png", static_cast<long long>(k));
-    VMAP_RETURN_IF_ERROR(WriteFileAtomic(frames_dir / name, png));
+    VMAP_RETURN_IF_ERROR(WriteFrame(frames_dir / name, png));
     odometry_csv += CsvRow(k, robot.time(), robot.odometry());
     truth_csv += CsvRow(k, robot.time(), robot.ground_truth());
     ++result.frames;
@@ -277,6 +300,7 @@ StatusOr<RecordSimResult> RunRecordSim(const RecordSimOptions& o, const RecordPr
   const Pose2 truth_in_start = Relative(start, robot.ground_truth());
   result.odometry_drift = std::hypot(truth_in_start.x - robot.odometry().x, truth_in_start.y - robot.odometry().y);
 
+  ::sync();  // the frames reach the disk before the files that say the recording is complete
   VMAP_RETURN_IF_ERROR(WriteFileAtomic(o.out_dir / "groundtruth.csv", truth_csv));
   // cv::FileStorage picks the format from the extension: the temporary name must end in .yaml.
   const fs::path camera_tmp = o.out_dir / "camera.tmp.yaml";
