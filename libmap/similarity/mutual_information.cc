@@ -1,0 +1,335 @@
+#include "libmap/similarity/mutual_information.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <string>
+
+#include <Eigen/Dense>
+#include <opencv2/imgproc.hpp>
+
+namespace vmap {
+namespace {
+
+constexpr int kMaxParams = 2;
+constexpr int kMaxPairs = kMaxParams * (kMaxParams + 1) / 2;
+
+// Cubic B-spline (the window phi of 5.5-5.6, 5.12) and its first two derivatives.
+inline void BSpline3(double t, double* b, double* d1, double* d2) {
+  const double a = std::abs(t);
+  if (a < 1.0) {
+    *b = 2.0 / 3.0 - t * t + 0.5 * a * a * a;
+    *d1 = -2.0 * t + 1.5 * t * a;
+    *d2 = -2.0 + 3.0 * a;
+  } else if (a < 2.0) {
+    const double u = 2.0 - a;
+    *b = u * u * u / 6.0;
+    *d1 = (t > 0 ? -0.5 : 0.5) * u * u;
+    *d2 = u;
+  } else {
+    *b = *d1 = *d2 = 0.0;
+  }
+}
+
+cv::Mat ToFloatGray(const cv::Mat& image) {
+  cv::Mat gray = image;
+  if (image.channels() == 3) cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
+  else if (image.channels() == 4) cv::cvtColor(image, gray, cv::COLOR_BGRA2GRAY);
+  cv::Mat f;
+  gray.convertTo(f, CV_32F);
+  return f;
+}
+
+Status CheckPair(const cv::Mat& moving, const cv::Mat& reference, const cv::Mat& mask) {
+  if (moving.empty() || reference.empty()) return InvalidArgument("mutual information: empty image");
+  if (moving.size() != reference.size()) {
+    return InvalidArgument("mutual information: image sizes differ (" + std::to_string(moving.cols) + "x" +
+                           std::to_string(moving.rows) + " vs " + std::to_string(reference.cols) + "x" +
+                           std::to_string(reference.rows) + ")");
+  }
+  for (const cv::Mat* m : {&moving, &reference}) {
+    if (m->depth() != CV_8U && !(m->depth() == CV_32F && m->channels() == 1)) {
+      return InvalidArgument("mutual information: expected 8-bit or single-channel float images");
+    }
+  }
+  if (!mask.empty() && (mask.size() != moving.size() || mask.type() != CV_8U)) {
+    return InvalidArgument("mutual information: the mask must be CV_8U of the image size");
+  }
+  return Status::Ok();
+}
+
+// Joint histogram and its derivatives for n parameters (0, 1 or 2).
+StatusOr<MiDerivatives> Accumulate(const cv::Mat& moving, const cv::Mat* d_moving, const cv::Mat* d2_moving, int n,
+                                   const cv::Mat& reference, int bins, const cv::Mat& mask) {
+  const int nb = bins + 2;  // padding bins at -1 and N_c
+  const int pairs = n * (n + 1) / 2;
+  const double scale = (bins - 1) / 255.0;  // (5.7)
+  std::vector<double> p(nb * nb, 0.0);
+  std::vector<std::array<double, kMaxParams>> dp(nb * nb, {0.0, 0.0});
+  std::vector<std::array<double, kMaxPairs>> d2p(nb * nb, {0.0, 0.0, 0.0});
+  int64_t count = 0;
+  for (int y = 0; y < moving.rows; ++y) {
+    const float* mv = moving.ptr<float>(y);
+    const float* rv = reference.ptr<float>(y);
+    const uint8_t* mk = mask.empty() ? nullptr : mask.ptr<uint8_t>(y);
+    const float* dv[kMaxParams] = {nullptr, nullptr};
+    const float* d2v[kMaxPairs] = {nullptr, nullptr, nullptr};
+    for (int k = 0; k < n; ++k) dv[k] = d_moving[k].ptr<float>(y);
+    for (int k = 0; k < pairs; ++k) d2v[k] = d2_moving[k].ptr<float>(y);
+    for (int x = 0; x < moving.cols; ++x) {
+      if (mk != nullptr && mk[x] == 0) continue;
+      ++count;
+      const double vi = std::clamp(static_cast<double>(mv[x]), 0.0, 255.0) * scale;
+      const double vj = std::clamp(static_cast<double>(rv[x]), 0.0, 255.0) * scale;
+      const int bi = static_cast<int>(std::floor(vi)), bj = static_cast<int>(std::floor(vj));
+      double wi[4], dwi[4], d2wi[4], wj[4], tmp1, tmp2;
+      for (int a = 0; a < 4; ++a) {
+        BSpline3((bi - 1 + a) - vi, &wi[a], &dwi[a], &d2wi[a]);
+        dwi[a] = -dwi[a];  // d phi(i - v) / dv
+        BSpline3((bj - 1 + a) - vj, &wj[a], &tmp1, &tmp2);
+      }
+      double dvk[kMaxParams] = {0, 0}, d2vk[kMaxPairs] = {0, 0, 0};
+      for (int k = 0; k < n; ++k) dvk[k] = dv[k][x] * scale;
+      for (int k = 0; k < pairs; ++k) d2vk[k] = d2v[k][x] * scale;
+      for (int a = 0; a < 4; ++a) {
+        const int i = bi - 1 + a + 1;  // +1: padding offset
+        if (i < 0 || i >= nb || (wi[a] == 0.0 && dwi[a] == 0.0 && d2wi[a] == 0.0)) continue;
+        // (5.15)-(5.16) per pixel: d phi = phi' dv, d2 phi = phi'' dv dv^T + phi' d2v.
+        double g[kMaxParams], h[kMaxPairs];
+        for (int k = 0; k < n; ++k) g[k] = dwi[a] * dvk[k];
+        for (int k = 0, kl = 0; k < n; ++k) {
+          for (int l = k; l < n; ++l, ++kl) h[kl] = d2wi[a] * dvk[k] * dvk[l] + dwi[a] * d2vk[kl];
+        }
+        for (int b = 0; b < 4; ++b) {
+          const int j = bj - 1 + b + 1;
+          if (j < 0 || j >= nb || wj[b] == 0.0) continue;
+          const int idx = i * nb + j;
+          p[idx] += wi[a] * wj[b];
+          for (int k = 0; k < n; ++k) dp[idx][k] += g[k] * wj[b];
+          for (int k = 0; k < pairs; ++k) d2p[idx][k] += h[k] * wj[b];
+        }
+      }
+    }
+  }
+  if (count == 0) return InvalidArgument("mutual information: no pixel in the mask");
+  const double inv = 1.0 / static_cast<double>(count);
+  std::vector<double> pi(nb, 0.0), pj(nb, 0.0);
+  std::vector<std::array<double, kMaxParams>> dpi(nb, {0.0, 0.0});
+  for (int i = 0; i < nb; ++i) {
+    for (int j = 0; j < nb; ++j) {
+      const int idx = i * nb + j;
+      p[idx] *= inv;
+      for (int k = 0; k < n; ++k) dp[idx][k] *= inv;
+      for (int k = 0; k < pairs; ++k) d2p[idx][k] *= inv;
+      pi[i] += p[idx];
+      pj[j] += p[idx];
+      for (int k = 0; k < n; ++k) dpi[i][k] += dp[idx][k];
+    }
+  }
+  MiDerivatives out;
+  out.gradient = Eigen::VectorXd::Zero(n);
+  out.hessian = Eigen::MatrixXd::Zero(n, n);
+  constexpr double kTiny = 1e-12;
+  for (int i = 0; i < nb; ++i) {
+    for (int j = 0; j < nb; ++j) {
+      const int idx = i * nb + j;
+      if (p[idx] <= kTiny) continue;
+      const double log_cond = std::log(p[idx] / pi[i]);
+      out.value += p[idx] * std::log(p[idx] / (pi[i] * pj[j]));  // (5.4)
+      for (int k = 0; k < n; ++k) out.gradient(k) += dp[idx][k] * log_cond;  // (5.10)
+      for (int k = 0, kl = 0; k < n; ++k) {
+        for (int l = k; l < n; ++l, ++kl) {
+          out.hessian(k, l) += dp[idx][k] * dp[idx][l] / p[idx] + d2p[idx][kl] * log_cond;
+        }
+      }
+    }
+    if (pi[i] <= kTiny) continue;
+    for (int k = 0; k < n; ++k) {
+      for (int l = k; l < n; ++l) out.hessian(k, l) -= dpi[i][k] * dpi[i][l] / pi[i];
+    }
+  }
+  for (int k = 0; k < n; ++k) {
+    for (int l = 0; l < k; ++l) out.hessian(k, l) = out.hessian(l, k);
+  }
+  return out;
+}
+
+struct ImageDerivatives {
+  cv::Mat ix, iy, ixx, ixy, iyy;
+};
+
+ImageDerivatives CentralDifferences(const cv::Mat& f) {
+  ImageDerivatives d;
+  const cv::Mat kx = (cv::Mat_<float>(1, 3) << -0.5f, 0.f, 0.5f);
+  const cv::Mat kxx = (cv::Mat_<float>(1, 3) << 1.f, -2.f, 1.f);
+  const cv::Mat kxy = (cv::Mat_<float>(3, 3) << 0.25f, 0.f, -0.25f, 0.f, 0.f, 0.f, -0.25f, 0.f, 0.25f);
+  cv::filter2D(f, d.ix, CV_32F, kx, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
+  cv::filter2D(f, d.iy, CV_32F, kx.t(), cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
+  cv::filter2D(f, d.ixx, CV_32F, kxx, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
+  cv::filter2D(f, d.iyy, CV_32F, kxx.t(), cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
+  cv::filter2D(f, d.ixy, CV_32F, kxy, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
+  return d;
+}
+
+// The user's mask without the 1-pixel border where central differences are not defined.
+cv::Mat InteriorMask(const cv::Size& size, const cv::Mat& mask) {
+  cv::Mat m(size, CV_8U, cv::Scalar(0));
+  if (size.width > 2 && size.height > 2) m(cv::Rect(1, 1, size.width - 2, size.height - 2)).setTo(255);
+  if (!mask.empty()) m &= mask;
+  return m;
+}
+
+}  // namespace
+
+Status MiOptions::Validate() const {
+  if (bins < 2 || bins > 256) return InvalidArgument("mutual information: bins must be in [2, 256]");
+  return Status::Ok();
+}
+
+StatusOr<double> MutualInformation(const cv::Mat& moving, const cv::Mat& reference, const MiOptions& options,
+                                   const cv::Mat& mask) {
+  VMAP_RETURN_IF_ERROR(options.Validate());
+  VMAP_RETURN_IF_ERROR(CheckPair(moving, reference, mask));
+  VMAP_ASSIGN_OR_RETURN(MiDerivatives d, Accumulate(ToFloatGray(moving), nullptr, nullptr, 0,
+                                                    ToFloatGray(reference), options.bins, mask));
+  return d.value;
+}
+
+StatusOr<MiDerivatives> MiWithImageDerivatives(const cv::Mat& moving, const std::vector<cv::Mat>& d_moving,
+                                               const std::vector<cv::Mat>& d2_moving, const cv::Mat& reference,
+                                               const MiOptions& options, const cv::Mat& mask) {
+  VMAP_RETURN_IF_ERROR(options.Validate());
+  VMAP_RETURN_IF_ERROR(CheckPair(moving, reference, mask));
+  const int n = static_cast<int>(d_moving.size());
+  if (n < 1 || n > kMaxParams) return InvalidArgument("mutual information: 1 or 2 parameters supported");
+  if (static_cast<int>(d2_moving.size()) != n * (n + 1) / 2) {
+    return InvalidArgument("mutual information: expected n (n + 1) / 2 second-derivative images");
+  }
+  for (const auto* v : {&d_moving, &d2_moving}) {
+    for (const auto& m : *v) {
+      if (m.size() != moving.size() || m.type() != CV_32F) {
+        return InvalidArgument("mutual information: derivative images must be CV_32F of the image size");
+      }
+    }
+  }
+  return Accumulate(ToFloatGray(moving), d_moving.data(), d2_moving.data(), n, ToFloatGray(reference), options.bins,
+                    mask);
+}
+
+StatusOr<MiDerivatives> MiTranslationDerivatives(const cv::Mat& moving, const cv::Mat& reference,
+                                                 const MiOptions& options, const cv::Mat& mask) {
+  VMAP_RETURN_IF_ERROR(CheckPair(moving, reference, mask));
+  const cv::Mat f = ToFloatGray(moving);
+  const ImageDerivatives d = CentralDifferences(f);
+  return MiWithImageDerivatives(f, {d.ix, d.iy}, {d.ixx, d.ixy, d.iyy}, reference, options,
+                                InteriorMask(f.size(), mask));
+}
+
+StatusOr<MiDerivatives> MiRotationDerivatives(const cv::Mat& moving, const cv::Mat& reference, const Camera& camera,
+                                              const MiOptions& options, const cv::Mat& mask) {
+  VMAP_RETURN_IF_ERROR(CheckPair(moving, reference, mask));
+  if (!(camera.fx > 0 && camera.fy > 0)) return InvalidArgument("mutual information: the camera has no focal length");
+  const cv::Mat f = ToFloatGray(moving);
+  const ImageDerivatives d = CentralDifferences(f);
+  cv::Mat dw(f.size(), CV_32F), d2w(f.size(), CV_32F);
+  for (int v = 0; v < f.rows; ++v) {
+    const double y = (v - camera.cy) / camera.fy;
+    for (int u = 0; u < f.cols; ++u) {
+      const double x = (u - camera.cx) / camera.fx;
+      // (5.19) and (5.20), in pixels per radian.
+      const double lu = -camera.fx * (1 + x * x), lv = -camera.fy * x * y;
+      const double hu = camera.fx * 2 * x * (1 + x * x), hv = camera.fy * y * (1 + 2 * x * x);
+      const double ix = d.ix.at<float>(v, u), iy = d.iy.at<float>(v, u);
+      dw.at<float>(v, u) = static_cast<float>(ix * lu + iy * lv);
+      d2w.at<float>(v, u) = static_cast<float>(lu * lu * d.ixx.at<float>(v, u) + 2 * lu * lv * d.ixy.at<float>(v, u) +
+                                               lv * lv * d.iyy.at<float>(v, u) + ix * hu + iy * hv);
+    }
+  }
+  return MiWithImageDerivatives(f, {dw}, {d2w}, reference, options, InteriorMask(f.size(), mask));
+}
+
+Status MiRegistrationOptions::Validate() const {
+  VMAP_RETURN_IF_ERROR(MiOptions{bins}.Validate());
+  if (levels < 1 || levels > 8) return InvalidArgument("MI registration: levels must be in [1, 8]");
+  if (max_iterations_per_level < 1) return InvalidArgument("MI registration: max_iterations_per_level must be >= 1");
+  if (!(tolerance_px > 0)) return InvalidArgument("MI registration: tolerance_px must be positive");
+  if (!(max_shift_fraction > 0 && max_shift_fraction < 0.45)) {
+    return InvalidArgument("MI registration: max_shift_fraction must be in (0, 0.45)");
+  }
+  return Status::Ok();
+}
+
+StatusOr<MiRegistration> RegisterMi(const cv::Mat& moving, const cv::Mat& reference,
+                                    const MiRegistrationOptions& options, const Eigen::Vector2d& initial_shift) {
+  VMAP_RETURN_IF_ERROR(options.Validate());
+  VMAP_RETURN_IF_ERROR(CheckPair(moving, reference, cv::Mat()));
+  const MiOptions mi_options{options.bins};
+  std::vector<cv::Mat> pm{ToFloatGray(moving)}, pr{ToFloatGray(reference)};
+  for (int l = 1; l < options.levels; ++l) {
+    if (pm.back().cols < 32 || pm.back().rows < 32) break;
+    cv::Mat a, b;
+    cv::pyrDown(pm.back(), a);
+    cv::pyrDown(pr.back(), b);
+    pm.push_back(a);
+    pr.push_back(b);
+  }
+  const int top = static_cast<int>(pm.size()) - 1;
+  Eigen::Vector2d t = initial_shift / std::pow(2.0, top);
+  MiRegistration out;
+  for (int level = top; level >= 0; --level) {
+    const cv::Mat& mv = pm[level];
+    const cv::Mat& rf = pr[level];
+    const int mx = static_cast<int>(std::ceil(options.max_shift_fraction * mv.cols));
+    const int my = static_cast<int>(std::ceil(options.max_shift_fraction * mv.rows));
+    cv::Mat mask(mv.size(), CV_8U, cv::Scalar(0));
+    mask(cv::Rect(mx, my, mv.cols - 2 * mx, mv.rows - 2 * my)).setTo(255);
+    auto warp = [&](const Eigen::Vector2d& s) {
+      const cv::Matx23d m(1, 0, s.x(), 0, 1, s.y());
+      cv::Mat w;  // w(x) = mv(x + s)
+      cv::warpAffine(mv, w, m, mv.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
+      return w;
+    };
+    auto clamp = [&](Eigen::Vector2d s) {
+      s.x() = std::clamp(s.x(), -0.95 * mx, 0.95 * mx);
+      s.y() = std::clamp(s.y(), -0.95 * my, 0.95 * my);
+      return s;
+    };
+    t = clamp(t);
+    double current_mi = 0.0;
+    for (int it = 0; it < options.max_iterations_per_level; ++it) {
+      VMAP_ASSIGN_OR_RETURN(MiDerivatives d, MiTranslationDerivatives(warp(t), rf, mi_options, mask));
+      current_mi = d.value;
+      const Eigen::Matrix2d h = d.hessian;
+      const Eigen::Vector2d g = d.gradient;
+      Eigen::Vector2d step;
+      if (h(0, 0) < 0 && h.determinant() > 0) {
+        step = -h.inverse() * g;  // Newton on a concave model
+      } else {
+        const double gn = g.norm();
+        if (!(gn > 0)) break;
+        step = g / gn;  // one pixel uphill
+      }
+      if (step.norm() > 0.25 * std::min(mx, my)) step *= 0.25 * std::min(mx, my) / step.norm();
+      bool accepted = false;
+      for (int tries = 0; tries < 6; ++tries) {
+        const Eigen::Vector2d cand = clamp(t + step);
+        VMAP_ASSIGN_OR_RETURN(double mi, MutualInformation(warp(cand), rf, mi_options, mask));
+        if (mi >= current_mi) {
+          t = cand;
+          current_mi = mi;
+          accepted = true;
+          break;
+        }
+        step *= 0.5;
+      }
+      ++out.iterations;
+      if (!accepted || step.norm() < options.tolerance_px) break;
+    }
+    out.mi = current_mi;
+    if (level > 0) t *= 2.0;
+  }
+  out.shift = t;
+  return out;
+}
+
+}  // namespace vmap

@@ -1,0 +1,87 @@
+// Mutual information between two images (thesis ch. 5, eqs. 5.1-5.21; [DM12], [DM13]): the value
+// with N_c histogram bins and a cubic B-spline Parzen window, its gradient and Hessian with
+// respect to a 2D image translation and to the robot's rotation, and multi-scale Newton
+// registration over a 2D translation (5.8-5.9).
+//
+// Images: 8-bit (gray or BGR) or CV_32F gray in [0, 255], same size. "Moving" is the image whose
+// pixels move with the parameters (the current image I), "reference" is fixed (the key image
+// I_k). Everything here is pure computation: no state, thread-safe.
+#pragma once
+
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "libmap/core/status.h"
+#include "libmap/core/types.h"
+
+namespace vmap {
+
+struct MiOptions {
+  int bins = 8;  // N_c; intensities scaled by (N_c - 1) / 255 (5.7)
+  Status Validate() const;
+};
+
+// MI = sum_ij p_ij log(p_ij / (p_i p_j)) (5.4 with the errata sign; nats), p from (5.5)-(5.6)
+// with the cubic B-spline window (5.12). The histograms have N_c + 2 bins (one padding bin each
+// side, centres -1 .. N_c) so that the window is a partition of unity over [0, N_c - 1].
+// `mask` (optional CV_8U, same size): only nonzero pixels count.
+StatusOr<double> MutualInformation(const cv::Mat& moving, const cv::Mat& reference, const MiOptions& options = {},
+                                   const cv::Mat& mask = cv::Mat());
+
+struct MiDerivatives {
+  double value = 0.0;
+  Eigen::VectorXd gradient;  // dMI / dparam
+  Eigen::MatrixXd hessian;   // d2MI / dparam2 (exact, see below)
+};
+
+// The core of (5.10)-(5.16): given, per pixel, the moving intensity I (0..255), its derivatives
+// dI/dq_k (`d_moving`, n images) and second derivatives d2I/dq_k dq_l (`d2_moving`, n*(n+1)/2
+// images in the order (0,0), (0,1), ..., (0,n-1), (1,1), ...), all CV_32F, returns MI and its
+// exact gradient and Hessian:
+//   dMI  = sum_ij dp_ij log(p_ij / p_i)                                         (5.10)
+//   d2MI = sum_ij [dp_ij dp_ij^T / p_ij + d2p_ij log(p_ij / p_i)] - sum_i dp_i dp_i^T / p_i
+// The thesis's (5.11) (errata form) writes the first-order part as sum_ij dp^T dp (1/p_ij - 1/p_i),
+// an approximation of the last sum; the exact form is what the finite-difference tests check.
+StatusOr<MiDerivatives> MiWithImageDerivatives(const cv::Mat& moving, const std::vector<cv::Mat>& d_moving,
+                                               const std::vector<cv::Mat>& d2_moving, const cv::Mat& reference,
+                                               const MiOptions& options = {}, const cv::Mat& mask = cv::Mat());
+
+// Derivatives with respect to t of MI(I(x + t), I_k(x)) at t = 0, pixels (L_x = identity in
+// (5.15)-(5.16)). Image derivatives by central differences; the 1-pixel border is ignored.
+StatusOr<MiDerivatives> MiTranslationDerivatives(const cv::Mat& moving, const cv::Mat& reference,
+                                                 const MiOptions& options = {}, const cv::Mat& mask = cv::Mat());
+
+// Derivatives with respect to the robot's rotation omega (radians), through the point interaction
+// row L_x = (-(1 + x^2), -xy) (5.19) and its derivative H_x = (2x(1 + x^2), y(1 + 2x^2)) (5.20),
+// x, y normalized by `camera` (distortion ignored), converted to pixels by fx, fy. This is the
+// motion of the image of a camera rotating about its y axis, delta / Z neglected. The results are
+// L_MIw (gradient, 1x1) and H_MIw (Hessian, 1x1) of (5.21)-(5.23).
+StatusOr<MiDerivatives> MiRotationDerivatives(const cv::Mat& moving, const cv::Mat& reference, const Camera& camera,
+                                              const MiOptions& options = {}, const cv::Mat& mask = cv::Mat());
+
+struct MiRegistrationOptions {
+  int bins = 8;
+  int levels = 3;                   // pyramid levels (1 = full resolution only)
+  int max_iterations_per_level = 20;
+  double tolerance_px = 0.02;       // stop a level when the step is below this (that level's pixels)
+  double max_shift_fraction = 0.2;  // |shift| per axis <= this * image size; the border band of that
+                                    // width is excluded so the compared domain stays fixed
+  Status Validate() const;
+};
+
+struct MiRegistration {
+  Eigen::Vector2d shift = Eigen::Vector2d::Zero();  // t maximizing MI(I(x + t), I_k(x)), pixels:
+                                                    // the content of `reference` at x is at x + t in `moving`
+  double mi = 0.0;                                  // MI at the optimum, full resolution (5.9)
+  int iterations = 0;                               // Newton steps over all levels
+};
+
+// (5.8)-(5.9): coarse-to-fine Newton ascent (step -H^-1 g when H is negative definite, a gradient
+// step otherwise, both with backtracking on MI) over a 2D translation.
+StatusOr<MiRegistration> RegisterMi(const cv::Mat& moving, const cv::Mat& reference,
+                                    const MiRegistrationOptions& options = {},
+                                    const Eigen::Vector2d& initial_shift = Eigen::Vector2d::Zero());
+
+}  // namespace vmap

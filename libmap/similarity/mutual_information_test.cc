@@ -1,0 +1,224 @@
+#include "libmap/similarity/mutual_information.h"
+
+#include <cmath>
+#include <filesystem>
+#include <functional>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace vmap {
+namespace {
+
+// A smooth analytic image, its gradient and Hessian: derivatives can be checked exactly.
+struct Smooth {
+  double operator()(double u, double v) const {
+    return 128 + 50 * std::sin(0.07 * u + 0.5) * std::cos(0.05 * v - 0.3) + 40 * std::sin(0.031 * u - 0.047 * v + 1.0);
+  }
+  void Derivatives(double u, double v, double* fu, double* fv, double* fuu, double* fuv, double* fvv) const {
+    const double s1 = std::sin(0.07 * u + 0.5), c1 = std::cos(0.07 * u + 0.5);
+    const double s2 = std::sin(0.05 * v - 0.3), c2 = std::cos(0.05 * v - 0.3);
+    const double s3 = std::sin(0.031 * u - 0.047 * v + 1.0), c3 = std::cos(0.031 * u - 0.047 * v + 1.0);
+    *fu = 50 * 0.07 * c1 * c2 + 40 * 0.031 * c3;
+    *fv = -50 * 0.05 * s1 * s2 - 40 * 0.047 * c3;
+    *fuu = -50 * 0.07 * 0.07 * s1 * c2 - 40 * 0.031 * 0.031 * s3;
+    *fuv = -50 * 0.07 * 0.05 * c1 * s2 + 40 * 0.031 * 0.047 * s3;
+    *fvv = -50 * 0.05 * 0.05 * s1 * c2 - 40 * 0.047 * 0.047 * s3;
+  }
+};
+
+constexpr int kW = 160, kH = 120;
+
+// Image of `f` sampled at warp(u, v).
+cv::Mat Render(const std::function<Eigen::Vector2d(double, double)>& warp, const Smooth& f) {
+  cv::Mat m(kH, kW, CV_32F);
+  for (int v = 0; v < kH; ++v) {
+    for (int u = 0; u < kW; ++u) {
+      const Eigen::Vector2d p = warp(u, v);
+      m.at<float>(v, u) = static_cast<float>(f(p.x(), p.y()));
+    }
+  }
+  return m;
+}
+
+cv::Mat Reference() {
+  cv::Mat m(kH, kW, CV_32F);
+  Smooth f;
+  for (int v = 0; v < kH; ++v) {
+    for (int u = 0; u < kW; ++u) m.at<float>(v, u) = static_cast<float>(200 - 0.6 * f(u - 2.5, v + 1.5) + 20 * std::cos(0.02 * u));
+  }
+  return m;
+}
+
+cv::Mat Translated(const Eigen::Vector2d& t) {
+  return Render([&](double u, double v) { return Eigen::Vector2d(u + t.x(), v + t.y()); }, Smooth());
+}
+
+double Mi(const cv::Mat& a, const cv::Mat& b) {
+  auto r = MutualInformation(a, b);
+  EXPECT_TRUE(r.ok());
+  return r.ok() ? *r : 0.0;
+}
+
+TEST(MutualInformationTest, ExactChainRuleMatchesFiniteDifferences) {
+  const Smooth f;
+  const cv::Mat ref = Reference();
+  const Eigen::Vector2d t0(1.3, -0.7);
+  cv::Mat fu(kH, kW, CV_32F), fv(kH, kW, CV_32F), fuu(kH, kW, CV_32F), fuv(kH, kW, CV_32F), fvv(kH, kW, CV_32F);
+  for (int v = 0; v < kH; ++v) {
+    for (int u = 0; u < kW; ++u) {
+      double a, b, c, d, e;
+      f.Derivatives(u + t0.x(), v + t0.y(), &a, &b, &c, &d, &e);
+      fu.at<float>(v, u) = a;
+      fv.at<float>(v, u) = b;
+      fuu.at<float>(v, u) = c;
+      fuv.at<float>(v, u) = d;
+      fvv.at<float>(v, u) = e;
+    }
+  }
+  auto analytic = [&](const Eigen::Vector2d& t) {
+    auto r = MiWithImageDerivatives(Translated(t), {fu, fv}, {fuu, fuv, fvv}, ref);
+    EXPECT_TRUE(r.ok());
+    return *r;
+  };
+  const MiDerivatives d = analytic(t0);
+  EXPECT_NEAR(d.value, Mi(Translated(t0), ref), 1e-9);
+  const double h = 1e-2;
+  for (int k = 0; k < 2; ++k) {
+    Eigen::Vector2d e = Eigen::Vector2d::Zero();
+    e(k) = h;
+    const double g_fd = (Mi(Translated(t0 + e), ref) - Mi(Translated(t0 - e), ref)) / (2 * h);
+    EXPECT_NEAR(d.gradient(k), g_fd, 1e-3 * std::abs(g_fd) + 1e-6) << "gradient " << k;
+    for (int l = 0; l < 2; ++l) {
+      // d2MI/dt_k dt_l: second differences of MI (the image derivatives are those at t0 only).
+      Eigen::Vector2d el = Eigen::Vector2d::Zero();
+      el(l) = h;
+      const double h_fd = (Mi(Translated(t0 + e + el), ref) - Mi(Translated(t0 + e - el), ref) -
+                           Mi(Translated(t0 - e + el), ref) + Mi(Translated(t0 - e - el), ref)) /
+                          (4 * h * h);
+      EXPECT_NEAR(d.hessian(k, l), h_fd, 2e-2 * std::abs(h_fd) + 1e-5) << "hessian " << k << l;
+    }
+  }
+}
+
+TEST(MutualInformationTest, TranslationDerivativesMatchFiniteDifferences) {
+  const cv::Mat ref = Reference();
+  const Eigen::Vector2d t0(0.6, 1.1);
+  auto d = MiTranslationDerivatives(Translated(t0), ref);
+  ASSERT_TRUE(d.ok());
+  // The same interior domain as the derivative (central differences skip a 1-pixel border).
+  cv::Mat mask(kH, kW, CV_8U, cv::Scalar(0));
+  mask(cv::Rect(1, 1, kW - 2, kH - 2)).setTo(255);
+  auto mi = [&](const Eigen::Vector2d& t) { return *MutualInformation(Translated(t), ref, {}, mask); };
+  const double h = 1e-2;
+  for (int k = 0; k < 2; ++k) {
+    Eigen::Vector2d e = Eigen::Vector2d::Zero();
+    e(k) = h;
+    const double g_fd = (mi(t0 + e) - mi(t0 - e)) / (2 * h);
+    EXPECT_NEAR(d->gradient(k), g_fd, 2e-2 * std::abs(g_fd) + 1e-6) << k;
+    const double h_fd = (mi(t0 + e) - 2 * mi(t0) + mi(t0 - e)) / (h * h);
+    EXPECT_NEAR(d->hessian(k, k), h_fd, 3e-2 * std::abs(h_fd) + 1e-5) << k;
+  }
+  const Eigen::Vector2d ex(h, 0), ey(0, h);
+  const double hxy = (mi(t0 + ex + ey) - mi(t0 + ex - ey) - mi(t0 - ex + ey) + mi(t0 - ex - ey)) / (4 * h * h);
+  EXPECT_NEAR(d->hessian(0, 1), hxy, 3e-2 * std::abs(hxy) + 1e-5);
+  EXPECT_DOUBLE_EQ(d->hessian(0, 1), d->hessian(1, 0));
+}
+
+// The image of a camera rotating by alpha about its y axis: x -> tan(atan(x) - alpha),
+// y -> y / (cos alpha + x sin alpha), whose first and second alpha-derivatives at 0 are (5.19)
+// and (5.20).
+TEST(MutualInformationTest, RotationDerivativesMatchFiniteDifferences) {
+  Camera cam;
+  cam.width = kW;
+  cam.height = kH;
+  cam.fx = cam.fy = 150;
+  cam.cx = 80;
+  cam.cy = 60;
+  const cv::Mat ref = Reference();
+  auto rotated = [&](double alpha) {
+    return Render(
+        [&](double u, double v) {
+          const double x = (u - cam.cx) / cam.fx, y = (v - cam.cy) / cam.fy;
+          const double xr = std::tan(std::atan(x) - alpha);
+          const double yr = y / (std::cos(alpha) + x * std::sin(alpha));
+          return Eigen::Vector2d(cam.fx * xr + cam.cx, cam.fy * yr + cam.cy);
+        },
+        Smooth());
+  };
+  auto d = MiRotationDerivatives(rotated(0.0), ref, cam);
+  ASSERT_TRUE(d.ok());
+  cv::Mat mask(kH, kW, CV_8U, cv::Scalar(0));
+  mask(cv::Rect(1, 1, kW - 2, kH - 2)).setTo(255);
+  auto mi = [&](double a) { return *MutualInformation(rotated(a), ref, {}, mask); };
+  const double h = 1e-4;
+  const double g_fd = (mi(h) - mi(-h)) / (2 * h);
+  const double h_fd = (mi(h) - 2 * mi(0) + mi(-h)) / (h * h);
+  EXPECT_NEAR(d->gradient(0), g_fd, 2e-2 * std::abs(g_fd) + 1e-4);
+  EXPECT_NEAR(d->hessian(0, 0), h_fd, 3e-2 * std::abs(h_fd) + 1e-2);
+  std::printf("L_MIw %.5f (fd %.5f)  H_MIw %.4f (fd %.4f)\n", d->gradient(0), g_fd, d->hessian(0, 0), h_fd);
+}
+
+TEST(MutualInformationTest, RejectsBadInput) {
+  const cv::Mat a(10, 10, CV_8U, cv::Scalar(1)), b(10, 12, CV_8U, cv::Scalar(1));
+  EXPECT_EQ(MutualInformation(a, b).status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(MutualInformation(a, a, MiOptions{1}).status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(MutualInformation(cv::Mat(), a).status().code(), StatusCode::kInvalidArgument);
+  MiRegistrationOptions bad;
+  bad.levels = 0;
+  EXPECT_EQ(RegisterMi(a, a, bad).status().code(), StatusCode::kInvalidArgument);
+}
+
+std::filesystem::path Office(int n) {
+  char name[32];
+  std::snprintf(name, sizeof(name), "rgb%05d.png", n);
+  return std::filesystem::path(VMAP_SHARED_DATA_DIR) / "real" / "office_realsense" / "rgb" / name;
+}
+
+#define REQUIRE_OFFICE()                                                         \
+  if (!std::filesystem::exists(Office(100))) GTEST_SKIP() << "no " << Office(100)
+
+TEST(MutualInformationRealTest, MiOfAnImageWithItselfIsTheMaximum) {
+  REQUIRE_OFFICE();
+  const cv::Mat a = cv::imread(Office(100).string(), cv::IMREAD_GRAYSCALE);
+  const double self = Mi(a, a);
+  EXPECT_GT(self, 0.5);
+  for (int s : {1, 2, 5}) {
+    cv::Mat shifted;
+    cv::warpAffine(a, shifted, cv::Matx23d(1, 0, s, 0, 1, 0), a.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    EXPECT_LT(Mi(shifted, a), self) << s;
+  }
+  for (int f : {101, 110, 150}) EXPECT_LT(Mi(cv::imread(Office(f).string(), cv::IMREAD_GRAYSCALE), a), self) << f;
+}
+
+TEST(MutualInformationRealTest, RegistrationRecoversAKnownShift) {
+  REQUIRE_OFFICE();
+  const cv::Mat a = cv::imread(Office(120).string(), cv::IMREAD_GRAYSCALE);
+  for (const Eigen::Vector2d& d : {Eigen::Vector2d(6.4, -3.7), Eigen::Vector2d(-21.3, 9.6)}) {
+    cv::Mat moved;  // moved(x) = a(x - d): the content moves by d
+    cv::warpAffine(a, moved, cv::Matx23d(1, 0, d.x(), 0, 1, d.y()), a.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    auto r = RegisterMi(moved, a);
+    ASSERT_TRUE(r.ok()) << r.status().ToString();
+    std::printf("true (%.2f, %.2f) found (%.3f, %.3f) MI %.3f in %d steps\n", d.x(), d.y(), r->shift.x(), r->shift.y(),
+                r->mi, r->iterations);
+    EXPECT_NEAR(r->shift.x(), d.x(), 0.3);
+    EXPECT_NEAR(r->shift.y(), d.y(), 0.3);
+  }
+}
+
+TEST(MutualInformationRealTest, RegisteredMiDecreasesWithDistanceAlongTheSequence) {
+  REQUIRE_OFFICE();
+  const cv::Mat a = cv::imread(Office(60).string(), cv::IMREAD_GRAYSCALE);
+  std::vector<double> mi;
+  for (int k : {1, 4, 10, 25, 60}) {
+    auto r = RegisterMi(cv::imread(Office(60 + k).string(), cv::IMREAD_GRAYSCALE), a);
+    ASSERT_TRUE(r.ok());
+    mi.push_back(r->mi);
+    std::printf("frame +%d: MI %.4f shift (%.1f, %.1f)\n", k, r->mi, r->shift.x(), r->shift.y());
+  }
+  for (size_t i = 1; i < mi.size(); ++i) EXPECT_LT(mi[i], mi[i - 1]) << i;
+}
+
+}  // namespace
+}  // namespace vmap
