@@ -1,0 +1,11 @@
+# navd's operation layer: configuration, the safety supervisor, the operator socket, robot URLs
+# and teach recording with a real robot and camera. Library code never prints: events go to a
+# LogFn that navd routes to spdlog (navd_log, below, is not part of the installed package so
+# that find_package(vmap) needs no spdlog).
+vmap_add_module(daemon
+  SOURCES safety.cc
+  HEADERS safety.h
+  PUBLIC_LIBS vmap_core vmap_robot vmap_camera
+  PRIVATE_LIBS)
+
+vmap_add_test(vmap_daemon_test SOURCES safety_test.cc LIBS vmap_daemon)
