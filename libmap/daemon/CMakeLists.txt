@@ -3,9 +3,9 @@
 # LogFn that navd routes to spdlog (navd_log, below, is not part of the installed package so
 # that find_package(vmap) needs no spdlog).
 vmap_add_module(daemon
-  SOURCES safety.cc
-  HEADERS safety.h
+  SOURCES safety.cc config.cc
+  HEADERS log.h safety.h config.h
   PUBLIC_LIBS vmap_core vmap_robot vmap_camera
-  PRIVATE_LIBS)
+  PRIVATE_LIBS yaml-cpp)
 
-vmap_add_test(vmap_daemon_test SOURCES safety_test.cc LIBS vmap_daemon)
+vmap_add_test(vmap_daemon_test SOURCES safety_test.cc config_test.cc LIBS vmap_daemon)

@@ -1,0 +1,280 @@
+#include "libmap/daemon/config.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include <yaml-cpp/yaml.h>
+
+#include "libmap/core/files.h"
+
+namespace vmap {
+namespace {
+
+std::string Normalize(std::string key) {
+  std::replace(key.begin(), key.end(), '_', '-');
+  return key;
+}
+
+StatusOr<double> ParseNumber(const std::string& text) {
+  double v = 0;
+  const auto [ptr, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (text.empty() || ec != std::errc() || ptr != text.data() + text.size() || !std::isfinite(v)) {
+    return InvalidArgument("expected a number, got '" + text + "'");
+  }
+  return v;
+}
+
+StatusOr<bool> ParseBool(const std::string& text) {
+  std::string t = text;
+  std::transform(t.begin(), t.end(), t.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (t == "true" || t == "yes" || t == "on" || t == "1") return true;
+  if (t == "false" || t == "no" || t == "off" || t == "0") return false;
+  return InvalidArgument("expected true or false, got '" + text + "'");
+}
+
+std::string Num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%g", v);
+  return buf;
+}
+
+ConfigKey Text(std::string name, std::string help, std::string NavdConfig::*field) {
+  return {std::move(name), std::move(help), false,
+          [field](NavdConfig& c, const std::string& v) {
+            c.*field = v;
+            return Status::Ok();
+          },
+          [field](const NavdConfig& c) { return c.*field; }};
+}
+
+// A number stored in the config after `scale` (e.g. milliseconds in the file, seconds inside).
+template <typename Getter>
+ConfigKey Number(std::string name, std::string help, Getter field, double scale = 1.0) {
+  return {std::move(name), std::move(help), false,
+          [field, scale](NavdConfig& c, const std::string& v) -> Status {
+            VMAP_ASSIGN_OR_RETURN(double x, ParseNumber(v));
+            field(c) = x * scale;
+            return Status::Ok();
+          },
+          [field, scale](const NavdConfig& c) { return Num(field(const_cast<NavdConfig&>(c)) / scale); }};
+}
+
+template <typename Getter>
+ConfigKey Bool(std::string name, std::string help, Getter field, bool is_flag = false) {
+  return {std::move(name), std::move(help), is_flag,
+          [field](NavdConfig& c, const std::string& v) -> Status {
+            VMAP_ASSIGN_OR_RETURN(bool b, ParseBool(v));
+            field(c) = b;
+            return Status::Ok();
+          },
+          [field](const NavdConfig& c) { return field(const_cast<NavdConfig&>(c)) ? "true" : "false"; }};
+}
+
+std::vector<ConfigKey> MakeKeys() {
+  std::vector<ConfigKey> k;
+  k.push_back(Text("robot", "Robot URL: arcos:/dev/ttyS0[@9600], arcos-tcp:HOST:PORT, sim or none (dry run)",
+                   &NavdConfig::robot));
+  k.push_back(Text("camera", "Camera URL: v4l2:/dev/video0[@640x480], cv:SOURCE, video:FILE, dir:FOLDER[@FPS], sim",
+                   &NavdConfig::camera));
+  k.push_back(Number("camera-fps", "Replay rate of dir:/video: cameras, frames/s (0 = the source's own)",
+                     [](NavdConfig& c) -> double& { return c.camera_fps; }));
+  k.push_back(Text("calibration", "Camera calibration YAML (OpenCV or ROS); must match the map's camera",
+                   &NavdConfig::calibration));
+  k.push_back(Text("db", "Map database", &NavdConfig::db));
+  k.push_back(Text("route", "Route to repeat", &NavdConfig::route));
+  k.push_back(Text("socket", "Operator socket path (mode 0600)", &NavdConfig::socket));
+  k.push_back({"log-level", "Log level: debug, info, warn or error", false,
+               [](NavdConfig& c, const std::string& v) -> Status {
+                 VMAP_ASSIGN_OR_RETURN(c.log_level, ParseLogLevel(v));
+                 return Status::Ok();
+               },
+               [](const NavdConfig& c) { return std::string(LogLevelName(c.log_level)); }});
+  k.push_back(Number("camera-timeout-ms", "Stop when the camera delivers no frame for this long, ms",
+                     [](NavdConfig& c) -> double& { return c.safety.camera_timeout_s; }, 1e-3));
+  k.push_back(Number("stop-distance", "Stop when a front sonar reads less than this, m",
+                     [](NavdConfig& c) -> double& { return c.safety.stop_distance_m; }));
+  k.push_back(Number("slow-distance", "Slow down when a front sonar reads less than this, m",
+                     [](NavdConfig& c) -> double& { return c.safety.slow_distance_m; }));
+  k.push_back(Number("slow-scale", "Forward speed scale at the stop distance (1 at the slow distance)",
+                     [](NavdConfig& c) -> double& { return c.safety.slow_min_scale; }));
+  k.push_back(Number("obstacle-clear", "An obstacle stop ends after the way is clear this long, s",
+                     [](NavdConfig& c) -> double& { return c.safety.obstacle_clear_s; }));
+  k.push_back({"front-sonars", "Sonar discs that look ahead (0 = left ... 7 = right), e.g. 1,2,3,4,5,6", false,
+               [](NavdConfig& c, const std::string& v) -> Status {
+                 std::vector<int> discs;
+                 std::stringstream ss(v);
+                 std::string item;
+                 while (std::getline(ss, item, ',')) {
+                   item.erase(0, item.find_first_not_of(" \t"));
+                   item.erase(item.find_last_not_of(" \t") + 1);
+                   VMAP_ASSIGN_OR_RETURN(double d, ParseNumber(item));
+                   if (d != std::floor(d) || d < 0 || d >= kFrontSonars) {
+                     return InvalidArgument("sonar discs are 0..7, got '" + item + "'");
+                   }
+                   discs.push_back(static_cast<int>(d));
+                 }
+                 if (discs.empty()) return InvalidArgument("expected a list of sonar discs, e.g. 2,3,4,5");
+                 c.safety.front_sonars = discs;
+                 return Status::Ok();
+               },
+               [](const NavdConfig& c) {
+                 std::string s;
+                 for (int d : c.safety.front_sonars) s += (s.empty() ? "" : ",") + std::to_string(d);
+                 return s;
+               }});
+  k.push_back(Bool("stop-on-stall", "Stop when the robot reports a wheel stall",
+                   [](NavdConfig& c) -> bool& { return c.safety.stop_on_stall; }));
+  k.push_back(Number("robot-timeout-ms", "Stop when the robot reports no state for this long, ms",
+                     [](NavdConfig& c) -> double& { return c.safety.robot_timeout_s; }, 1e-3));
+  k.push_back(Number("max-v", "Fastest forward speed ever commanded, m/s",
+                     [](NavdConfig& c) -> double& { return c.limits.max_v; }));
+  k.push_back(Number("max-omega", "Fastest turn ever commanded, rad/s",
+                     [](NavdConfig& c) -> double& { return c.limits.max_omega; }));
+  k.push_back(Number("max-accel", "Forward acceleration, m/s^2",
+                     [](NavdConfig& c) -> double& { return c.limits.max_accel; }));
+  k.push_back(Number("max-decel", "Forward deceleration, m/s^2",
+                     [](NavdConfig& c) -> double& { return c.limits.max_decel; }));
+  k.push_back(Bool("vel2", "ARCOS: drive with VEL2 (wheel speeds) instead of VEL + RVEL",
+                   [](NavdConfig& c) -> bool& { return c.use_vel2; }));
+  k.push_back(Text("out", "Teach recording: output folder (frames/, odometry.csv, camera.yaml)", &NavdConfig::out));
+  k.push_back(Bool("force", "Teach recording: replace an earlier recording in the output folder",
+                   [](NavdConfig& c) -> bool& { return c.force; }, true));
+  k.push_back(Number("max-seconds", "Teach recording: stop after this long, s (0 = until the operator ends it)",
+                     [](NavdConfig& c) -> double& { return c.max_seconds; }));
+  k.push_back(Number("teach-speed", "Teach recording: fastest forward speed from the keyboard, m/s",
+                     [](NavdConfig& c) -> double& { return c.teach_speed; }));
+  k.push_back(Number("teach-turn-rate", "Teach recording: fastest turn from the keyboard, rad/s",
+                     [](NavdConfig& c) -> double& { return c.teach_turn_rate; }));
+  k.push_back(Text("joystick", "Teach recording: joystick device, used when present (empty = none)",
+                   &NavdConfig::joystick));
+  return k;
+}
+
+std::string Location(const std::string& origin, const YAML::Mark& mark) {
+  return origin + ":" + std::to_string(mark.line + 1);
+}
+
+}  // namespace
+
+const char* LogLevelName(LogLevel level) {
+  switch (level) {
+    case LogLevel::kDebug: return "debug";
+    case LogLevel::kInfo: return "info";
+    case LogLevel::kWarn: return "warn";
+    case LogLevel::kError: return "error";
+  }
+  return "info";
+}
+
+StatusOr<LogLevel> ParseLogLevel(std::string_view text) {
+  std::string t(text);
+  std::transform(t.begin(), t.end(), t.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (t == "debug") return LogLevel::kDebug;
+  if (t == "info") return LogLevel::kInfo;
+  if (t == "warn" || t == "warning") return LogLevel::kWarn;
+  if (t == "error") return LogLevel::kError;
+  return InvalidArgument("expected debug, info, warn or error, got '" + std::string(text) + "'");
+}
+
+Status NavdConfig::Validate() const {
+  auto bad = [](const std::string& key, const std::string& why) { return InvalidArgument(key + ": " + why); };
+  if (camera_fps < 0) return bad("camera-fps", "must not be negative");
+  if (socket.empty()) return bad("socket", "must not be empty");
+  if (const Status s = safety.Validate(); !s.ok()) return s;
+  if (!(limits.max_v > 0 && limits.max_v <= 2)) return bad("max-v", "must be in (0, 2] m/s");
+  if (!(limits.max_omega > 0 && limits.max_omega <= 6)) return bad("max-omega", "must be in (0, 6] rad/s");
+  if (!(limits.max_accel > 0) || !(limits.max_decel > 0)) return bad("max-accel", "accelerations must be positive");
+  if (max_seconds < 0) return bad("max-seconds", "must not be negative");
+  if (!(teach_speed > 0 && teach_speed <= limits.max_v)) return bad("teach-speed", "must be in (0, max-v]");
+  if (!(teach_turn_rate > 0 && teach_turn_rate <= limits.max_omega)) {
+    return bad("teach-turn-rate", "must be in (0, max-omega]");
+  }
+  return Status::Ok();
+}
+
+std::vector<ConfigKey> NavdConfigKeys() { return MakeKeys(); }
+
+Status SetConfigValue(NavdConfig& config, const std::string& key, const std::string& value,
+                      const std::string& origin) {
+  const std::string name = Normalize(key);
+  for (const ConfigKey& k : NavdConfigKeys()) {
+    if (k.name != name) continue;
+    const Status s = k.set(config, value);
+    if (!s.ok()) return InvalidArgument(origin + ": " + name + ": " + s.message());
+    return Status::Ok();
+  }
+  return InvalidArgument(origin + ": unknown key '" + key + "'");
+}
+
+Status ApplyConfigText(NavdConfig& config, const std::string& text, const std::string& origin) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::ParserException& e) {
+    return InvalidArgument(Location(origin, e.mark) + ": not valid YAML: " + e.msg);
+  }
+  if (root.IsNull()) return Status::Ok();
+  if (!root.IsMap()) return InvalidArgument(Location(origin, root.Mark()) + ": expected a mapping of keys to values");
+  const std::vector<ConfigKey> keys = NavdConfigKeys();
+  for (const auto& item : root) {
+    const std::string where = Location(origin, item.first.Mark());
+    if (!item.first.IsScalar()) return InvalidArgument(where + ": keys must be names");
+    const std::string key = item.first.Scalar();
+    std::string value;
+    if (item.second.IsScalar()) {
+      value = item.second.Scalar();
+    } else if (item.second.IsSequence()) {
+      for (const auto& e : item.second) {
+        if (!e.IsScalar()) return InvalidArgument(Location(origin, e.Mark()) + ": " + key + ": nested lists are not allowed");
+        value += (value.empty() ? "" : ",") + e.Scalar();
+      }
+    } else if (item.second.IsNull()) {
+      value = "";
+    } else {
+      return InvalidArgument(Location(origin, item.second.Mark()) + ": " + key + ": expected a value, got a mapping");
+    }
+    bool known = false;
+    for (const ConfigKey& k : keys) known = known || k.name == Normalize(key);
+    if (!known) {
+      std::string names;
+      for (const ConfigKey& k : keys) names += (names.empty() ? "" : ", ") + k.name;
+      return InvalidArgument(where + ": unknown key '" + key + "' (keys: " + names + ")");
+    }
+    VMAP_RETURN_IF_ERROR(SetConfigValue(config, key, value, Location(origin, item.second.Mark())));
+  }
+  return Status::Ok();
+}
+
+Status ApplyConfigFile(NavdConfig& config, const std::filesystem::path& path) {
+  VMAP_ASSIGN_OR_RETURN(std::string text, ReadFileBytes(path));
+  return ApplyConfigText(config, text, path.string());
+}
+
+StatusOr<NavdConfig> ResolveNavdConfig(const std::filesystem::path& file,
+                                       const std::vector<std::pair<std::string, std::string>>& command_line) {
+  NavdConfig config;
+  if (!file.empty()) VMAP_RETURN_IF_ERROR(ApplyConfigFile(config, file));
+  for (const auto& [key, value] : command_line) {
+    VMAP_RETURN_IF_ERROR(SetConfigValue(config, key, value, "--" + Normalize(key)));
+  }
+  if (const Status s = config.Validate(); !s.ok()) {
+    return InvalidArgument("configuration" + std::string(file.empty() ? "" : " (" + file.string() + ")") + ": " +
+                           s.message());
+  }
+  return config;
+}
+
+std::string FormatNavdConfig(const NavdConfig& config) {
+  std::string out;
+  for (const ConfigKey& k : NavdConfigKeys()) {
+    const std::string v = k.get(config);
+    const bool quote = v.empty() || v.find_first_of(":#@{}[],&*!|>'\"%`") != std::string::npos;
+    out += "# " + k.help + "\n" + k.name + ": " + (quote ? "\"" + v + "\"" : v) + "\n";
+  }
+  return out;
+}
+
+}  // namespace vmap
