@@ -1,16 +1,14 @@
 // navd: the daemon on the robot. It records teach runs (for now in the simulator: `navd record
 // --sim WORLD.yaml`) and will load a route, localize and drive the Pioneer by visual servoing.
 // This file only parses options and reports; the work is done by typed library functions.
-#include <CLI/CLI.hpp>
+#include <unistd.h>
 
+#include <CLI/CLI.hpp>
 #include <atomic>
 #include <csignal>
 #include <cstdio>
-#include <string>
-
-#include <unistd.h>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "libmap/io/calibration.h"
 #include "libmap/sim/record.h"
@@ -27,7 +25,8 @@ int RunRecord(const vmap::sim::RecordSimOptions& options, bool json, bool quiet)
   // A live counter on a terminal only; logs and pipes get the summary alone.
   const bool live = !quiet && !json && ::isatty(STDERR_FILENO);
   auto progress = [&](int64_t frames, double seconds) {
-    if (live && frames % 15 == 0) std::fprintf(stderr, "\rrecording: %lld frames, %.1f s", (long long)frames, seconds);
+    if (live && frames % 15 == 0)
+      std::fprintf(stderr, "\rrecording: %lld frames, %.1f s", (long long)frames, seconds);
   };
   auto result = vmap::sim::RunRecordSim(options, progress, &g_interrupted);
   if (live) std::fputs("\r\033[K", stderr);
@@ -51,10 +50,11 @@ int RunRecord(const vmap::sim::RecordSimOptions& options, bool json, bool quiet)
                         {"wall_seconds", r.wall_seconds}};
     std::printf("%s\n", j.dump(2).c_str());
   } else if (!quiet) {
-    std::printf("recorded %lld frames of path '%s' in world '%s' to %s\n", (long long)r.frames, r.path.c_str(),
-                r.world.c_str(), options.out_dir.string().c_str());
-    std::printf("  %.1f s simulated in %.1f s; drove %.2f m of %.2f m%s; odometry drift %.3f m\n", r.sim_seconds,
-                r.wall_seconds, r.distance, r.path_length, r.reached_end ? "" : " (stopped early)", r.odometry_drift);
+    std::printf("recorded %lld frames of path '%s' in world '%s' to %s\n", (long long)r.frames,
+                r.path.c_str(), r.world.c_str(), options.out_dir.string().c_str());
+    std::printf("  %.1f s simulated in %.1f s; drove %.2f m of %.2f m%s; odometry drift %.3f m\n",
+                r.sim_seconds, r.wall_seconds, r.distance, r.path_length,
+                r.reached_end ? "" : " (stopped early)", r.odometry_drift);
   }
   return 0;
 }
@@ -62,29 +62,42 @@ int RunRecord(const vmap::sim::RecordSimOptions& options, bool json, bool quiet)
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"navd: vmap navigation daemon (records teach runs and repeats routes by visual servoing)"};
+  CLI::App app{
+      "navd: vmap navigation daemon (records teach runs and repeats routes by visual servoing)"};
   app.set_version_flag("--version", std::string("navd (vmap) ") + VMAP_VERSION);
   app.footer("Navigation commands (run, replay, status) arrive with the navigation issues.");
 
   vmap::sim::RecordSimOptions rec;
   bool json = false, quiet = false;
   std::string world, out, camera_file;
-  CLI::App* record = app.add_subcommand("record", "Record a teach run: images, odometry, ground truth, calibration");
+  CLI::App* record = app.add_subcommand(
+      "record", "Record a teach run: images, odometry, ground truth, calibration");
   record->add_option("--sim", world, "World file (YAML) of the simulator to drive in")->required();
   record->add_option("--path", rec.path_name, "Teach path of the world (default: its first)");
-  record->add_option("--out", out, "Output folder: frames/, odometry.csv, groundtruth.csv, camera.yaml")->required();
+  record
+      ->add_option("--out", out,
+                   "Output folder: frames/, odometry.csv, groundtruth.csv, camera.yaml")
+      ->required();
   record->add_option("--fps", rec.fps, "Frames per second")->capture_default_str();
   record->add_option("--speed", rec.speed, "Cruise speed, m/s")->capture_default_str();
-  record->add_option("--seed", rec.seed, "Seed of the odometry, sonar and image noise")->capture_default_str();
-  record->add_option("--light", rec.light, "Light changes: gain=G,offset=O,flicker=F,dead=LAMP[@T]");
+  record->add_option("--seed", rec.seed, "Seed of the odometry, sonar and image noise")
+      ->capture_default_str();
+  record->add_option("--light", rec.light,
+                     "Light changes: gain=G,offset=O,flicker=F,dead=LAMP[@T]");
   record->add_flag("--color", rec.color, "Colour (BGR) frames instead of grey");
-  record->add_option("--noise", rec.noise_sigma, "Sensor noise, grey levels")->capture_default_str();
-  record->add_option("--exposure", rec.exposure, "Exposure (s) for motion blur; 0 = none")->capture_default_str();
-  record->add_option("--max-seconds", rec.max_seconds, "Stop after this much simulated time (0 = whole path)");
-  record->add_option("--camera", camera_file, "Calibration YAML (OpenCV or ROS) of the simulated camera");
+  record->add_option("--noise", rec.noise_sigma, "Sensor noise, grey levels")
+      ->capture_default_str();
+  record->add_option("--exposure", rec.exposure, "Exposure (s) for motion blur; 0 = none")
+      ->capture_default_str();
+  record->add_option("--max-seconds", rec.max_seconds,
+                     "Stop after this much simulated time (0 = whole path)");
+  record->add_option("--camera", camera_file,
+                     "Calibration YAML (OpenCV or ROS) of the simulated camera");
   record->add_option("--camera-height", rec.camera.mount.height, "Camera height above the floor, m")
       ->capture_default_str();
-  record->add_option("--camera-delta", rec.camera.mount.delta, "Camera offset ahead of the rotation centre, m")
+  record
+      ->add_option("--camera-delta", rec.camera.mount.delta,
+                   "Camera offset ahead of the rotation centre, m")
       ->capture_default_str();
   record->add_flag("--force", rec.overwrite, "Replace an earlier recording in the output folder");
   record->add_flag("--json", json, "Print a JSON summary on stdout");

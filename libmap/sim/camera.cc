@@ -28,7 +28,8 @@ Eigen::Isometry3d CamFromWorld(const Pose2& p, const CameraMount& mount) {
   return cam_from_world;
 }
 
-std::optional<Eigen::Vector2d> ProjectPoint(const SimCamera& camera, const Eigen::Isometry3d& cam_from_world,
+std::optional<Eigen::Vector2d> ProjectPoint(const SimCamera& camera,
+                                            const Eigen::Isometry3d& cam_from_world,
                                             const Eigen::Vector3d& x_in_world) {
   const Eigen::Vector3d x = cam_from_world * x_in_world;
   if (x.z() <= 1e-3) return std::nullopt;
@@ -37,7 +38,8 @@ std::optional<Eigen::Vector2d> ProjectPoint(const SimCamera& camera, const Eigen
   if (!d.empty()) {
     const auto k = [&](size_t i) { return i < d.size() ? d[i] : 0.0; };
     const double r2 = xn * xn + yn * yn, r4 = r2 * r2, r6 = r4 * r2;
-    const double radial = (1 + k(0) * r2 + k(1) * r4 + k(4) * r6) / (1 + k(5) * r2 + k(6) * r4 + k(7) * r6);
+    const double radial =
+        (1 + k(0) * r2 + k(1) * r4 + k(4) * r6) / (1 + k(5) * r2 + k(6) * r4 + k(7) * r6);
     const double p1 = k(2), p2 = k(3);
     const double xd = xn * radial + 2 * p1 * xn * yn + p2 * (r2 + 2 * xn * xn);
     const double yd = yn * radial + p1 * (r2 + 2 * yn * yn) + 2 * p2 * xn * yn;

@@ -5,9 +5,8 @@
 // Pixel (0, 0) is the centre of the top-left pixel, as in OpenCV.
 #pragma once
 
-#include <optional>
-
 #include <Eigen/Geometry>
+#include <optional>
 
 #include "libmap/core/types.h"
 
@@ -32,7 +31,8 @@ Eigen::Isometry3d CamFromWorld(const Pose2& world_from_base, const CameraMount& 
 
 // Pixel of a world point, with distortion when the camera has some; nullopt behind the camera
 // (z <= 1 mm). The pixel may lie outside the image.
-std::optional<Eigen::Vector2d> ProjectPoint(const SimCamera& camera, const Eigen::Isometry3d& cam_from_world,
+std::optional<Eigen::Vector2d> ProjectPoint(const SimCamera& camera,
+                                            const Eigen::Isometry3d& cam_from_world,
                                             const Eigen::Vector3d& x_in_world);
 
 }  // namespace vmap::sim

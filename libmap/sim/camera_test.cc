@@ -1,10 +1,10 @@
 #include "libmap/sim/camera.h"
 
-#include <numbers>
-#include <vector>
-
 #include <gtest/gtest.h>
+
+#include <numbers>
 #include <opencv2/calib3d.hpp>
+#include <vector>
 
 namespace vmap::sim {
 namespace {
@@ -35,7 +35,8 @@ TEST(SimCamera, RotationCentreOffsetFollowsEq46) {
   const double dth = 1e-6;
   const Eigen::Vector3d c0 = CamFromWorld({0, 0, 0}, mount).inverse().translation();
   const Eigen::Isometry3d cam1_from_world = CamFromWorld({0, 0, dth}, mount);
-  const Eigen::Vector3d c1_in_cam0 = CamFromWorld({0, 0, 0}, mount) * cam1_from_world.inverse().translation();
+  const Eigen::Vector3d c1_in_cam0 =
+      CamFromWorld({0, 0, 0}, mount) * cam1_from_world.inverse().translation();
   EXPECT_NEAR(c1_in_cam0.x() / dth, -0.1, 1e-6);  // v_cx = -delta omega
   EXPECT_NEAR(c1_in_cam0.z() / dth, 0.0, 1e-6);   // v_cz = v = 0
   EXPECT_NEAR((c0 - Eigen::Vector3d(0.1, 0, 0.45)).norm(), 0.0, 1e-12);
@@ -57,7 +58,8 @@ TEST(SimCamera, DistortionMatchesOpenCv) {
   }
   const cv::Mat k = (cv::Mat_<double>(3, 3) << 520, 0, 319.5, 0, 520, 239.5, 0, 0, 1);
   std::vector<cv::Point2d> expected;
-  cv::projectPoints(pts_cam, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), k, cam.intrinsics.distortion, expected);
+  cv::projectPoints(pts_cam, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), k, cam.intrinsics.distortion,
+                    expected);
   for (size_t i = 0; i < pts_world.size(); ++i) {
     const auto px = ProjectPoint(cam, cam_from_world, pts_world[i]);
     ASSERT_TRUE(px.has_value());

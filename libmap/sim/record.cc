@@ -1,12 +1,12 @@
 #include "libmap/sim/record.h"
 
+#include <unistd.h>
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
-
-#include <unistd.h>
 
 #include "libmap/core/files.h"
 #include "libmap/core/image_io.h"
@@ -22,7 +22,7 @@ namespace {
 namespace fs = std::filesystem;
 using Eigen::Vector2d;
 
-constexpr double kLookahead = 0.5;    // m: pure-pursuit look-ahead distance
+constexpr double kLookahead = 0.5;       // m: pure-pursuit look-ahead distance
 constexpr double kGoalTolerance = 0.03;  // m: the run ends this close to the last waypoint
 
 // Progress along a polyline path: the closest point, searched forward from the current segment
@@ -85,7 +85,8 @@ class PathFollower {
 
 std::string CsvRow(int64_t frame, double t, const Pose2& p) {
   char buf[160];
-  std::snprintf(buf, sizeof(buf), "%lld,%.4f,%.6f,%.6f,%.6f\n", static_cast<long long>(frame), t, p.x, p.y, p.theta);
+  std::snprintf(buf, sizeof(buf), "%lld,%.4f,%.6f,%.6f,%.6f\n", static_cast<long long>(frame), t,
+                p.x, p.y, p.theta);
   return buf;
 }
 
@@ -155,7 +156,8 @@ StatusOr<LightSpec> ParseLightSpec(const std::string& text) {
       VMAP_ASSIGN_OR_RETURN(spec.offset, number(value));
     } else if (key == "flicker") {
       VMAP_ASSIGN_OR_RETURN(spec.flicker, number(value));
-      if (spec.flicker < 0 || spec.flicker > 0.5) return InvalidArgument("--light: flicker must be in [0, 0.5]");
+      if (spec.flicker < 0 || spec.flicker > 0.5)
+        return InvalidArgument("--light: flicker must be in [0, 0.5]");
     } else if (key == "dead") {
       const size_t at = value.find('@');
       double when = 0.0;
@@ -176,12 +178,15 @@ Status RecordSimOptions::Validate() const {
   if (world_file.empty()) return InvalidArgument("--sim: a world file is required");
   if (out_dir.empty()) return InvalidArgument("--out: an output folder is required");
   if (!(fps > 0 && fps <= 100)) return InvalidArgument("--fps must be in (0, 100]");
-  if (!(speed > 0 && speed <= 0.75)) return InvalidArgument("--speed must be in (0, 0.75] m/s (Pioneer limit)");
-  if (!(noise_sigma >= 0 && noise_sigma < 50)) return InvalidArgument("noise sigma must be in [0, 50)");
+  if (!(speed > 0 && speed <= 0.75))
+    return InvalidArgument("--speed must be in (0, 0.75] m/s (Pioneer limit)");
+  if (!(noise_sigma >= 0 && noise_sigma < 50))
+    return InvalidArgument("noise sigma must be in [0, 50)");
   if (!(exposure >= 0 && exposure < 1)) return InvalidArgument("exposure must be in [0, 1) s");
   if (!(max_seconds >= 0)) return InvalidArgument("max seconds must be >= 0");
   const Camera& k = camera.intrinsics;
-  if (k.width <= 0 || k.height <= 0 || k.fx <= 0 || k.fy <= 0) return InvalidArgument("camera: bad intrinsics");
+  if (k.width <= 0 || k.height <= 0 || k.fx <= 0 || k.fy <= 0)
+    return InvalidArgument("camera: bad intrinsics");
   return Status::Ok();
 }
 
@@ -193,7 +198,8 @@ StatusOr<RecordSimResult> RunRecordSim(const RecordSimOptions& o, const RecordPr
   VMAP_ASSIGN_OR_RETURN(World world, LoadWorld(o.world_file));
   for (const auto& [name, when] : light.dead) {
     const int b = world.FindBulb(name);
-    if (b < 0) return NotFound("--light: " + o.world_file.string() + " has no light named '" + name + "'");
+    if (b < 0)
+      return NotFound("--light: " + o.world_file.string() + " has no light named '" + name + "'");
     world.bulbs[size_t(b)].dead_from = when;
   }
   const TeachPath* path = world.FindPath(o.path_name);
@@ -205,7 +211,8 @@ StatusOr<RecordSimResult> RunRecordSim(const RecordSimOptions& o, const RecordPr
   if (fs::exists(o.out_dir / "odometry.csv", ec) ||
       (fs::is_directory(frames_dir, ec) && !fs::is_empty(frames_dir, ec))) {
     if (!o.overwrite) {
-      return AlreadyExists(o.out_dir.string() + ": holds an earlier recording (use --force to replace it)");
+      return AlreadyExists(o.out_dir.string() +
+                           ": holds an earlier recording (use --force to replace it)");
     }
     VMAP_RETURN_IF_ERROR(ClearRecording(o.out_dir));
   }
@@ -230,7 +237,8 @@ StatusOr<RecordSimResult> RunRecordSim(const RecordSimOptions& o, const RecordPr
   Pose2 previous = start;
   double last_frame_time = -1.0;
   for (int64_t k = 0; !done; ++k) {
-    if (cancel && cancel->load()) return Cancelled("recording interrupted after " + std::to_string(k) + " frames");
+    if (cancel && cancel->load())
+      return Cancelled("recording interrupted after " + std::to_string(k) + " frames");
     const double t_frame = double(k) / o.fps;
     // Drive to the frame's time: the operator (pure pursuit on the true pose) at every step.
     while (robot.time() < t_frame - 1e-9 && !done) {
@@ -257,9 +265,10 @@ StatusOr<RecordSimResult> RunRecordSim(const RecordSimOptions& o, const RecordPr
       result.distance += std::hypot(q.x - previous.x, q.y - previous.y);
       previous = q;
       if (robot.time() > time_limit) {
-        return FailedPrecondition(o.world_file.string() + ": path '" + path->name + "': the robot did not reach the end within " +
-                                  std::to_string(int(time_limit)) + " s (stuck near " + std::to_string(q.x) + ", " +
-                                  std::to_string(q.y) + ")");
+        return FailedPrecondition(o.world_file.string() + ": path '" + path->name +
+                                  "': the robot did not reach the end within " +
+                                  std::to_string(int(time_limit)) + " s (stuck near " +
+                                  std::to_string(q.x) + ", " + std::to_string(q.y) + ")");
       }
     }
     if (o.max_seconds > 0 && t_frame > o.max_seconds + 1e-9) break;
@@ -298,7 +307,8 @@ StatusOr<RecordSimResult> RunRecordSim(const RecordSimOptions& o, const RecordPr
   result.final_truth = robot.ground_truth();
   result.final_odometry = robot.odometry();
   const Pose2 truth_in_start = Relative(start, robot.ground_truth());
-  result.odometry_drift = std::hypot(truth_in_start.x - robot.odometry().x, truth_in_start.y - robot.odometry().y);
+  result.odometry_drift =
+      std::hypot(truth_in_start.x - robot.odometry().x, truth_in_start.y - robot.odometry().y);
 
   ::sync();  // the frames reach the disk before the files that say the recording is complete
   VMAP_RETURN_IF_ERROR(WriteFileAtomic(o.out_dir / "groundtruth.csv", truth_csv));

@@ -61,13 +61,13 @@ struct RecordSimResult {
   std::string path;
   int64_t frames = 0;
   double sim_seconds = 0.0;
-  double path_length = 0.0;      // m, of the taught path
-  double distance = 0.0;         // m, driven (ground truth)
-  bool reached_end = false;      // false when max_seconds cut the run
-  Pose2 final_truth;             // world frame
-  Pose2 final_odometry;          // odometry frame
-  double odometry_drift = 0.0;   // m: |odometry - truth| at the end, in the start's frame
-  double max_path_error = 0.0;   // m: largest distance of the robot from the taught polyline
+  double path_length = 0.0;     // m, of the taught path
+  double distance = 0.0;        // m, driven (ground truth)
+  bool reached_end = false;     // false when max_seconds cut the run
+  Pose2 final_truth;            // world frame
+  Pose2 final_odometry;         // odometry frame
+  double odometry_drift = 0.0;  // m: |odometry - truth| at the end, in the start's frame
+  double max_path_error = 0.0;  // m: largest distance of the robot from the taught polyline
   double wall_seconds = 0.0;
 };
 
@@ -75,7 +75,8 @@ using RecordProgressFn = std::function<void(int64_t frames, double sim_seconds)>
 
 // `cancel` (may be null) is polled between frames; when set the run stops with Cancelled and
 // no odometry.csv is written.
-StatusOr<RecordSimResult> RunRecordSim(const RecordSimOptions& options, const RecordProgressFn& progress = {},
+StatusOr<RecordSimResult> RunRecordSim(const RecordSimOptions& options,
+                                       const RecordProgressFn& progress = {},
                                        const std::atomic<bool>* cancel = nullptr);
 
 }  // namespace vmap::sim

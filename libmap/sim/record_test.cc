@@ -1,13 +1,12 @@
 #include "libmap/sim/record.h"
 
+#include <gtest/gtest.h>
+#include <unistd.h>
+
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
-
-#include <unistd.h>
-
-#include <gtest/gtest.h>
 
 #include "libmap/core/files.h"
 #include "libmap/io/calibration.h"
@@ -19,7 +18,8 @@ namespace {
 namespace fs = std::filesystem;
 
 fs::path FreshDir(const std::string& name) {
-  const fs::path dir = fs::path(testing::TempDir()) / ("vmap_sim_" + name + "_" + std::to_string(::getpid()));
+  const fs::path dir =
+      fs::path(testing::TempDir()) / ("vmap_sim_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;
@@ -132,8 +132,8 @@ TEST(SimRecord, EveryShippedPathCanBeDriven) {
   // world without leaving its polyline by more than the pure-pursuit corner cut.
   const fs::path dir = FreshDir("paths");
   const std::pair<const char*, const char*> paths[] = {
-      {"room", "loop"},           {"corridor", "L"},           {"room_corridor", "through"},
-      {"junction", "west_east"},  {"junction", "west_south"},  {"junction", "south_east"},
+      {"room", "loop"},          {"corridor", "L"},          {"room_corridor", "through"},
+      {"junction", "west_east"}, {"junction", "west_south"}, {"junction", "south_east"},
       {"junction", "east_west"}};
   for (const auto& [world, path] : paths) {
     SCOPED_TRACE(std::string(world) + " " + path);

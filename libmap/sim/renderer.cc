@@ -3,17 +3,16 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
 namespace vmap::sim {
 namespace {
 
-constexpr double kNear = 0.05;        // m: polygons are clipped at this depth
-constexpr int kBlock = 16;            // pixels between exact perspective divisions (and light samples)
+constexpr double kNear = 0.05;  // m: polygons are clipped at this depth
+constexpr int kBlock = 16;      // pixels between exact perspective divisions (and light samples)
 constexpr float kEmissiveLight = 1.6f;  // light level of a working light panel (saturates)
-constexpr uint8_t kBackground = 25;   // grey level where nothing is drawn
+constexpr uint8_t kBackground = 25;     // grey level where nothing is drawn
 
 // value(px, py) = a0 + ax px + ay py
 struct PixelPlane {
@@ -42,8 +41,9 @@ Renderer::Renderer(const World& world, SimCamera camera)
     for (int y = 0; y < k.height; ++y) {
       for (int x = 0; x < k.width; ++x) grid.emplace_back(float(x), float(y));
     }
-    cv::undistortPoints(grid, ideal, km, d, cv::noArray(), km,
-                        cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 50, 1e-4));
+    cv::undistortPoints(
+        grid, ideal, km, d, cv::noArray(), km,
+        cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 50, 1e-4));
     distort_map_x_.create(k.height, k.width, CV_32FC1);
     distort_map_y_.create(k.height, k.width, CV_32FC1);
     for (int y = 0; y < k.height; ++y) {
@@ -82,7 +82,8 @@ cv::Mat Renderer::Render(const Pose2& world_from_base, double t, const FrameEffe
     order_key_[i] = (c - centre).squaredNorm();
   }
   std::sort(order_.begin(), order_.end(), [&](int a, int b) {
-    return order_key_[size_t(a)] < order_key_[size_t(b)] || (order_key_[size_t(a)] == order_key_[size_t(b)] && a < b);
+    return order_key_[size_t(a)] < order_key_[size_t(b)] ||
+           (order_key_[size_t(a)] == order_key_[size_t(b)] && a < b);
   });
   for (int i : order_) DrawSurface(surface(size_t(i)), cam_from_world, t);
 
@@ -127,7 +128,7 @@ void Renderer::DrawSurface(const Surface& s, const Eigen::Isometry3d& cam_from_w
   const Eigen::Matrix3d& r = cam_from_world.linear();
   const Eigen::Vector3d nc = r * s.normal;
   const double d = nc.dot(clipped[0]);
-  if (std::abs(d) < 1e-9) return;  // seen edge-on
+  if (std::abs(d) < 1e-9) return;               // seen edge-on
   auto plane = [&](const Eigen::Vector3d& q) {  // q . (xn, yn, 1)
     PixelPlane p;
     p.ax = q.x() / k.fx;
@@ -139,7 +140,8 @@ void Renderer::DrawSurface(const Surface& s, const Eigen::Isometry3d& cam_from_w
   const Eigen::Vector3d auc = r * au, avc = r * av;
   const Eigen::Vector3d tr = cam_from_world.translation();
   const double u0 = -auc.dot(tr) - au.dot(s.origin), v0 = -avc.dot(tr) - av.dot(s.origin);
-  const PixelPlane iz = plane(nc / d), uz = plane(auc + nc * (u0 / d)), vz = plane(avc + nc * (v0 / d));
+  const PixelPlane iz = plane(nc / d), uz = plane(auc + nc * (u0 / d)),
+                   vz = plane(avc + nc * (v0 / d));
 
   const Material& mat = world_.materials[size_t(s.material)];
   const int levels = mat.texture.levels();
@@ -169,7 +171,8 @@ void Renderer::DrawSurface(const Surface& s, const Eigen::Isometry3d& cam_from_w
     const int x_end = std::min(width, int(std::ceil(xr)));
     if (x_begin >= x_end) continue;
 
-    const double iz_row = iz.a0 + iz.ay * fy, uz_row = uz.a0 + uz.ay * fy, vz_row = vz.a0 + vz.ay * fy;
+    const double iz_row = iz.a0 + iz.ay * fy, uz_row = uz.a0 + uz.ay * fy,
+                 vz_row = vz.a0 + vz.ay * fy;
     float* depth = &inv_depth_[size_t(y) * size_t(width)];
     uint8_t* pixels = colour_.ptr<uint8_t>(y);
 
@@ -194,7 +197,8 @@ void Renderer::DrawSurface(const Surface& s, const Eigen::Isometry3d& cam_from_w
       double footprint = std::max(std::abs(du), std::abs(dv));
       const double w_down = iz_row + iz.ay + iz.ax * x0;
       if (w_down > 1e-12) {
-        const double u_down = (uz_row + uz.ay + uz.ax * x0) / w_down, v_down = (vz_row + vz.ay + vz.ax * x0) / w_down;
+        const double u_down = (uz_row + uz.ay + uz.ax * x0) / w_down,
+                     v_down = (vz_row + vz.ay + vz.ax * x0) / w_down;
         footprint = std::max({footprint, std::abs(u_down - ua), std::abs(v_down - va)});
       } else {
         footprint = 1e9;
@@ -244,7 +248,8 @@ void Renderer::ApplyEffects(const FrameEffects& e, cv::Mat* out) {
   const double blur_px = std::abs(e.omega) * e.exposure * camera_.intrinsics.fx;
   if (blur_px >= 1.5) {
     cv::Mat blurred;
-    cv::blur(img, blurred, cv::Size(int(std::lround(blur_px)), 1), cv::Point(-1, -1), cv::BORDER_REPLICATE);
+    cv::blur(img, blurred, cv::Size(int(std::lround(blur_px)), 1), cv::Point(-1, -1),
+             cv::BORDER_REPLICATE);
     img = blurred;
   }
   cv::Mat base;
@@ -265,8 +270,8 @@ void Renderer::ApplyEffects(const FrameEffects& e, cv::Mat* out) {
     const uint64_t h = sigma > 0 ? HashMix(key + i) : 0;
     for (size_t j = 0; j < 2 && i + j < count; ++j) {
       const uint64_t b = h >> (32 * j);
-      const float noise =
-          float(int(b & 0xFF) + int((b >> 8) & 0xFF) + int((b >> 16) & 0xFF) + int((b >> 24) & 0xFF) - 510);
+      const float noise = float(int(b & 0xFF) + int((b >> 8) & 0xFF) + int((b >> 16) & 0xFF) +
+                                int((b >> 24) & 0xFF) - 510);
       const float v = lut[p[i + j]] + sigma * noise;
       p[i + j] = uint8_t(std::clamp(int(v + 0.5f), 0, 255));
     }

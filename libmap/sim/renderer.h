@@ -7,9 +7,8 @@
 #pragma once
 
 #include <cstdint>
-#include <vector>
-
 #include <opencv2/core.hpp>
+#include <vector>
 
 #include "libmap/sim/camera.h"
 #include "libmap/sim/world.h"
@@ -17,13 +16,13 @@
 namespace vmap::sim {
 
 struct FrameEffects {
-  bool color = false;         // BGR 8-bit when true, else 8-bit grey
-  double gain = 1.0;          // multiplies the world's light gain for this frame
-  double offset = 0.0;        // grey levels added (after the world's offset)
-  double noise_sigma = 2.0;   // grey levels, Gaussian-like sensor noise; 0 = none
-  double omega = 0.0;         // rad/s: the camera's rotation speed during the exposure
-  double exposure = 0.0;      // s; motion blur of omega * exposure * fx pixels; 0 = none
-  uint64_t seed = 0;          // noise = f(seed, frame, pixel)
+  bool color = false;        // BGR 8-bit when true, else 8-bit grey
+  double gain = 1.0;         // multiplies the world's light gain for this frame
+  double offset = 0.0;       // grey levels added (after the world's offset)
+  double noise_sigma = 2.0;  // grey levels, Gaussian-like sensor noise; 0 = none
+  double omega = 0.0;        // rad/s: the camera's rotation speed during the exposure
+  double exposure = 0.0;     // s; motion blur of omega * exposure * fx pixels; 0 = none
+  uint64_t seed = 0;         // noise = f(seed, frame, pixel)
   int64_t frame = 0;
 };
 

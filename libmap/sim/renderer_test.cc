@@ -1,12 +1,12 @@
 #include "libmap/sim/renderer.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <numbers>
-#include <string>
-
-#include <gtest/gtest.h>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
+#include <string>
 
 #include "libmap/core/files.h"
 #include "libmap/core/image_io.h"
@@ -56,7 +56,8 @@ TEST(SimRenderer, DecalAppearsWhereTheCameraProjectsIt) {
   cv::Mat mask = img > 128;
   const cv::Moments m = cv::moments(mask, true);
   ASSERT_GT(m.m00, 50);
-  const auto px = ProjectPoint(r.camera(), CamFromWorld(robot, r.camera().mount), Eigen::Vector3d(10 - 0.005, 2, 1));
+  const auto px = ProjectPoint(r.camera(), CamFromWorld(robot, r.camera().mount),
+                               Eigen::Vector3d(10 - 0.005, 2, 1));
   ASSERT_TRUE(px.has_value());
   EXPECT_NEAR(m.m10 / m.m00, px->x(), 0.5);
   EXPECT_NEAR(m.m01 / m.m00, px->y(), 0.5);
@@ -74,7 +75,8 @@ TEST(SimRenderer, DistortedCameraDrawsWhereTheDistortedProjectionSays) {
   const cv::Mat img = r.Render(robot, 0.0, Clean());
   const cv::Moments m = cv::moments(img > 128, true);
   ASSERT_GT(m.m00, 50);
-  const auto px = ProjectPoint(cam, CamFromWorld(robot, cam.mount), Eigen::Vector3d(10 - 0.005, 2, 1));
+  const auto px =
+      ProjectPoint(cam, CamFromWorld(robot, cam.mount), Eigen::Vector3d(10 - 0.005, 2, 1));
   ASSERT_TRUE(px.has_value());
   EXPECT_GT(std::abs(px->x() - 319.5), 90);
   EXPECT_NEAR(m.m10 / m.m00, px->x(), 1.0);
@@ -90,10 +92,12 @@ TEST(SimRenderer, ImageFileTextures) {
   const std::string file = dir + "/vmap_sim_texture.png";
   ASSERT_TRUE(WriteFileAtomic(file, *png).ok());
   std::string text = kTestWorld;
-  text.insert(text.find("paths:"), "  - {wall: w.1, at: 2.0, bottom: 0.5, width: 1.0, height: 1.0, material: photo}\n");
+  text.insert(text.find("paths:"),
+              "  - {wall: w.1, at: 2.0, bottom: 0.5, width: 1.0, height: 1.0, material: photo}\n");
   auto w = ParseWorld(text, "render-test.yaml", dir);
   ASSERT_FALSE(w.ok());  // 'photo' is not defined yet
-  text.insert(text.find("materials:\n") + 11, "  photo: {type: image, file: vmap_sim_texture.png}\n");
+  text.insert(text.find("materials:\n") + 11,
+              "  photo: {type: image, file: vmap_sim_texture.png}\n");
   w = ParseWorld(text, "render-test.yaml", dir);
   ASSERT_TRUE(w.ok()) << w.status().ToString();
   FrameEffects fx = Clean();
@@ -102,7 +106,8 @@ TEST(SimRenderer, ImageFileTextures) {
   const cv::Mat img = r.Render({7.0, 2.0, 0.0}, 0.0, fx);
   // Seen from the front the image's top-left quarter (blue) is at the top left.
   const auto px = [&](double y, double z) {
-    return *ProjectPoint(r.camera(), CamFromWorld({7.0, 2.0, 0.0}, r.camera().mount), Eigen::Vector3d(9.99, y, z));
+    return *ProjectPoint(r.camera(), CamFromWorld({7.0, 2.0, 0.0}, r.camera().mount),
+                         Eigen::Vector3d(9.99, y, z));
   };
   const Eigen::Vector2d top_left = px(2.25, 1.25), bottom_right = px(1.75, 0.75);
   const cv::Vec3b a = img.at<cv::Vec3b>(int(top_left.y()), int(top_left.x()));
@@ -114,7 +119,8 @@ TEST(SimRenderer, ImageFileTextures) {
 }
 
 TEST(SimRenderer, DepthBufferHoldsInverseDepthAndNearerBoxesHide) {
-  const World world = TestWorld("boxes:\n  - {center: [7, 2], size: [0.4, 0.4, 2.0], material: grey}\n");
+  const World world =
+      TestWorld("boxes:\n  - {center: [7, 2], size: [0.4, 0.4, 2.0], material: grey}\n");
   Renderer r(world, DefaultSimCamera());
   const cv::Mat img = r.Render({1.0, 2.0, 0.0}, 0.0, Clean());
   // The centre pixel looks at the box's near face at x = 6.8 from the camera at x = 1.1.
@@ -152,9 +158,11 @@ TEST(SimRenderer, SameSeedSameBytesOtherSeedOtherBytes) {
 
 TEST(SimRenderer, LightGainDeadBulbAndNoise) {
   const std::string lit =
-      "lights:\n  - {name: l1, at: [2, 2], intensity: 0.8}\n  - {name: l2, at: [8, 2], intensity: 0.8}\n";
+      "lights:\n  - {name: l1, at: [2, 2], intensity: 0.8}\n  - {name: l2, at: [8, 2], intensity: "
+      "0.8}\n";
   // A grey mat on the black floor, lit by two bulbs.
-  World grey = TestWorld(lit + "boxes:\n  - {center: [5, 2], size: [8, 3.6, 0.01], material: grey}\n");
+  World grey =
+      TestWorld(lit + "boxes:\n  - {center: [5, 2], size: [8, 3.6, 0.01], material: grey}\n");
   grey.ambient = 0.3;
   Renderer g(grey, DefaultSimCamera());
   const Pose2 pose{1.0, 2.0, 0.0};
@@ -218,8 +226,9 @@ TEST(SimRenderer, FramesHaveCornersStraightEdgesAndPlainWalls) {
     Pose2 pose;
     int min_corners, min_lines;
   };
-  for (const View& v : {View{"room", {1.5, 1.2, 0.35}, 300, 30}, View{"corridor", {0.5, 0.0, 0.0}, 60, 12},
-                        View{"junction", {10.0, -8.0, 1.5708}, 60, 12}}) {
+  for (const View& v :
+       {View{"room", {1.5, 1.2, 0.35}, 300, 30}, View{"corridor", {0.5, 0.0, 0.0}, 60, 12},
+        View{"junction", {10.0, -8.0, 1.5708}, 60, 12}}) {
     SCOPED_TRACE(v.world);
     auto w = LoadWorld(std::string(VMAP_SOURCE_DIR) + "/data/worlds/" + v.world + ".yaml");
     ASSERT_TRUE(w.ok()) << w.status().ToString();
@@ -239,7 +248,8 @@ TEST(SimRenderer, FramesHaveCornersStraightEdgesAndPlainWalls) {
   auto corridor = LoadWorld(std::string(VMAP_SOURCE_DIR) + "/data/worlds/corridor.yaml");
   ASSERT_TRUE(corridor.ok());
   Renderer r(*corridor, DefaultSimCamera());
-  const cv::Mat img = r.Render({8.0, 0.0, std::numbers::pi / 2}, 0.0, FrameEffects{});  // facing the north wall
+  const cv::Mat img =
+      r.Render({8.0, 0.0, std::numbers::pi / 2}, 0.0, FrameEffects{});  // facing the north wall
   cv::Scalar mean, sd;
   cv::meanStdDev(img(cv::Rect(200, 150, 240, 80)), mean, sd);
   EXPECT_LT(sd[0], 4.0);
@@ -247,7 +257,8 @@ TEST(SimRenderer, FramesHaveCornersStraightEdgesAndPlainWalls) {
 }
 
 TEST(SimRenderer, PeopleMoveAcrossTheImage) {
-  const World world = TestWorld("people:\n  - {from: [6, 0.6], to: [6, 3.4], speed: 1.0, material: white}\n");
+  const World world =
+      TestWorld("people:\n  - {from: [6, 0.6], to: [6, 3.4], speed: 1.0, material: white}\n");
   Renderer r(world, DefaultSimCamera());
   const Pose2 pose{1.0, 2.0, 0.0};
   const cv::Mat t0 = r.Render(pose, 0.5, Clean());

@@ -19,9 +19,14 @@ double Ramp(double current, double target, double up, double down, double dt) {
 }  // namespace
 
 SimPioneer::SimPioneer(const World& world, const Pose2& world_from_base, SimPioneerOptions options)
-    : world_(world), options_(std::move(options)), truth_(world_from_base), odometry_rng_(HashMix(options_.seed)),
+    : world_(world),
+      options_(std::move(options)),
+      truth_(world_from_base),
+      odometry_rng_(HashMix(options_.seed)),
       sonar_rng_(HashMix(options_.seed ^ 0x50A4ull)) {
-  const auto uniform = [&]() { return double(HashMix(odometry_rng_++) >> 11) * (1.0 / 9007199254740992.0); };
+  const auto uniform = [&]() {
+    return double(HashMix(odometry_rng_++) >> 11) * (1.0 / 9007199254740992.0);
+  };
   const double common = options_.scale_error * (2.0 * uniform() - 1.0);
   left_scale_ = 1.0 + common + options_.differential_error * (2.0 * uniform() - 1.0);
   right_scale_ = 1.0 + common + options_.differential_error * (2.0 * uniform() - 1.0);
@@ -30,12 +35,14 @@ SimPioneer::SimPioneer(const World& world, const Pose2& world_from_base, SimPion
 double SimPioneer::Gaussian(uint64_t* counter) {
   // Sum of 12 uniforms minus 6: unit variance, deterministic, no library distribution.
   double s = 0;
-  for (int i = 0; i < 12; ++i) s += double(HashMix((*counter)++) >> 11) * (1.0 / 9007199254740992.0);
+  for (int i = 0; i < 12; ++i)
+    s += double(HashMix((*counter)++) >> 11) * (1.0 / 9007199254740992.0);
   return s - 6.0;
 }
 
 Status SimPioneer::SetVelocity(double v, double omega) {
-  if (!std::isfinite(v) || !std::isfinite(omega)) return InvalidArgument("SetVelocity: non-finite command");
+  if (!std::isfinite(v) || !std::isfinite(omega))
+    return InvalidArgument("SetVelocity: non-finite command");
   const RobotLimits& l = options_.limits;
   v_cmd_ = std::clamp(v, -l.max_v, l.max_v);
   omega_cmd_ = std::clamp(omega, -l.max_omega, l.max_omega);
@@ -71,7 +78,8 @@ void SimPioneer::Step(double dt) {
   world_.AppendObstacles(time_, &obstacles_);
   const Eigen::Vector2d p_next(next.x, next.y), p_now(truth_.x, truth_.y);
   const double clear_next = Clearance(obstacles_, p_next, 0.0, 0.4);
-  const bool blocked = clear_next < options_.radius && clear_next < Clearance(obstacles_, p_now, 0.0, 0.4);
+  const bool blocked =
+      clear_next < options_.radius && clear_next < Clearance(obstacles_, p_now, 0.0, 0.4);
   if (blocked) {
     // Pushing against a wall: the wheels stall, the robot may still turn in place.
     truth_ = IntegrateUnicycle(truth_, 0.0, omega_, dt);
@@ -85,9 +93,12 @@ void SimPioneer::Step(double dt) {
   const WheelSpeeds wheels = WheelsFromUnicycle(v_, omega_, options_.track);
   auto measured = [&](double speed, double scale) {
     const double travel = speed * dt;
-    return (travel * scale + options_.slip_noise * std::sqrt(std::abs(travel)) * Gaussian(&odometry_rng_)) / dt;
+    return (travel * scale +
+            options_.slip_noise * std::sqrt(std::abs(travel)) * Gaussian(&odometry_rng_)) /
+           dt;
   };
-  const WheelSpeeds measured_wheels{measured(wheels.left, left_scale_), measured(wheels.right, right_scale_)};
+  const WheelSpeeds measured_wheels{measured(wheels.left, left_scale_),
+                                    measured(wheels.right, right_scale_)};
   double v_odo = 0, omega_odo = 0;
   UnicycleFromWheels(measured_wheels, options_.track, &v_odo, &omega_odo);
   odometry_ = IntegrateUnicycle(odometry_, v_odo, omega_odo, dt);
@@ -107,8 +118,10 @@ std::array<int, kFrontSonars> SimPioneer::Sonar() {
     for (double da : {-options_.beam_half_angle, 0.0, options_.beam_half_angle}) {
       const Eigen::Vector2d dir(std::cos(heading + da), std::sin(heading + da));
       double cos_inc = 0;
-      const double r = CastRay(obstacles_, o, dir, options_.sonar_height, options_.sonar_max_range, &cos_inc);
-      if (r < options_.sonar_max_range && cos_inc >= std::cos(options_.max_incidence)) best = std::min(best, r);
+      const double r =
+          CastRay(obstacles_, o, dir, options_.sonar_height, options_.sonar_max_range, &cos_inc);
+      if (r < options_.sonar_max_range && cos_inc >= std::cos(options_.max_incidence))
+        best = std::min(best, r);
     }
     if (best >= options_.sonar_max_range) {
       out[size_t(i)] = kSonarNoEchoMm;

@@ -34,9 +34,9 @@ inline constexpr std::array<SonarPose, kFrontSonars> kP3dxFrontSonars = {{{69, 1
 
 struct SimPioneerOptions {
   RobotLimits limits;
-  double step = 0.01;          // s: integration step (100 Hz)
-  double track = 0.33;         // m: wheel separation of a P3-DX
-  double radius = 0.25;        // m: collision radius (RobotRadius 250 mm)
+  double step = 0.01;    // s: integration step (100 Hz)
+  double track = 0.33;   // m: wheel separation of a P3-DX
+  double radius = 0.25;  // m: collision radius (RobotRadius 250 mm)
   // Odometry error: the encoders' scale is off by a fixed random factor drawn once per robot,
   // common to both wheels in [-scale_error, scale_error] (distance error) plus a per-wheel part
   // in [-differential_error, differential_error] (heading drift, amplified by track / distance);
@@ -47,11 +47,11 @@ struct SimPioneerOptions {
   double slip_noise = 0.0005;
   // Sonar: 5000 mm = no echo; beams are three rays over +-beam_half_angle; echoes from walls hit
   // at more than max_incidence from the normal are lost (specular reflection).
-  double sonar_height = 0.2;          // m
-  double sonar_max_range = 5.0;       // m
-  double beam_half_angle = 0.13;      // rad (about 7.5 deg)
-  double max_incidence = 1.2;         // rad (about 70 deg)
-  double sonar_noise_mm = 5.0;        // standard deviation
+  double sonar_height = 0.2;      // m
+  double sonar_max_range = 5.0;   // m
+  double beam_half_angle = 0.13;  // rad (about 7.5 deg)
+  double max_incidence = 1.2;     // rad (about 70 deg)
+  double sonar_noise_mm = 5.0;    // standard deviation
   double battery_volts = 12.8;
   uint64_t seed = 0;
 };

@@ -1,9 +1,9 @@
 #include "libmap/sim/sim_robot.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <numbers>
-
-#include <gtest/gtest.h>
 
 #include "libmap/robot/kinematics.h"
 
@@ -25,7 +25,8 @@ paths:
 
 // An empty world: no obstacles at all.
 World Open() {
-  auto w = ParseWorld("name: open\npaths:\n  - {name: p, waypoints: [[0, 0], [1, 0]]}\n", "open.yaml", ".");
+  auto w = ParseWorld("name: open\npaths:\n  - {name: p, waypoints: [[0, 0], [1, 0]]}\n",
+                      "open.yaml", ".");
   EXPECT_TRUE(w.ok()) << w.status().ToString();
   return std::move(w).value();
 }
@@ -115,7 +116,8 @@ TEST(SimPioneer, SonarSeesWallsAtTheRightRange) {
   EXPECT_EQ(st->sonar_mm[0], 864);
   EXPECT_EQ(st->sonar_mm[7], 864);
   // Discs 3 and 4 at (166, +-27) mm looking +-10 deg: the end wall x = 5 at (5 - 2.166) / cos 10.
-  const int expected = int(std::lround((5.0 - 2.166) / std::cos(10 * std::numbers::pi / 180) * 1000));
+  const int expected =
+      int(std::lround((5.0 - 2.166) / std::cos(10 * std::numbers::pi / 180) * 1000));
   EXPECT_EQ(st->sonar_mm[3], expected);
   EXPECT_EQ(st->sonar_mm[4], expected);
   // Disc 1 (50 deg from (114, 119)): hits the side wall at 881 / sin 50 mm.

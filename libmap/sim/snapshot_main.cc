@@ -12,8 +12,10 @@
 
 int main(int argc, char** argv) {
   if (argc < 6) {
-    std::fprintf(stderr, "usage: %s WORLD.yaml X Y THETA OUT.png [--color] [--scale S] [--time T] [--dead LAMP]\n",
-                 argv[0]);
+    std::fprintf(
+        stderr,
+        "usage: %s WORLD.yaml X Y THETA OUT.png [--color] [--scale S] [--time T] [--dead LAMP]\n",
+        argv[0]);
     return 2;
   }
   auto world = vmap::sim::LoadWorld(argv[1]);

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -26,15 +25,18 @@ class Rng {
 struct Canvas {
   int w, h;
   std::vector<float> rgb;  // 3 per texel
-  Canvas(int w_in, int h_in, const std::array<int, 3>& fill) : w(w_in), h(h_in), rgb(size_t(w_in * h_in * 3)) {
+  Canvas(int w_in, int h_in, const std::array<int, 3>& fill)
+      : w(w_in), h(h_in), rgb(size_t(w_in * h_in * 3)) {
     for (int i = 0; i < w * h; ++i) {
       for (int c = 0; c < 3; ++c) rgb[size_t(i * 3 + c)] = float(fill[size_t(c)]);
     }
   }
   float* At(int x, int y) { return &rgb[size_t((y * w + x) * 3)]; }
   void Rect(double x0, double y0, double x1, double y1, const std::array<int, 3>& c) {
-    const int ix0 = std::clamp(int(std::lround(x0)), 0, w), ix1 = std::clamp(int(std::lround(x1)), 0, w);
-    const int iy0 = std::clamp(int(std::lround(y0)), 0, h), iy1 = std::clamp(int(std::lround(y1)), 0, h);
+    const int ix0 = std::clamp(int(std::lround(x0)), 0, w),
+              ix1 = std::clamp(int(std::lround(x1)), 0, w);
+    const int iy0 = std::clamp(int(std::lround(y0)), 0, h),
+              iy1 = std::clamp(int(std::lround(y1)), 0, h);
     for (int y = iy0; y < iy1; ++y) {
       for (int x = ix0; x < ix1; ++x) {
         float* p = At(x, y);
@@ -77,7 +79,8 @@ struct Canvas {
 // Tileable value noise in [-1, 1] with lattice spacing `cell` texels (cell divides w and h).
 class ValueNoise {
  public:
-  ValueNoise(int w, int h, int cell, uint64_t seed) : gw_(std::max(1, w / cell)), gh_(std::max(1, h / cell)), cell_(cell) {
+  ValueNoise(int w, int h, int cell, uint64_t seed)
+      : gw_(std::max(1, w / cell)), gh_(std::max(1, h / cell)), cell_(cell) {
     Rng rng(seed);
     values_.resize(size_t(gw_ * gh_));
     for (auto& v : values_) v = float(rng.Uniform(-1.0, 1.0));
@@ -140,8 +143,8 @@ Material MakeTiles(const MaterialSpec& s, Rng& rng) {
   for (int j = 0; j < k; ++j) {
     for (int i = 0; i < k; ++i) {
       const double d = rng.Uniform(-s.variation, s.variation);
-      c.Rect(i * tile + grout * 0.5, j * tile + grout * 0.5, (i + 1) * tile - grout * 0.5, (j + 1) * tile - grout * 0.5,
-             Shade(s.color, d));
+      c.Rect(i * tile + grout * 0.5, j * tile + grout * 0.5, (i + 1) * tile - grout * 0.5,
+             (j + 1) * tile - grout * 0.5, Shade(s.color, d));
     }
   }
   c.AddNoise(rng, 3.0);
@@ -227,7 +230,8 @@ Material MakePoster(const MaterialSpec& s, Rng& rng) {
     const auto col = random_colour();
     for (int y = int(cy - r); y <= int(cy + r); ++y) {
       for (int x = int(cx - r); x <= int(cx + r); ++x) {
-        if ((x - cx) * (x - cx) + (y - cy) * (y - cy) > r * r || x < 0 || y < 0 || x >= n || y >= n) continue;
+        if ((x - cx) * (x - cx) + (y - cy) * (y - cy) > r * r || x < 0 || y < 0 || x >= n || y >= n)
+          continue;
         float* p = c.At(x, y);
         for (int k = 0; k < 3; ++k) p[k] = float(col[size_t(k)]);
       }
@@ -268,7 +272,8 @@ StatusOr<Material> MakeImage(const MaterialSpec& s) {
   } catch (const cv::Exception& e) {
     return InvalidArgument(s.file.string() + ": cannot read image: " + e.what());
   }
-  if (img.empty()) return NotFound(s.file.string() + ": cannot read image (missing or not an image)");
+  if (img.empty())
+    return NotFound(s.file.string() + ": cannot read image (missing or not an image)");
   const int w = PowerOfTwoAtLeast(img.cols, 4, 1024), h = PowerOfTwoAtLeast(img.rows, 4, 1024);
   cv::Mat resized;
   cv::resize(img, resized, cv::Size(w, h), 0, 0, cv::INTER_AREA);
@@ -298,7 +303,8 @@ Texture::Texture(TextureLevel base) {
     b.texels.resize(size_t(b.width * b.height));
     for (int y = 0; y < b.height; ++y) {
       for (int x = 0; x < b.width; ++x) {
-        const uint32_t t[4] = {a.texels[size_t(2 * y * a.width + 2 * x)], a.texels[size_t(2 * y * a.width + 2 * x + 1)],
+        const uint32_t t[4] = {a.texels[size_t(2 * y * a.width + 2 * x)],
+                               a.texels[size_t(2 * y * a.width + 2 * x + 1)],
                                a.texels[size_t((2 * y + 1) * a.width + 2 * x)],
                                a.texels[size_t((2 * y + 1) * a.width + 2 * x + 1)]};
         uint32_t out = 0;
@@ -319,14 +325,22 @@ StatusOr<Material> MakeMaterial(const MaterialSpec& spec, uint64_t world_seed) {
   for (unsigned char ch : spec.name) name_hash = (name_hash ^ ch) * 1099511628211ull;
   Rng rng(world_seed * 1000003ull + uint64_t(spec.seed) * 7919ull + name_hash);
   switch (spec.kind) {
-    case MaterialKind::kPlain: return MakePlain(spec, rng);
-    case MaterialKind::kTiles: return MakeTiles(spec, rng);
-    case MaterialKind::kStripes: return MakeStripes(spec, rng);
-    case MaterialKind::kNoise: return MakeNoise(spec, rng);
-    case MaterialKind::kText: return MakeText(spec, rng);
-    case MaterialKind::kPoster: return MakePoster(spec, rng);
-    case MaterialKind::kDoor: return MakeDoor(spec, rng);
-    case MaterialKind::kImage: return MakeImage(spec);
+    case MaterialKind::kPlain:
+      return MakePlain(spec, rng);
+    case MaterialKind::kTiles:
+      return MakeTiles(spec, rng);
+    case MaterialKind::kStripes:
+      return MakeStripes(spec, rng);
+    case MaterialKind::kNoise:
+      return MakeNoise(spec, rng);
+    case MaterialKind::kText:
+      return MakeText(spec, rng);
+    case MaterialKind::kPoster:
+      return MakePoster(spec, rng);
+    case MaterialKind::kDoor:
+      return MakeDoor(spec, rng);
+    case MaterialKind::kImage:
+      return MakeImage(spec);
   }
   return Internal("unknown material kind");
 }

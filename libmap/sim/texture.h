@@ -18,7 +18,7 @@ namespace vmap::sim {
 struct TextureLevel {
   int width = 0;
   int height = 0;
-  int width_shift = 0;  // log2(width)
+  int width_shift = 0;           // log2(width)
   std::vector<uint32_t> texels;  // row-major, 0x00RRGGBB
 };
 
@@ -40,19 +40,19 @@ enum class MaterialKind { kPlain, kTiles, kStripes, kNoise, kText, kPoster, kDoo
 struct MaterialSpec {
   std::string name;
   MaterialKind kind = MaterialKind::kPlain;
-  std::array<int, 3> color{200, 200, 200};   // R G B, 0..255: the main colour
-  std::array<int, 3> color2{90, 90, 90};     // R G B: grout, second stripe, text, door frame
-  double size = 0.4;         // m: tile size, stripe period, noise feature size
-  double line_width = 0.01;  // m: grout or stripe line width
-  double variation = 8.0;    // grey levels of random variation (per tile, or texel noise)
-  bool vertical = true;      // stripes run vertically (else horizontally)
-  int seed = 0;              // added to the world seed
+  std::array<int, 3> color{200, 200, 200};  // R G B, 0..255: the main colour
+  std::array<int, 3> color2{90, 90, 90};    // R G B: grout, second stripe, text, door frame
+  double size = 0.4;                        // m: tile size, stripe period, noise feature size
+  double line_width = 0.01;                 // m: grout or stripe line width
+  double variation = 8.0;      // grey levels of random variation (per tile, or texel noise)
+  bool vertical = true;        // stripes run vertically (else horizontally)
+  int seed = 0;                // added to the world seed
   std::filesystem::path file;  // kImage: resolved path of the image
   // Repeating materials cover `period` metres per texture copy; decals (text, poster, door,
   // image) are stretched over their quad.
   bool Stretched() const {
-    return kind == MaterialKind::kText || kind == MaterialKind::kPoster || kind == MaterialKind::kDoor ||
-           kind == MaterialKind::kImage;
+    return kind == MaterialKind::kText || kind == MaterialKind::kPoster ||
+           kind == MaterialKind::kDoor || kind == MaterialKind::kImage;
   }
 };
 

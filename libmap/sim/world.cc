@@ -1,12 +1,12 @@
 #include "libmap/sim/world.h"
 
+#include <yaml-cpp/yaml.h>
+
 #include <algorithm>
 #include <cmath>
 #include <map>
 #include <numbers>
 #include <set>
-
-#include <yaml-cpp/yaml.h>
 
 #include "libmap/core/files.h"
 
@@ -30,13 +30,16 @@ class Reader {
     if (m.line < 0) return origin_;
     return origin_ + ":" + std::to_string(m.line + 1);
   }
-  Status Error(const YAML::Node& n, const std::string& what) const { return InvalidArgument(At(n) + ": " + what); }
+  Status Error(const YAML::Node& n, const std::string& what) const {
+    return InvalidArgument(At(n) + ": " + what);
+  }
 
   Status RequireMap(const YAML::Node& n, const std::string& what) const {
     if (!n.IsMap()) return Error(n, what + " must be a map of keys");
     return Status::Ok();
   }
-  Status CheckKeys(const YAML::Node& n, const std::set<std::string>& allowed, const std::string& what) const {
+  Status CheckKeys(const YAML::Node& n, const std::set<std::string>& allowed,
+                   const std::string& what) const {
     VMAP_RETURN_IF_ERROR(RequireMap(n, what));
     for (const auto& kv : n) {
       const std::string key = kv.first.Scalar();
@@ -61,13 +64,14 @@ class Reader {
     if (!std::isfinite(v)) return Error(n, what + ": '" + key + "' must be finite");
     return v;
   }
-  StatusOr<double> Positive(const YAML::Node& map, const std::string& key, std::optional<double> def,
-                            const std::string& what) const {
+  StatusOr<double> Positive(const YAML::Node& map, const std::string& key,
+                            std::optional<double> def, const std::string& what) const {
     VMAP_ASSIGN_OR_RETURN(double v, Number(map, key, def, what));
     if (v <= 0) return Error(map[key] ? map[key] : map, what + ": '" + key + "' must be positive");
     return v;
   }
-  StatusOr<std::vector<double>> Numbers(const YAML::Node& n, size_t count, const std::string& what) const {
+  StatusOr<std::vector<double>> Numbers(const YAML::Node& n, size_t count,
+                                        const std::string& what) const {
     if (!n.IsSequence() || n.size() != count) {
       return Error(n, what + " must be a list of " + std::to_string(count) + " numbers");
     }
@@ -82,7 +86,8 @@ class Reader {
     }
     return out;
   }
-  StatusOr<Vector2d> Point(const YAML::Node& map, const std::string& key, const std::string& what) const {
+  StatusOr<Vector2d> Point(const YAML::Node& map, const std::string& key,
+                           const std::string& what) const {
     const YAML::Node n = map[key];
     if (!n) return Error(map, what + " needs '" + key + "' [x, y]");
     return PointOf(n, what + " '" + key + "'");
@@ -91,8 +96,8 @@ class Reader {
     VMAP_ASSIGN_OR_RETURN(auto v, Numbers(n, 2, what));
     return Vector2d(v[0], v[1]);
   }
-  StatusOr<std::string> String(const YAML::Node& map, const std::string& key, std::optional<std::string> def,
-                               const std::string& what) const {
+  StatusOr<std::string> String(const YAML::Node& map, const std::string& key,
+                               std::optional<std::string> def, const std::string& what) const {
     const YAML::Node n = map[key];
     if (!n) {
       if (def) return *def;
@@ -101,7 +106,8 @@ class Reader {
     if (!n.IsScalar()) return Error(n, what + ": '" + key + "' must be a string");
     return n.Scalar();
   }
-  StatusOr<bool> Bool(const YAML::Node& map, const std::string& key, bool def, const std::string& what) const {
+  StatusOr<bool> Bool(const YAML::Node& map, const std::string& key, bool def,
+                      const std::string& what) const {
     const YAML::Node n = map[key];
     if (!n) return def;
     try {
@@ -110,8 +116,8 @@ class Reader {
       return Error(n, what + ": '" + key + "' must be true or false");
     }
   }
-  StatusOr<std::array<int, 3>> Color(const YAML::Node& map, const std::string& key, std::array<int, 3> def,
-                                     const std::string& what) const {
+  StatusOr<std::array<int, 3>> Color(const YAML::Node& map, const std::string& key,
+                                     std::array<int, 3> def, const std::string& what) const {
     const YAML::Node n = map[key];
     if (!n) return def;
     VMAP_ASSIGN_OR_RETURN(auto v, Numbers(n, 3, what + " '" + key + "' (R, G, B)"));
@@ -154,8 +160,8 @@ struct Opening {
 
 // A vertical rectangle on a wall, seen from side `sign` (+1 left of a->b, -1 right), spanning
 // [s0, s1] along the wall and [z0, z1] in height, pushed `offset` m out of the wall.
-Surface WallRect(const Wall& w, double s0, double s1, double z0, double z1, int sign, double offset, int material,
-                 const Material& m) {
+Surface WallRect(const Wall& w, double s0, double s1, double z0, double z1, int sign, double offset,
+                 int material, const Material& m) {
   const Vector2d d = w.Dir();
   const Vector2d n2 = w.Left() * double(sign);
   auto at = [&](double s, double z) {
@@ -181,7 +187,8 @@ Surface WallRect(const Wall& w, double s0, double s1, double z0, double z1, int 
 }
 
 // A horizontal rectangle at height z, normal up (+1) or down (-1).
-Surface FloorRect(const Vector2d& lo, const Vector2d& hi, double z, int up, int material, const Material& m) {
+Surface FloorRect(const Vector2d& lo, const Vector2d& hi, double z, int up, int material,
+                  const Material& m) {
   Surface f;
   f.corners = {{lo.x(), lo.y(), z}, {hi.x(), lo.y(), z}, {hi.x(), hi.y(), z}, {lo.x(), hi.y(), z}};
   f.normal = Vector3d(0, 0, double(up));
@@ -199,8 +206,8 @@ Surface FloorRect(const Vector2d& lo, const Vector2d& hi, double z, int up, int 
 }
 
 // The faces (4 sides and top) of a box centred at c (footprint) with size (sx, sy, sz) and yaw.
-void AppendBox(const Vector2d& c, const Vector3d& size, double yaw, int material, const Material& m, int bulb,
-               std::vector<Surface>* out, std::vector<Obstacle>* obstacles) {
+void AppendBox(const Vector2d& c, const Vector3d& size, double yaw, int material, const Material& m,
+               int bulb, std::vector<Surface>* out, std::vector<Obstacle>* obstacles) {
   const Vector2d ex(std::cos(yaw), std::sin(yaw)), ey(-std::sin(yaw), std::cos(yaw));
   const Vector2d hx = ex * (size.x() / 2), hy = ey * (size.y() / 2);
   const Vector2d p[4] = {c - hx - hy, c + hx - hy, c + hx + hy, c - hx + hy};  // counter-clockwise
@@ -214,7 +221,9 @@ void AppendBox(const Vector2d& c, const Vector3d& size, double yaw, int material
     if (obstacles) obstacles->push_back({p[i], p[(i + 1) % 4], 0.0, size.z()});
   }
   Surface top;
-  top.corners = {{p[0].x(), p[0].y(), size.z()}, {p[1].x(), p[1].y(), size.z()}, {p[2].x(), p[2].y(), size.z()},
+  top.corners = {{p[0].x(), p[0].y(), size.z()},
+                 {p[1].x(), p[1].y(), size.z()},
+                 {p[2].x(), p[2].y(), size.z()},
                  {p[3].x(), p[3].y(), size.z()}};
   top.normal = Vector3d::UnitZ();
   top.origin = Vector3d(p[3].x(), p[3].y(), size.z());
@@ -229,10 +238,13 @@ void AppendBox(const Vector2d& c, const Vector3d& size, double yaw, int material
 
 StatusOr<MaterialKind> ParseKind(const Reader& r, const YAML::Node& n) {
   static const std::map<std::string, MaterialKind> kKinds = {
-      {"plain", MaterialKind::kPlain},   {"tiles", MaterialKind::kTiles}, {"stripes", MaterialKind::kStripes},
-      {"noise", MaterialKind::kNoise},   {"text", MaterialKind::kText},   {"poster", MaterialKind::kPoster},
-      {"door", MaterialKind::kDoor},     {"image", MaterialKind::kImage}};
-  if (!n || !n.IsScalar()) return r.Error(n, "material needs 'type' (plain, tiles, stripes, noise, text, poster, door, image)");
+      {"plain", MaterialKind::kPlain},     {"tiles", MaterialKind::kTiles},
+      {"stripes", MaterialKind::kStripes}, {"noise", MaterialKind::kNoise},
+      {"text", MaterialKind::kText},       {"poster", MaterialKind::kPoster},
+      {"door", MaterialKind::kDoor},       {"image", MaterialKind::kImage}};
+  if (!n || !n.IsScalar())
+    return r.Error(
+        n, "material needs 'type' (plain, tiles, stripes, noise, text, poster, door, image)");
   auto it = kKinds.find(n.Scalar());
   if (it == kKinds.end()) {
     return r.Error(n, "unknown material type '" + n.Scalar() +
@@ -243,15 +255,17 @@ StatusOr<MaterialKind> ParseKind(const Reader& r, const YAML::Node& n) {
 
 class Builder {
  public:
-  Builder(const std::string& origin, std::filesystem::path base_dir) : r_(origin), base_dir_(std::move(base_dir)) {
+  Builder(const std::string& origin, std::filesystem::path base_dir)
+      : r_(origin), base_dir_(std::move(base_dir)) {
     world_.origin = origin;
   }
 
   StatusOr<World> Build(const YAML::Node& root) {
-    VMAP_RETURN_IF_ERROR(r_.CheckKeys(root,
-                                      {"name", "seed", "wall_height", "ambient", "light", "materials", "areas",
-                                       "walls", "doors", "decals", "boxes", "lights", "people", "paths"},
-                                      "the world"));
+    VMAP_RETURN_IF_ERROR(
+        r_.CheckKeys(root,
+                     {"name", "seed", "wall_height", "ambient", "light", "materials", "areas",
+                      "walls", "doors", "decals", "boxes", "lights", "people", "paths"},
+                     "the world"));
     VMAP_ASSIGN_OR_RETURN(world_.name, r_.String(root, "name", std::string("world"), "the world"));
     VMAP_ASSIGN_OR_RETURN(double seed, r_.Number(root, "seed", 0.0, "the world"));
     world_.seed = uint64_t(std::llround(std::abs(seed)));
@@ -279,8 +293,8 @@ class Builder {
   Status Materials(const YAML::Node& root) {
     // Built-in materials a world may use without defining them (and may override).
     std::vector<MaterialSpec> specs;
-    auto builtin = [&](const std::string& name, MaterialKind kind, std::array<int, 3> c, std::array<int, 3> c2,
-                       double size, double line) {
+    auto builtin = [&](const std::string& name, MaterialKind kind, std::array<int, 3> c,
+                       std::array<int, 3> c2, double size, double line) {
       MaterialSpec s;
       s.name = name;
       s.kind = kind;
@@ -293,12 +307,16 @@ class Builder {
     std::map<std::string, MaterialSpec> by_name;
     by_name["wall"] = builtin("wall", MaterialKind::kPlain, {205, 200, 188}, {0, 0, 0}, 1, 0);
     by_name["skirting"] = builtin("skirting", MaterialKind::kPlain, {70, 55, 45}, {0, 0, 0}, 1, 0);
-    by_name["door_frame"] = builtin("door_frame", MaterialKind::kPlain, {95, 90, 85}, {0, 0, 0}, 1, 0);
-    by_name["light_panel"] = builtin("light_panel", MaterialKind::kTiles, {250, 250, 245}, {170, 170, 170}, 0.15, 0.01);
-    by_name["person"] = builtin("person", MaterialKind::kStripes, {60, 70, 110}, {150, 40, 40}, 0.25, 0.08);
+    by_name["door_frame"] =
+        builtin("door_frame", MaterialKind::kPlain, {95, 90, 85}, {0, 0, 0}, 1, 0);
+    by_name["light_panel"] =
+        builtin("light_panel", MaterialKind::kTiles, {250, 250, 245}, {170, 170, 170}, 0.15, 0.01);
+    by_name["person"] =
+        builtin("person", MaterialKind::kStripes, {60, 70, 110}, {150, 40, 40}, 0.25, 0.08);
     by_name["person"].vertical = false;
     by_name["door"] = builtin("door", MaterialKind::kDoor, {130, 90, 60}, {80, 75, 70}, 1, 0);
-    std::vector<std::string> order = {"wall", "skirting", "door_frame", "light_panel", "person", "door"};
+    std::vector<std::string> order = {"wall",        "skirting", "door_frame",
+                                      "light_panel", "person",   "door"};
 
     VMAP_ASSIGN_OR_RETURN(YAML::Node mats, [&]() -> StatusOr<YAML::Node> {
       const YAML::Node n = root["materials"];
@@ -311,8 +329,8 @@ class Builder {
       const YAML::Node n = kv.second;
       const std::string what = "material '" + name + "'";
       VMAP_RETURN_IF_ERROR(r_.CheckKeys(n,
-                                        {"type", "color", "color2", "size", "line_width", "variation", "vertical",
-                                         "seed", "file"},
+                                        {"type", "color", "color2", "size", "line_width",
+                                         "variation", "vertical", "seed", "file"},
                                         what));
       MaterialSpec s;
       s.name = name;
@@ -337,7 +355,8 @@ class Builder {
       auto m = MakeMaterial(by_name[name], world_.seed);
       if (!m.ok()) {
         const auto it = lines_.find(name);
-        if (it != lines_.end()) return r_.Error(it->second, "material '" + name + "': " + m.status().message());
+        if (it != lines_.end())
+          return r_.Error(it->second, "material '" + name + "': " + m.status().message());
         return m.status();
       }
       material_index_[name] = int(world_.materials.size());
@@ -347,8 +366,8 @@ class Builder {
     return Status::Ok();
   }
 
-  StatusOr<int> MaterialRef(const YAML::Node& map, const std::string& key, std::optional<std::string> def,
-                            const std::string& what) {
+  StatusOr<int> MaterialRef(const YAML::Node& map, const std::string& key,
+                            std::optional<std::string> def, const std::string& what) {
     VMAP_ASSIGN_OR_RETURN(std::string name, r_.String(map, key, def, what));
     auto it = material_index_.find(name);
     if (it == material_index_.end()) {
@@ -365,7 +384,8 @@ class Builder {
       VMAP_RETURN_IF_ERROR(r_.CheckKeys(n, {"min", "max", "floor", "ceiling", "height"}, what));
       VMAP_ASSIGN_OR_RETURN(Vector2d lo, r_.Point(n, "min", what));
       VMAP_ASSIGN_OR_RETURN(Vector2d hi, r_.Point(n, "max", what));
-      if (hi.x() <= lo.x() || hi.y() <= lo.y()) return r_.Error(n, "area: 'max' must be above 'min' in x and y");
+      if (hi.x() <= lo.x() || hi.y() <= lo.y())
+        return r_.Error(n, "area: 'max' must be above 'min' in x and y");
       VMAP_ASSIGN_OR_RETURN(double h, r_.Positive(n, "height", wall_height_, what));
       VMAP_ASSIGN_OR_RETURN(int floor, MaterialRef(n, "floor", "wall", what));
       VMAP_ASSIGN_OR_RETURN(int ceiling, MaterialRef(n, "ceiling", "wall", what));
@@ -375,7 +395,8 @@ class Builder {
     return Status::Ok();
   }
 
-  Status AddWall(const YAML::Node& n, const std::string& name, const Vector2d& a, const Vector2d& b) {
+  Status AddWall(const YAML::Node& n, const std::string& name, const Vector2d& a,
+                 const Vector2d& b) {
     const std::string what = "wall '" + name + "'";
     if ((b - a).norm() < 1e-3) return r_.Error(n, what + " has zero length");
     if (wall_index_.count(name)) return r_.Error(n, "two walls are named '" + name + "'");
@@ -387,7 +408,8 @@ class Builder {
     VMAP_ASSIGN_OR_RETURN(w.height, r_.Positive(n, "height", wall_height_, what));
     VMAP_ASSIGN_OR_RETURN(w.material, MaterialRef(n, "material", "wall", what));
     VMAP_ASSIGN_OR_RETURN(w.skirting, r_.Number(n, "skirting", 0.1, what));
-    VMAP_ASSIGN_OR_RETURN(w.skirting_material, MaterialRef(n, "skirting_material", "skirting", what));
+    VMAP_ASSIGN_OR_RETURN(w.skirting_material,
+                          MaterialRef(n, "skirting_material", "skirting", what));
     wall_index_[name] = walls_.size();
     walls_.push_back(w);
     openings_.emplace_back();
@@ -398,13 +420,18 @@ class Builder {
     VMAP_ASSIGN_OR_RETURN(YAML::Node list, r_.List(root, "walls"));
     int unnamed = 0;
     for (const auto& n : list) {
-      VMAP_RETURN_IF_ERROR(r_.CheckKeys(
-          n, {"name", "from", "to", "polyline", "closed", "height", "material", "skirting", "skirting_material"}, "wall"));
-      VMAP_ASSIGN_OR_RETURN(std::string name, r_.String(n, "name", "wall" + std::to_string(unnamed++), "wall"));
+      VMAP_RETURN_IF_ERROR(r_.CheckKeys(n,
+                                        {"name", "from", "to", "polyline", "closed", "height",
+                                         "material", "skirting", "skirting_material"},
+                                        "wall"));
+      VMAP_ASSIGN_OR_RETURN(std::string name,
+                            r_.String(n, "name", "wall" + std::to_string(unnamed++), "wall"));
       if (n["polyline"]) {
-        if (n["from"] || n["to"]) return r_.Error(n, "wall '" + name + "': give either 'polyline' or 'from'/'to'");
+        if (n["from"] || n["to"])
+          return r_.Error(n, "wall '" + name + "': give either 'polyline' or 'from'/'to'");
         const YAML::Node pl = n["polyline"];
-        if (!pl.IsSequence() || pl.size() < 2) return r_.Error(pl, "wall '" + name + "': 'polyline' needs >= 2 points");
+        if (!pl.IsSequence() || pl.size() < 2)
+          return r_.Error(pl, "wall '" + name + "': 'polyline' needs >= 2 points");
         std::vector<Vector2d> pts;
         for (const auto& p : pl) {
           VMAP_ASSIGN_OR_RETURN(Vector2d v, r_.PointOf(p, "wall '" + name + "' polyline point"));
@@ -427,7 +454,8 @@ class Builder {
   StatusOr<size_t> WallRef(const YAML::Node& n, const std::string& what) {
     VMAP_ASSIGN_OR_RETURN(std::string name, r_.String(n, "wall", std::nullopt, what));
     auto it = wall_index_.find(name);
-    if (it == wall_index_.end()) return r_.Error(n["wall"], what + ": no wall named '" + name + "'");
+    if (it == wall_index_.end())
+      return r_.Error(n["wall"], what + ": no wall named '" + name + "'");
     return it->second;
   }
 
@@ -435,28 +463,34 @@ class Builder {
     VMAP_ASSIGN_OR_RETURN(YAML::Node list, r_.List(root, "doors"));
     for (const auto& n : list) {
       const std::string what = "door";
-      VMAP_RETURN_IF_ERROR(r_.CheckKeys(n, {"wall", "at", "width", "height", "material", "frame_material", "open"}, what));
+      VMAP_RETURN_IF_ERROR(r_.CheckKeys(
+          n, {"wall", "at", "width", "height", "material", "frame_material", "open"}, what));
       VMAP_ASSIGN_OR_RETURN(size_t wi, WallRef(n, what));
       const Wall& w = walls_[wi];
       VMAP_ASSIGN_OR_RETURN(double at, r_.Number(n, "at", std::nullopt, what));
       VMAP_ASSIGN_OR_RETURN(double width, r_.Positive(n, "width", 0.9, what));
-      VMAP_ASSIGN_OR_RETURN(double height, r_.Positive(n, "height", std::min(2.05, w.height), what));
+      VMAP_ASSIGN_OR_RETURN(double height,
+                            r_.Positive(n, "height", std::min(2.05, w.height), what));
       VMAP_ASSIGN_OR_RETURN(bool open, r_.Bool(n, "open", false, what));
       VMAP_ASSIGN_OR_RETURN(int frame, MaterialRef(n, "frame_material", "door_frame", what));
       const double s0 = at - width / 2, s1 = at + width / 2;
       if (s0 < kFrameWidth || s1 > w.Length() - kFrameWidth || height > w.height) {
-        return r_.Error(n, what + " does not fit in wall '" + w.name + "' (length " + std::to_string(w.Length()) + " m)");
+        return r_.Error(n, what + " does not fit in wall '" + w.name + "' (length " +
+                               std::to_string(w.Length()) + " m)");
       }
       for (const Opening& o : openings_[wi]) {
-        if (s0 < o.s1 + kFrameWidth && o.s0 < s1 + kFrameWidth) return r_.Error(n, what + " overlaps another door");
+        if (s0 < o.s1 + kFrameWidth && o.s0 < s1 + kFrameWidth)
+          return r_.Error(n, what + " overlaps another door");
       }
       for (int sign : {+1, -1}) {
         const double off = kDecalOffset;
-        world_.surfaces.push_back(WallRect(w, s0 - kFrameWidth, s0, 0, height, sign, off, frame, Mat(frame)));
-        world_.surfaces.push_back(WallRect(w, s1, s1 + kFrameWidth, 0, height, sign, off, frame, Mat(frame)));
         world_.surfaces.push_back(
-            WallRect(w, s0 - kFrameWidth, s1 + kFrameWidth, height, std::min(w.height, height + kFrameWidth), sign, off,
-                     frame, Mat(frame)));
+            WallRect(w, s0 - kFrameWidth, s0, 0, height, sign, off, frame, Mat(frame)));
+        world_.surfaces.push_back(
+            WallRect(w, s1, s1 + kFrameWidth, 0, height, sign, off, frame, Mat(frame)));
+        world_.surfaces.push_back(WallRect(w, s0 - kFrameWidth, s1 + kFrameWidth, height,
+                                           std::min(w.height, height + kFrameWidth), sign, off,
+                                           frame, Mat(frame)));
       }
       if (!open) {
         VMAP_ASSIGN_OR_RETURN(int leaf, MaterialRef(n, "material", "door", what));
@@ -475,7 +509,8 @@ class Builder {
     VMAP_ASSIGN_OR_RETURN(YAML::Node list, r_.List(root, "decals"));
     for (const auto& n : list) {
       const std::string what = "decal";
-      VMAP_RETURN_IF_ERROR(r_.CheckKeys(n, {"wall", "at", "bottom", "width", "height", "material", "side"}, what));
+      VMAP_RETURN_IF_ERROR(
+          r_.CheckKeys(n, {"wall", "at", "bottom", "width", "height", "material", "side"}, what));
       VMAP_ASSIGN_OR_RETURN(size_t wi, WallRef(n, what));
       const Wall& w = walls_[wi];
       VMAP_ASSIGN_OR_RETURN(double at, r_.Number(n, "at", std::nullopt, what));
@@ -487,13 +522,14 @@ class Builder {
       if (side != "left" && side != "right" && side != "both") {
         return r_.Error(n["side"], what + ": 'side' must be left, right or both");
       }
-      if (at - width / 2 < 0 || at + width / 2 > w.Length() || bottom < 0 || bottom + height > w.height) {
+      if (at - width / 2 < 0 || at + width / 2 > w.Length() || bottom < 0 ||
+          bottom + height > w.height) {
         return r_.Error(n, what + " does not fit on wall '" + w.name + "'");
       }
       for (int sign : {+1, -1}) {
         if ((sign > 0 && side == "right") || (sign < 0 && side == "left")) continue;
-        world_.surfaces.push_back(
-            WallRect(w, at - width / 2, at + width / 2, bottom, bottom + height, sign, kDecalOffset, mat, Mat(mat)));
+        world_.surfaces.push_back(WallRect(w, at - width / 2, at + width / 2, bottom,
+                                           bottom + height, sign, kDecalOffset, mat, Mat(mat)));
       }
     }
     return Status::Ok();
@@ -504,24 +540,27 @@ class Builder {
     for (size_t i = 0; i < walls_.size(); ++i) {
       const Wall& w = walls_[i];
       auto ops = openings_[i];
-      std::sort(ops.begin(), ops.end(), [](const Opening& x, const Opening& y) { return x.s0 < y.s0; });
+      std::sort(ops.begin(), ops.end(),
+                [](const Opening& x, const Opening& y) { return x.s0 < y.s0; });
       const Vector2d d = w.Dir();
       double s = 0.0;
       auto solid = [&](double from, double to) {
         if (to - from < 1e-6) return;
-        world_.surfaces.push_back(WallRect(w, from, to, 0, w.height, +1, 0.0, w.material, Mat(w.material)));
+        world_.surfaces.push_back(
+            WallRect(w, from, to, 0, w.height, +1, 0.0, w.material, Mat(w.material)));
         world_.obstacles.push_back({w.a + d * from, w.a + d * to, 0.0, w.height});
         if (w.skirting > 0) {
           for (int sign : {+1, -1}) {
-            world_.surfaces.push_back(
-                WallRect(w, from, to, 0, w.skirting, sign, kDecalOffset, w.skirting_material, Mat(w.skirting_material)));
+            world_.surfaces.push_back(WallRect(w, from, to, 0, w.skirting, sign, kDecalOffset,
+                                               w.skirting_material, Mat(w.skirting_material)));
           }
         }
       };
       for (const Opening& o : ops) {
         solid(s, o.s0);
         if (o.height < w.height - 1e-6) {
-          world_.surfaces.push_back(WallRect(w, o.s0, o.s1, o.height, w.height, +1, 0.0, w.material, Mat(w.material)));
+          world_.surfaces.push_back(
+              WallRect(w, o.s0, o.s1, o.height, w.height, +1, 0.0, w.material, Mat(w.material)));
           world_.obstacles.push_back({w.a + d * o.s0, w.a + d * o.s1, o.height, w.height});
         }
         s = o.s1;
@@ -539,10 +578,12 @@ class Builder {
       VMAP_ASSIGN_OR_RETURN(Vector2d c, r_.Point(n, "center", what));
       if (!n["size"]) return r_.Error(n, "box needs 'size' [x, y, z]");
       VMAP_ASSIGN_OR_RETURN(auto sz, r_.Numbers(n["size"], 3, "box 'size'"));
-      if (sz[0] <= 0 || sz[1] <= 0 || sz[2] <= 0) return r_.Error(n["size"], "box 'size' must be positive");
+      if (sz[0] <= 0 || sz[1] <= 0 || sz[2] <= 0)
+        return r_.Error(n["size"], "box 'size' must be positive");
       VMAP_ASSIGN_OR_RETURN(double yaw, r_.Number(n, "yaw", 0.0, what));
       VMAP_ASSIGN_OR_RETURN(int mat, MaterialRef(n, "material", "wall", what));
-      AppendBox(c, Vector3d(sz[0], sz[1], sz[2]), yaw, mat, Mat(mat), -1, &world_.surfaces, &world_.obstacles);
+      AppendBox(c, Vector3d(sz[0], sz[1], sz[2]), yaw, mat, Mat(mat), -1, &world_.surfaces,
+                &world_.obstacles);
     }
     return Status::Ok();
   }
@@ -552,15 +593,18 @@ class Builder {
     const int panel = material_index_.at("light_panel");
     for (const auto& n : list) {
       const std::string what = "light";
-      VMAP_RETURN_IF_ERROR(r_.CheckKeys(n, {"name", "at", "size", "height", "intensity", "range", "dead"}, what));
+      VMAP_RETURN_IF_ERROR(
+          r_.CheckKeys(n, {"name", "at", "size", "height", "intensity", "range", "dead"}, what));
       Bulb b;
-      VMAP_ASSIGN_OR_RETURN(b.name, r_.String(n, "name", "light" + std::to_string(world_.bulbs.size()), what));
+      VMAP_ASSIGN_OR_RETURN(
+          b.name, r_.String(n, "name", "light" + std::to_string(world_.bulbs.size()), what));
       if (world_.FindBulb(b.name) >= 0) return r_.Error(n, "two lights are named '" + b.name + "'");
       VMAP_ASSIGN_OR_RETURN(Vector2d at, r_.Point(n, "at", what));
       std::vector<double> size = {1.2, 0.3};
       if (n["size"]) {
         VMAP_ASSIGN_OR_RETURN(size, r_.Numbers(n["size"], 2, "light 'size'"));
-        if (size[0] <= 0 || size[1] <= 0) return r_.Error(n["size"], "light 'size' must be positive");
+        if (size[0] <= 0 || size[1] <= 0)
+          return r_.Error(n["size"], "light 'size' must be positive");
       }
       VMAP_ASSIGN_OR_RETURN(double h, r_.Positive(n, "height", wall_height_, what));
       VMAP_ASSIGN_OR_RETURN(b.intensity, r_.Number(n, "intensity", 0.35, what));
@@ -589,7 +633,8 @@ class Builder {
     VMAP_ASSIGN_OR_RETURN(YAML::Node list, r_.List(root, "people"));
     for (const auto& n : list) {
       const std::string what = "person";
-      VMAP_RETURN_IF_ERROR(r_.CheckKeys(n, {"from", "to", "speed", "size", "phase", "material"}, what));
+      VMAP_RETURN_IF_ERROR(
+          r_.CheckKeys(n, {"from", "to", "speed", "size", "phase", "material"}, what));
       Person p;
       VMAP_ASSIGN_OR_RETURN(p.from, r_.Point(n, "from", what));
       VMAP_ASSIGN_OR_RETURN(p.to, r_.Point(n, "to", what));
@@ -597,7 +642,8 @@ class Builder {
       VMAP_ASSIGN_OR_RETURN(p.speed, r_.Number(n, "speed", 0.6, what));
       if (n["size"]) {
         VMAP_ASSIGN_OR_RETURN(auto sz, r_.Numbers(n["size"], 3, "person 'size'"));
-        if (sz[0] <= 0 || sz[1] <= 0 || sz[2] <= 0) return r_.Error(n["size"], "person 'size' must be positive");
+        if (sz[0] <= 0 || sz[1] <= 0 || sz[2] <= 0)
+          return r_.Error(n["size"], "person 'size' must be positive");
         p.size = Vector3d(sz[0], sz[1], sz[2]);
       }
       VMAP_ASSIGN_OR_RETURN(p.phase, r_.Number(n, "phase", 0.0, what));
@@ -613,10 +659,12 @@ class Builder {
       VMAP_RETURN_IF_ERROR(r_.CheckKeys(n, {"name", "waypoints"}, "path"));
       TeachPath p;
       VMAP_ASSIGN_OR_RETURN(p.name, r_.String(n, "name", std::nullopt, "path"));
-      if (world_.FindPath(p.name) && !p.name.empty()) return r_.Error(n, "two paths are named '" + p.name + "'");
+      if (world_.FindPath(p.name) && !p.name.empty())
+        return r_.Error(n, "two paths are named '" + p.name + "'");
       const YAML::Node w = n["waypoints"];
       if (!w || !w.IsSequence() || w.size() < 2) {
-        return r_.Error(w ? w : n, "path '" + p.name + "' needs 'waypoints', a list of >= 2 points");
+        return r_.Error(w ? w : n,
+                        "path '" + p.name + "' needs 'waypoints', a list of >= 2 points");
       }
       for (const auto& e : w) {
         VMAP_ASSIGN_OR_RETURN(Vector2d v, r_.PointOf(e, "path '" + p.name + "' waypoint"));
@@ -704,8 +752,8 @@ double World::LightAt(const Eigen::Vector3d& x, const Eigen::Vector3d& n, double
   return l;
 }
 
-double CastRay(const std::vector<Obstacle>& obstacles, const Eigen::Vector2d& o, const Eigen::Vector2d& dir, double z,
-               double max_range, double* cos_incidence) {
+double CastRay(const std::vector<Obstacle>& obstacles, const Eigen::Vector2d& o,
+               const Eigen::Vector2d& dir, double z, double max_range, double* cos_incidence) {
   double best = max_range;
   double best_cos = 0.0;
   for (const Obstacle& ob : obstacles) {
@@ -724,7 +772,8 @@ double CastRay(const std::vector<Obstacle>& obstacles, const Eigen::Vector2d& o,
   return best;
 }
 
-double Clearance(const std::vector<Obstacle>& obstacles, const Eigen::Vector2d& p, double z_lo, double z_hi) {
+double Clearance(const std::vector<Obstacle>& obstacles, const Eigen::Vector2d& p, double z_lo,
+                 double z_hi) {
   double best = std::numeric_limits<double>::infinity();
   for (const Obstacle& ob : obstacles) {
     if (ob.z_max < z_lo || ob.z_min > z_hi) continue;
@@ -735,7 +784,8 @@ double Clearance(const std::vector<Obstacle>& obstacles, const Eigen::Vector2d& 
   return best;
 }
 
-StatusOr<World> ParseWorld(const std::string& text, const std::string& origin, const std::filesystem::path& base_dir) {
+StatusOr<World> ParseWorld(const std::string& text, const std::string& origin,
+                           const std::filesystem::path& base_dir) {
   YAML::Node root;
   try {
     root = YAML::Load(text);

@@ -7,12 +7,11 @@
 // recorder may set before rendering; it is safe to read from several threads.
 #pragma once
 
+#include <Eigen/Core>
 #include <filesystem>
 #include <limits>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "libmap/core/status.h"
 #include "libmap/sim/texture.h"
@@ -47,7 +46,7 @@ struct Bulb {
   std::string name;
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  // m
   double intensity = 0.35;  // added light level at distance 0 (1 = a texture shown as is)
-  double range = 1.5;      // m: the distance at which its contribution halves
+  double range = 1.5;       // m: the distance at which its contribution halves
   // The bulb is dead from this time (s) on: 0 = always dead, infinity = always works.
   double dead_from = std::numeric_limits<double>::infinity();
   bool DeadAt(double t) const { return t >= dead_from; }
@@ -57,9 +56,9 @@ struct Bulb {
 struct Person {
   Eigen::Vector2d from = Eigen::Vector2d::Zero();
   Eigen::Vector2d to = Eigen::Vector2d::Zero();
-  double speed = 0.5;  // m/s
+  double speed = 0.5;                    // m/s
   Eigen::Vector3d size{0.45, 0.3, 1.7};  // m: width (across the walk), depth, height
-  double phase = 0.0;  // m along the walk at t = 0
+  double phase = 0.0;                    // m along the walk at t = 0
   int material = 0;
   // Centre of the footprint at time t (s).
   Eigen::Vector2d PositionAt(double t) const;
@@ -76,8 +75,8 @@ class World {
   std::string name;
   std::string origin;  // the file it was loaded from, for messages
   uint64_t seed = 0;
-  double ambient = 0.55;      // light level with every bulb dead
-  double light_gain = 1.0;    // global image gain and offset (grey levels) of the world
+  double ambient = 0.55;    // light level with every bulb dead
+  double light_gain = 1.0;  // global image gain and offset (grey levels) of the world
   double light_offset = 0.0;
   std::vector<std::string> material_names;
   std::vector<Material> materials;
@@ -105,11 +104,13 @@ class World {
 // `obstacles` whose height range contains z, or `max_range` when none is closer.
 // `cos_incidence` (may be null) receives |cos| of the angle between the ray and the hit wall's
 // normal (1 = head-on), or 0 when nothing was hit.
-double CastRay(const std::vector<Obstacle>& obstacles, const Eigen::Vector2d& origin, const Eigen::Vector2d& dir,
-               double z, double max_range, double* cos_incidence = nullptr);
+double CastRay(const std::vector<Obstacle>& obstacles, const Eigen::Vector2d& origin,
+               const Eigen::Vector2d& dir, double z, double max_range,
+               double* cos_incidence = nullptr);
 
 // Smallest distance (m) from p to an obstacle whose range overlaps [z_lo, z_hi].
-double Clearance(const std::vector<Obstacle>& obstacles, const Eigen::Vector2d& p, double z_lo, double z_hi);
+double Clearance(const std::vector<Obstacle>& obstacles, const Eigen::Vector2d& p, double z_lo,
+                 double z_hi);
 
 // Loads a world file; image textures are resolved relative to the file's folder.
 StatusOr<World> LoadWorld(const std::filesystem::path& path);

@@ -1,9 +1,9 @@
 #include "libmap/sim/world.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <string>
-
-#include <gtest/gtest.h>
 
 namespace vmap::sim {
 namespace {
@@ -26,8 +26,9 @@ TEST(SimWorld, ShippedWorldsLoadWithTheirPaths) {
     size_t min_paths;
     double min_length, max_length;  // of the first path, m
   };
-  for (const Expect& e : {Expect{"room.yaml", 1, 9, 12}, Expect{"corridor.yaml", 1, 27, 33},
-                          Expect{"room_corridor.yaml", 1, 22, 28}, Expect{"junction.yaml", 3, 10, 40}}) {
+  for (const Expect& e :
+       {Expect{"room.yaml", 1, 9, 12}, Expect{"corridor.yaml", 1, 27, 33},
+        Expect{"room_corridor.yaml", 1, 22, 28}, Expect{"junction.yaml", 3, 10, 40}}) {
     SCOPED_TRACE(e.file);
     auto w = LoadWorld(kWorlds + e.file);
     ASSERT_TRUE(w.ok()) << w.status().ToString();
@@ -87,7 +88,8 @@ TEST(SimWorld, OpenDoorLetsRaysThroughAndClosedDoorDoesNot) {
 }
 
 TEST(SimWorld, PeopleWalkBackAndForth) {
-  auto w = Parse(std::string(kSmallWorld) + "people:\n  - {from: [1, 0.5], to: [3, 0.5], speed: 1.0}\n");
+  auto w =
+      Parse(std::string(kSmallWorld) + "people:\n  - {from: [1, 0.5], to: [3, 0.5], speed: 1.0}\n");
   ASSERT_TRUE(w.ok()) << w.status().ToString();
   ASSERT_EQ(w->people.size(), 1u);
   EXPECT_NEAR(w->people[0].PositionAt(0.5).x(), 1.5, 1e-9);
@@ -110,18 +112,19 @@ void ExpectError(const std::string& text, const std::string& where, const std::s
 
 TEST(SimWorld, MalformedFilesNameFileAndLine) {
   ExpectError("name: x\nwalls:\n  - {from: [0, 0], to: [1, 0]\n", "test.yaml:", "not valid YAML");
-  ExpectError(std::string(kSmallWorld) + "boxes:\n  - {center: [1, 1], size: [1, 1]}\n", "test.yaml:7",
-              "3 numbers");
+  ExpectError(std::string(kSmallWorld) + "boxes:\n  - {center: [1, 1], size: [1, 1]}\n",
+              "test.yaml:7", "3 numbers");
   ExpectError(std::string(kSmallWorld) + "lights:\n  - {at: [1, 1], colour: 3}\n", "test.yaml:7",
               "unknown key 'colour'");
-  ExpectError("name: x\nwalls:\n  - {from: [0, 0], to: [1, zero]}\npaths: []\n", "test.yaml:3", "non-number");
+  ExpectError("name: x\nwalls:\n  - {from: [0, 0], to: [1, zero]}\npaths: []\n", "test.yaml:3",
+              "non-number");
   ExpectError("name: x\nwalls:\n  - {from: [0, 0], to: [4, 0], material: brick}\n", "test.yaml:3",
               "no material named 'brick'");
   ExpectError("materials:\n  m: {type: marble}\n", "test.yaml:2", "unknown material type 'marble'");
-  ExpectError(std::string(kSmallWorld) + "doors:\n  - {wall: box.1, at: 1.9, width: 0.9}\n", "test.yaml:7",
-              "does not fit");
-  ExpectError(std::string(kSmallWorld) + "decals:\n  - {wall: nowhere, at: 1, material: wall}\n", "test.yaml:7",
-              "no wall named 'nowhere'");
+  ExpectError(std::string(kSmallWorld) + "doors:\n  - {wall: box.1, at: 1.9, width: 0.9}\n",
+              "test.yaml:7", "does not fit");
+  ExpectError(std::string(kSmallWorld) + "decals:\n  - {wall: nowhere, at: 1, material: wall}\n",
+              "test.yaml:7", "no wall named 'nowhere'");
   ExpectError("name: x\nwalls:\n  - {from: [0, 0], to: [4, 0]}\n", "test.yaml", "no 'paths'");
 }
 
@@ -130,10 +133,13 @@ TEST(SimWorld, MissingFileAndMissingImageAreErrors) {
   ASSERT_FALSE(w.ok());
   EXPECT_EQ(w.status().code(), StatusCode::kNotFound);
   EXPECT_NE(w.status().message().find("no_such_world.yaml"), std::string::npos);
-  auto img = Parse("materials:\n  photo: {type: image, file: missing.png}\n" + std::string(kSmallWorld).substr(12));
+  auto img = Parse("materials:\n  photo: {type: image, file: missing.png}\n" +
+                   std::string(kSmallWorld).substr(12));
   ASSERT_FALSE(img.ok());
-  EXPECT_NE(img.status().message().find("test.yaml:2"), std::string::npos) << img.status().message();
-  EXPECT_NE(img.status().message().find("missing.png"), std::string::npos) << img.status().message();
+  EXPECT_NE(img.status().message().find("test.yaml:2"), std::string::npos)
+      << img.status().message();
+  EXPECT_NE(img.status().message().find("missing.png"), std::string::npos)
+      << img.status().message();
 }
 
 }  // namespace
