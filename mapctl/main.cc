@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "libmap/matching/match.h"
 #include "libmap/ops/import.h"
 #include "libmap/ops/inspect.h"
 #include "libmap/store/map_store.h"
@@ -170,6 +171,49 @@ void AddCheck(CLI::App& app, const GlobalFlags& global, std::function<int()>* ru
   };
 }
 
+// ---- match ----
+void AddMatch(CLI::App& app, std::function<int()>* run) {
+  auto* cmd = app.add_subcommand(
+      "match", "Match two or three images with one feature family and print the counts at each stage");
+  auto images = std::make_shared<std::vector<std::string>>();
+  auto features = std::make_shared<std::string>();
+  auto points_mode = std::make_shared<std::string>("match");
+  auto camera = std::make_shared<std::string>();
+  auto draw = std::make_shared<std::string>();
+  auto json = std::make_shared<bool>(false);
+  cmd->add_option("images", *images, "A.png B.png [C.png] (PNG or JPEG)")->required()->expected(2, 3);
+  cmd->add_option("--features", *features, "mi | lines | points | lines+points")
+      ->required()
+      ->check(CLI::IsMember({"mi", "lines", "points", "lines+points"}));
+  cmd->add_option("--points-mode", *points_mode,
+                  "match: ORB ratio test + cross-check (wide baseline); track: FAST + KLT from A into B")
+      ->check(CLI::IsMember({"match", "track"}))
+      ->default_val("match");
+  cmd->add_option("--camera", *camera,
+                  "Calibration YAML (OpenCV or ROS); without it f = image width, centred principal point");
+  cmd->add_option("--draw", *draw, "Write a PNG with the images side by side and the matches drawn");
+  cmd->add_flag("--json", *json, "Print one JSON object: {features, lines, points, mi} (the fields that apply)");
+  cmd->footer(
+      "lines: matched = A-B matches; with C, three_view = A-B-C chains and inliers = trifocal RANSAC inliers.\n"
+      "points: matched = A-B matches (or KLT tracks), inliers = 5-point essential RANSAC inliers.\n"
+      "mi: mutual information after 3-level registration of B to A, and the shift (B(x + shift) ~ A(x)).");
+  *run = [=]() -> int {
+    vmap::MatchOptions o;
+    for (const auto& i : *images) o.images.emplace_back(i);
+    auto f = vmap::ParseMatchFeatures(*features);
+    if (!f.ok()) return ReportError("match", f.status(), *json);
+    o.features = *f;
+    o.points_mode = *points_mode == "track" ? vmap::PointsMode::kTrack : vmap::PointsMode::kMatch;
+    if (!camera->empty()) o.camera_file = *camera;
+    if (!draw->empty()) o.draw_file = *draw;
+    auto r = vmap::RunMatch(o);
+    if (!r.ok()) return ReportError("match", r.status(), *json);
+    if (*json) std::cout << vmap::ToJson(*r).dump(2) << "\n";
+    else std::cout << vmap::ToText(*r);
+    return 0;
+  };
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -182,9 +226,11 @@ int main(int argc, char** argv) {
   app.footer("Run 'mapctl COMMAND --help' for the options of a command.\n"
              "Exit codes: 0 ok, 1 failed, 2 bad usage, 3 check found problems, 130 interrupted.");
   std::function<int()> run_import, run_inspect, run_check;
+  std::function<int()> run_match;
   AddImport(app, global, &run_import);
   AddInspect(app, &run_inspect);
   AddCheck(app, global, &run_check);
+  AddMatch(app, &run_match);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -194,5 +240,6 @@ int main(int argc, char** argv) {
   if (app.got_subcommand("import")) return run_import();
   if (app.got_subcommand("inspect")) return run_inspect();
   if (app.got_subcommand("check")) return run_check();
+  if (app.got_subcommand("match")) return run_match();
   return kExitUsage;
 }

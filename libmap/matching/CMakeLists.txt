@@ -1,0 +1,13 @@
+vmap_add_module(matching
+  SOURCES match.cc
+  HEADERS match.h
+  PUBLIC_LIBS vmap_core vmap_features vmap_similarity vmap_geometry nlohmann_json::nlohmann_json
+  PRIVATE_LIBS vmap_io opencv_imgproc)
+
+vmap_add_test(vmap_matching_test
+  SOURCES match_test.cc mapctl_match_test.cc
+  LIBS vmap_matching nlohmann_json::nlohmann_json)
+if(TARGET vmap_matching_test)
+  target_compile_definitions(vmap_matching_test PRIVATE MAPCTL_PATH="$<TARGET_FILE:mapctl>")
+  add_dependencies(vmap_matching_test mapctl)
+endif()
