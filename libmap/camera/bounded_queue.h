@@ -33,6 +33,15 @@ class BoundedQueue {
     return true;
   }
 
+  // Never waits: false when the queue is full or closed (the item is dropped).
+  bool TryPush(T item) {
+    std::lock_guard lock(mutex_);
+    if (closed_ || items_.size() >= capacity_) return false;
+    items_.push_back(std::move(item));
+    not_empty_.notify_one();
+    return true;
+  }
+
   // Never waits: when full, the oldest item is dropped. Returns the number dropped (0 or 1), or
   // -1 when the queue was closed.
   int PushDropOldest(T item) {
