@@ -119,7 +119,12 @@ int main(int argc, char** argv) {
       }
       rec.camera.intrinsics = *camera;
     }
-    return RunRecord(rec, json, quiet);
+    try {
+      return RunRecord(rec, json, quiet);
+    } catch (const std::exception& e) {  // a bug or out of memory: report, never a bare abort
+      std::fprintf(stderr, "navd record: internal error: %s\n", e.what());
+      return 1;
+    }
   }
   std::fputs(app.help().c_str(), stdout);
   return 0;

@@ -20,7 +20,7 @@ double Ramp(double current, double target, double up, double down, double dt) {
 
 SimPioneer::SimPioneer(const World& world, const Pose2& world_from_base, SimPioneerOptions options)
     : world_(world),
-      options_(std::move(options)),
+      options_(options),
       truth_(world_from_base),
       odometry_rng_(HashMix(options_.seed)),
       sonar_rng_(HashMix(options_.seed ^ 0x50A4ull)) {
