@@ -3,9 +3,13 @@
 # LogFn that navd routes to spdlog (navd_log, below, is not part of the installed package so
 # that find_package(vmap) needs no spdlog).
 vmap_add_module(daemon
-  SOURCES safety.cc config.cc operator_socket.cc
-  HEADERS log.h safety.h config.h operator_socket.h
-  PUBLIC_LIBS vmap_core vmap_robot vmap_camera nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE_LIBS yaml-cpp)
+  SOURCES safety.cc config.cc operator_socket.cc teleop.cc robot_factory.cc map_camera.cc record_robot.cc
+  HEADERS log.h safety.h config.h operator_socket.h teleop.h robot_factory.h map_camera.h record_robot.h
+  PUBLIC_LIBS vmap_core vmap_robot vmap_camera vmap_store nlohmann_json::nlohmann_json Threads::Threads
+  PRIVATE_LIBS vmap_io yaml-cpp opencv_core)
 
-vmap_add_test(vmap_daemon_test SOURCES safety_test.cc config_test.cc operator_socket_test.cc LIBS vmap_daemon)
+vmap_add_test(vmap_daemon_test SOURCES safety_test.cc config_test.cc operator_socket_test.cc teleop_test.cc
+  LIBS vmap_daemon)
+# Teach recording against the fake ARCOS robot on loopback TCP; the output goes through RunImport.
+vmap_add_test(vmap_daemon_record_test SOURCES record_robot_test.cc
+  LIBS vmap_daemon vmap_arcos_fake vmap_ops vmap_io vmap_store opencv_imgcodecs opencv_imgproc)
