@@ -223,6 +223,9 @@ StatusOr<RecordSimResult> RunRecordSim(const RecordSimOptions& o, const RecordPr
   const Pose2 start{p0.x(), p0.y(), std::atan2(p1.y() - p0.y(), p1.x() - p0.x())};
   SimPioneerOptions robot_options;
   robot_options.seed = o.seed;
+  // A whole number of steps of at most 10 ms per frame, so that frames fall exactly at k / fps.
+  const double frame_period = 1.0 / o.fps;
+  robot_options.step = frame_period / std::ceil(frame_period / 0.01 - 1e-9);
   SimPioneer robot(world, start, robot_options);
   Renderer renderer(world, o.camera);
   PathFollower follower(path->waypoints);
