@@ -25,16 +25,16 @@ struct CornerOptions {
 std::vector<cv::Point2f> DetectCorners(const cv::Mat& image, const CornerOptions& options = {});
 
 struct TrackOptions {
-  int window_px = 21;          // pyramidal LK window
+  int window_px = 15;          // pyramidal LK window
   int pyramid_levels = 3;
   // [DSRC11] refinement of every LK track against the reference patch, model
   //   T(u) ~ a I(c + s u) + b   (isotropic scale s, contrast a, brightness b, centre c)
   // by Gauss-Newton. Plain LK (false) assumes s = 1, a = 1, b = 0; see points.cc for when that is
   // equivalent.
   bool scale_contrast_model = true;
-  int patch_radius_px = 6;
+  int patch_radius_px = 5;
   double max_scale_change = 0.35;    // |s - 1| above this: lost
-  double max_residual = 0.4;         // RMS residual / std of the patch above this: lost
+  double max_residual = 0.5;         // RMS residual / std of the patch above this: lost
   double max_forward_backward_px = 1.0;  // LK back-tracking check (plain model only)
 };
 
@@ -46,6 +46,19 @@ struct TrackedPoint {
   float bias = 0.0f;         // b
   float residual = 0.0f;     // normalized RMS residual of the patch
 };
+
+// An image prepared once for tracking, as reference (key image, kept with the map) or as current
+// frame (shared by the trackings against several key images): LK pyramid, float copy, gradients.
+struct TrackingImage {
+  std::vector<cv::Mat> pyramid;   // cv::buildOpticalFlowPyramid output
+  cv::Mat intensity, grad_x, grad_y;  // CV_32F, full resolution
+  cv::Size size;
+};
+TrackingImage PrepareTracking(const cv::Mat& image, const TrackOptions& options = {});
+
+std::vector<TrackedPoint> TrackCorners(const TrackingImage& reference, const TrackingImage& current,
+                                       const std::vector<cv::Point2f>& points, const TrackOptions& options = {},
+                                       const std::vector<cv::Point2f>* predicted = nullptr);
 
 // Tracks `points` of `reference` into `current` (same size, 8-bit). `predicted` (optional, same
 // length) initializes LK, e.g. with positions in the previous frame. Lost points are omitted.

@@ -11,3 +11,12 @@ if(TARGET vmap_matching_test)
   target_compile_definitions(vmap_matching_test PRIVATE MAPCTL_PATH="$<TARGET_FILE:mapctl>")
   add_dependencies(vmap_matching_test mapctl)
 endif()
+
+# Speed of each measurement stage on 640x480 frames (Google Benchmark; not a test).
+if(VMAP_BUILD_BENCHMARKS)
+  add_executable(vmap_measurement_benchmark measurement_benchmark.cc)
+  target_link_libraries(vmap_measurement_benchmark PRIVATE vmap_matching vmap_features vmap_similarity
+                        vmap_geometry opencv_imgcodecs benchmark::benchmark vmap_warnings)
+  target_compile_definitions(vmap_measurement_benchmark PRIVATE
+    VMAP_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+endif()
