@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -158,6 +159,15 @@ StatusOr<LightSpec> ParseLightSpec(const std::string& text) {
       VMAP_ASSIGN_OR_RETURN(spec.flicker, number(value));
       if (spec.flicker < 0 || spec.flicker > 0.5)
         return InvalidArgument("--light: flicker must be in [0, 0.5]");
+    } else if (key == "ramp") {
+      const size_t at = value.find('@');
+      if (at == std::string::npos)
+        return InvalidArgument("--light: ramp= needs GAIN@SECONDS, e.g. ramp=0.6@30");
+      VMAP_ASSIGN_OR_RETURN(spec.ramp_gain, number(value.substr(0, at)));
+      VMAP_ASSIGN_OR_RETURN(spec.ramp_time, number(value.substr(at + 1)));
+      if (spec.ramp_gain <= 0 || spec.ramp_time <= 0) {
+        return InvalidArgument("--light: ramp gain and time must be positive");
+      }
     } else if (key == "dead") {
       const size_t at = value.find('@');
       double when = 0.0;
@@ -168,10 +178,16 @@ StatusOr<LightSpec> ParseLightSpec(const std::string& text) {
       if (name.empty()) return InvalidArgument("--light: dead= needs a light name");
       spec.dead.emplace_back(name, when);
     } else {
-      return InvalidArgument("--light: unknown key '" + key + "' (gain, offset, flicker, dead)");
+      return InvalidArgument("--light: unknown key '" + key +
+                             "' (gain, offset, flicker, ramp, dead)");
     }
   }
   return spec;
+}
+
+double LightGainAt(const LightSpec& spec, double t) {
+  if (spec.ramp_time <= 0) return spec.gain;
+  return spec.gain * (1.0 + (spec.ramp_gain - 1.0) * std::clamp(t / spec.ramp_time, 0.0, 1.0));
 }
 
 Status RecordSimOptions::Validate() const {
@@ -286,7 +302,7 @@ StatusOr<RecordSimResult> RunRecordSim(const RecordSimOptions& o, const RecordPr
     fx.exposure = o.exposure;
     fx.seed = o.seed;
     fx.frame = k;
-    fx.gain = light.gain;
+    fx.gain = LightGainAt(light, robot.time());
     fx.offset = light.offset;
     if (light.flicker > 0) {
       // A per-frame gain change, deterministic in (seed, frame).

@@ -27,15 +27,20 @@ namespace vmap::sim {
 //   gain=G      global image gain (1 = as the world is lit)
 //   offset=O    grey levels added
 //   flicker=F   per-frame random gain change, standard deviation (e.g. 0.03)
+//   ramp=G@T    the gain drifts linearly from 1 to G over the first T s (daylight, a dimmer)
 //   dead=NAME   the ceiling light NAME is dead from the start; dead=NAME@T dies at T s
-// e.g. "gain=0.8,offset=-10,dead=lamp2@5".
+// e.g. "gain=0.8,offset=-10,ramp=0.6@30,dead=lamp2@5".
 struct LightSpec {
   double gain = 1.0;
   double offset = 0.0;
   double flicker = 0.0;
+  double ramp_gain = 1.0;                            // gain reached at ramp_time
+  double ramp_time = 0.0;                            // s; 0 = no ramp
   std::vector<std::pair<std::string, double>> dead;  // bulb name, time (s) it dies
 };
 StatusOr<LightSpec> ParseLightSpec(const std::string& text);
+// The global gain of the spec at time t (s), before flicker: gain times the ramp.
+double LightGainAt(const LightSpec& spec, double t);
 
 struct RecordSimOptions {
   std::filesystem::path world_file;

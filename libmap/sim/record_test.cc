@@ -162,6 +162,12 @@ TEST(SimRecord, LightSpecParses) {
   ASSERT_EQ(l->dead.size(), 2u);
   EXPECT_EQ(l->dead[1].first, "lamp2");
   EXPECT_DOUBLE_EQ(l->dead[1].second, 5.0);
+  auto ramp = ParseLightSpec("gain=0.8,ramp=0.5@10");
+  ASSERT_TRUE(ramp.ok()) << ramp.status().ToString();
+  EXPECT_DOUBLE_EQ(LightGainAt(*ramp, 0.0), 0.8);
+  EXPECT_DOUBLE_EQ(LightGainAt(*ramp, 5.0), 0.8 * 0.75);
+  EXPECT_DOUBLE_EQ(LightGainAt(*ramp, 20.0), 0.8 * 0.5);
+  EXPECT_FALSE(ParseLightSpec("ramp=0.5").ok());
   EXPECT_FALSE(ParseLightSpec("gain=abc").ok());
   EXPECT_FALSE(ParseLightSpec("gain").ok());
   EXPECT_TRUE(ParseLightSpec("").ok());
