@@ -6,4 +6,4 @@ vmap_add_module(features
 
 vmap_add_test(vmap_features_test
   SOURCES lines_test.cc points_test.cc
-  LIBS vmap_features opencv_imgcodecs opencv_imgproc)
+  LIBS vmap_features opencv_imgcodecs opencv_imgproc opencv_calib3d)

@@ -4,6 +4,7 @@
 #include <fstream>
 
 #include <gtest/gtest.h>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "libmap/features/test_images_test_util.h"
@@ -58,7 +59,19 @@ TEST(PointsTest, ScaleAndContrastModelTracksWherePlainLkDegrades) {
   cv::transform(corners, truth, warp);
   TrackOptions model, plain;
   plain.scale_contrast_model = false;
-  const TrackStats m = Evaluate(TrackCorners(ref, cur, corners, model), truth);
+  const auto model_tracks = TrackCorners(ref, cur, corners, model);
+  const TrackStats m = Evaluate(model_tracks, truth);
+  std::vector<float> scales, gains;
+  for (const auto& t : model_tracks) {
+    scales.push_back(t.scale);
+    gains.push_back(t.gain);
+  }
+  std::nth_element(scales.begin(), scales.begin() + scales.size() / 2, scales.end());
+  std::nth_element(gains.begin(), gains.begin() + gains.size() / 2, gains.end());
+  std::printf("median scale %.3f (true 1.15), median gain %.3f (true 1/0.6 = 1.667)\n", scales[scales.size() / 2],
+              gains[gains.size() / 2]);
+  EXPECT_NEAR(scales[scales.size() / 2], 1.15, 0.02);
+  EXPECT_NEAR(gains[gains.size() / 2], 1 / 0.6, 0.1);  // the magnifying warp blurs: slightly higher
   const TrackStats p = Evaluate(TrackCorners(ref, cur, corners, plain), truth);
   std::printf("corners %zu: model tracked %d accurate %d; plain LK tracked %d accurate %d\n", corners.size(),
               m.tracked, m.accurate, p.tracked, p.accurate);
@@ -115,6 +128,99 @@ TEST(PointsTest, WideBaselineOrbMatchesPassTheFivePointCheck) {
   ASSERT_TRUE(e.ok()) << e.status().ToString();
   std::printf("orb %d / %d, matched %zu, 5-point inliers %d\n", pa.size(), pb.size(), matches.size(), e->num_inliers);
   EXPECT_GT(e->num_inliers, 0.5 * matches.size());
+}
+
+}  // namespace
+}  // namespace vmap
+
+namespace vmap {
+namespace {
+
+// Ground truth on a real sequence: the desk sequence's poses (T_CW, world = checkerboard plane z = 0)
+// map any pixel on the board from one frame to another through the plane.
+struct DeskPose {
+  cv::Matx33d r;
+  cv::Vec3d t;
+};
+
+std::vector<DeskPose> DeskPoses() {
+  std::vector<DeskPose> poses;
+  std::ifstream in(testing::SharedData() / "desk_checkerboard" / "poses.txt");
+  double w[3], t[3];
+  while (in >> w[0] >> w[1] >> w[2] >> t[0] >> t[1] >> t[2]) {
+    DeskPose p;
+    cv::Rodrigues(cv::Vec3d(w[0], w[1], w[2]), p.r);
+    p.t = cv::Vec3d(t[0], t[1], t[2]);
+    poses.push_back(p);
+  }
+  return poses;
+}
+
+// Pixel of frame a -> board point (metres) -> pixel of frame b; false off the board's inner area.
+bool MapThroughBoard(const Camera& cam, const DeskPose& a, const DeskPose& b, const cv::Point2f& px, cv::Point2f* out) {
+  const auto n = NormalizePoints({px}, cam);
+  const cv::Vec3d ray_c(n[0].x, n[0].y, 1.0);
+  const cv::Vec3d centre = -(a.r.t() * a.t);
+  const cv::Vec3d ray_w = a.r.t() * ray_c;
+  if (std::abs(ray_w[2]) < 1e-9) return false;
+  const double lambda = -centre[2] / ray_w[2];
+  const cv::Vec3d x_w = centre + lambda * ray_w;
+  if (x_w[0] < 0.02 || x_w[0] > 0.30 || x_w[1] < 0.02 || x_w[1] > 0.18) return false;
+  std::vector<cv::Point2d> proj;
+  cv::Vec3d rvec;
+  cv::Rodrigues(b.r, rvec);
+  const cv::Matx33d k(cam.fx, 0, cam.cx, 0, cam.fy, cam.cy, 0, 0, 1);
+  cv::projectPoints(std::vector<cv::Point3d>{cv::Point3d(x_w)}, rvec, b.t, k, cam.distortion, proj);
+  *out = cv::Point2f(static_cast<float>(proj[0].x), static_cast<float>(proj[0].y));
+  return true;
+}
+
+// Key frame 1 tracked into frames further along the real sequence (the camera moves, the board's
+// image changes scale and perspective): both trackers against the true positions. (The model's
+// scale is not checked here: a checkerboard X-junction looks the same at every scale.)
+TEST(PointsRealSequenceTest, ScaleContrastModelAgainstPlainLkOnTheDeskSequence) {
+  VMAP_REQUIRE_FILE(testing::DeskFrame(1));
+  const Camera cam = DeskCamera();
+  const auto poses = DeskPoses();
+  ASSERT_GE(poses.size(), 100u);
+  const int key = 1;
+  const cv::Mat key_img = LoadGray(testing::DeskFrame(key));
+  const auto all = DetectCorners(key_img);
+  TrackOptions plain;
+  plain.scale_contrast_model = false;
+  int total_model = 0, total_plain = 0;
+  for (int f : {10, 40, 80}) {
+    const cv::Mat cur = LoadGray(testing::DeskFrame(key + f));
+    std::vector<cv::Point2f> corners, truth;
+    for (const auto& p : all) {
+      cv::Point2f q;
+      if (MapThroughBoard(cam, poses[key - 1], poses[key + f - 1], p, &q)) {
+        corners.push_back(p);
+        truth.push_back(q);
+      }
+    }
+    ASSERT_GT(corners.size(), 30u);
+    auto accurate = [&](const std::vector<TrackedPoint>& tracks) {
+      int n = 0;
+      for (const auto& t : tracks) n += cv::norm(t.position - truth[t.index]) < 1.5 ? 1 : 0;
+      return n;
+    };
+    const auto tm = TrackCorners(key_img, cur, corners);
+    const auto tp = TrackCorners(key_img, cur, corners, plain);
+    const int am = accurate(tm), ap = accurate(tp);
+    double scale = 0;
+    for (const auto& t : tm) scale += t.scale / tm.size();
+    std::printf("desk key %d -> +%d: %zu board corners; model tracked %zu, accurate %d (mean scale %.3f); "
+                "plain tracked %zu, accurate %d\n",
+                key, f, corners.size(), tm.size(), am, scale, tp.size(), ap);
+    total_model += am;
+    total_plain += ap;
+    // Never fewer right tracks, never more wrong ones (at +40 the board's period fools LK: plain
+    // LK returns ~100 tracks one square off, the model's residual test rejects them).
+    EXPECT_GE(am, ap) << f;
+    EXPECT_LE(static_cast<int>(tm.size()) - am, static_cast<int>(tp.size()) - ap + 5) << f;
+  }
+  EXPECT_GE(total_model, total_plain);
 }
 
 }  // namespace
