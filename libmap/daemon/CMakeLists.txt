@@ -13,3 +13,8 @@ vmap_add_test(vmap_daemon_test SOURCES safety_test.cc config_test.cc operator_so
 # Teach recording against the fake ARCOS robot on loopback TCP; the output goes through RunImport.
 vmap_add_test(vmap_daemon_record_test SOURCES record_robot_test.cc
   LIBS vmap_daemon vmap_arcos_fake vmap_ops vmap_io vmap_store opencv_imgcodecs opencv_imgproc)
+
+# spdlog for navd (stderr, journald priorities); test-free glue, not installed, not in vmap::map.
+find_package(spdlog REQUIRED)
+add_library(vmap_daemon_spdlog STATIC spdlog_sink.cc)
+target_link_libraries(vmap_daemon_spdlog PUBLIC vmap_daemon PRIVATE spdlog::spdlog vmap_warnings)
