@@ -12,6 +12,7 @@
 
 #include "libmap/io/calibration.h"
 #include "libmap/sim/record.h"
+#include "navd/daemon_cli.h"
 
 namespace {
 
@@ -102,6 +103,9 @@ int main(int argc, char** argv) {
   record->add_flag("--force", rec.overwrite, "Replace an earlier recording in the output folder");
   record->add_flag("--json", json, "Print a JSON summary on stdout");
   record->add_flag("-q,--quiet", quiet, "No progress or summary");
+  navd::DaemonCli daemon_cli;  // record --robot and the operator-socket clients (daemon_cli.h)
+  navd::AddRecordRobotOptions(record, daemon_cli);
+  navd::AddDaemonCommands(app, daemon_cli);
 
   try {
     app.parse(argc, argv);
@@ -109,6 +113,7 @@ int main(int argc, char** argv) {
     return app.exit(e);
   }
   if (record->parsed()) {
+    if (navd::RecordWantsRobot(daemon_cli)) return navd::RunRecordRobotCommand(daemon_cli);
     rec.world_file = world;
     rec.out_dir = out;
     if (!camera_file.empty()) {
@@ -126,6 +131,7 @@ int main(int argc, char** argv) {
       return 1;
     }
   }
+  if (navd::DaemonCommandParsed(daemon_cli)) return navd::RunDaemonCommand(daemon_cli);
   std::fputs(app.help().c_str(), stdout);
   return 0;
 }
