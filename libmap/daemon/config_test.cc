@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <algorithm>
 
 #include <gtest/gtest.h>
@@ -154,6 +155,19 @@ TEST(ConfigTest, CommandLineOverridesFileOverDefaults) {
   ASSERT_FALSE(missing.ok());
   EXPECT_NE(missing.status().message().find("no-such-navd.yaml"), std::string::npos);
   fs::remove(file);
+}
+
+TEST(ConfigTest, TheExampleFileIsValidAndNamesEveryKey) {
+  const fs::path example = fs::path(VMAP_SOURCE_DIR) / "navd" / "navd.example.yaml";
+  auto c = ResolveNavdConfig(example, {});
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  EXPECT_EQ(c->robot, "arcos:/dev/ttyS0");
+  EXPECT_DOUBLE_EQ(c->safety.camera_timeout_s, 0.2);
+  std::ifstream in(example);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  for (const ConfigKey& k : NavdConfigKeys()) {
+    EXPECT_NE(text.find("\n" + k.name + ":"), std::string::npos) << k.name << " is missing from " << example;
+  }
 }
 
 }  // namespace
