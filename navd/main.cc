@@ -73,7 +73,9 @@ int main(int argc, char** argv) {
   std::string world, out, camera_file;
   CLI::App* record = app.add_subcommand(
       "record", "Record a teach run: images, odometry, ground truth, calibration");
-  record->add_option("--sim", world, "World file (YAML) of the simulator to drive in")->required();
+  // Not ->required(): `record --robot` (daemon_cli.h) records without a world; RunRecordSim
+  // names a missing --sim.
+  record->add_option("--sim", world, "World file (YAML) of the simulator to drive in");
   record->add_option("--path", rec.path_name, "Teach path of the world (default: its first)");
   record
       ->add_option("--out", out,
