@@ -9,16 +9,15 @@
 // the camera-fps key and --speed the teach-speed key.
 #pragma once
 
+#include <CLI/CLI.hpp>
 #include <string>
 #include <utility>
 #include <vector>
 
-#include <CLI/CLI.hpp>
-
 namespace navd {
 
 struct DaemonCli {
-  std::string config_file;  // --config
+  std::string config_file;                                     // --config
   std::vector<std::pair<std::string, std::string>> overrides;  // --KEY VALUE, in order
   CLI::App* record = nullptr;
   CLI::App* status = nullptr;

@@ -2,6 +2,7 @@
 // the fake ARCOS robot on loopback TCP with a dir: camera and keys through a pipe on stdin, and
 // `navd status` / `navd stop` against an operator socket served by the test.
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -10,13 +11,11 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
-#include <sstream>
-#include <thread>
-
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
+#include <thread>
 
 #include "libmap/daemon/operator_socket.h"
 #include "libmap/io/calibration.h"
@@ -40,7 +39,7 @@ struct NavdRun {
 // Runs navd with `args`; `feed` gets the write end of its stdin and the pid (and must not close
 // the pipe: Run does). Kills it after 20 s.
 NavdRun RunNavd(const std::vector<std::string>& args, const fs::path& dir,
-            const std::function<void(int stdin_fd, pid_t pid)>& feed = {}) {
+                const std::function<void(int stdin_fd, pid_t pid)>& feed = {}) {
   int in[2];
   EXPECT_EQ(::pipe(in), 0);
   const fs::path out = dir / "navd.out", err = dir / "navd.err";
@@ -102,7 +101,8 @@ class NavdRobotTest : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = fs::path(::testing::TempDir()) /
-           ("navd_robot_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+           ("navd_robot_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
     fs::remove_all(dir_);
     fs::create_directories(dir_ / "camera");
     for (int i = 0; i < 8; ++i) {
@@ -121,7 +121,8 @@ void ExpectStoppedAtTheEnd(const FakeRobot& fake) {
   const auto r = fake.received();
   int last_moving = -1;
   for (size_t i = 0; i < r.size(); ++i) {
-    if (r[i].packet.id == static_cast<uint8_t>(Command::kVel) && Arg(r[i].packet) != 0) last_moving = int(i);
+    if (r[i].packet.id == static_cast<uint8_t>(Command::kVel) && Arg(r[i].packet) != 0)
+      last_moving = int(i);
   }
   ASSERT_GE(last_moving, 0) << "the robot never moved";
   bool vel = false, rvel = false, enable = false;
@@ -137,12 +138,13 @@ void ExpectStoppedAtTheEnd(const FakeRobot& fake) {
 TEST_F(NavdRobotTest, RecordWithTheFakeRobotAndKeysOnStdinImports) {
   FakeRobot fake(FakeRobot::Link::kTcp, FakeConfig{});
   ASSERT_TRUE(fake.ok()) << fake.setup_error();
-  const NavdRun run = RunNavd({"record", "--robot", fake.url(), "--camera", "dir:" + (dir_ / "camera").string() + "@20",
-                           "--calibration", (dir_ / "cam.yaml").string(), "--out", (dir_ / "teach").string(), "--json"},
-                          dir_, [](int fd, pid_t) {
-                            const std::string keys = "\x1b[A\x1b[A";
-                            ASSERT_EQ(::write(fd, keys.data(), keys.size()), ssize_t(keys.size()));
-                          });
+  const NavdRun run = RunNavd(
+      {"record", "--robot", fake.url(), "--camera", "dir:" + (dir_ / "camera").string() + "@20",
+       "--calibration", (dir_ / "cam.yaml").string(), "--out", (dir_ / "teach").string(), "--json"},
+      dir_, [](int fd, pid_t) {
+        const std::string keys = "\x1b[A\x1b[A";
+        ASSERT_EQ(::write(fd, keys.data(), keys.size()), ssize_t(keys.size()));
+      });
   ASSERT_EQ(run.exit_code, 0) << run.err;
   const auto j = nlohmann::json::parse(run.out);
   EXPECT_EQ(j["frames"], 8);
@@ -168,13 +170,14 @@ TEST_F(NavdRobotTest, RecordWithTheFakeRobotAndKeysOnStdinImports) {
 TEST_F(NavdRobotTest, CtrlCStopsTheRobotAndKeepsTheRecording) {
   FakeRobot fake(FakeRobot::Link::kTcp, FakeConfig{});
   ASSERT_TRUE(fake.ok()) << fake.setup_error();
-  const NavdRun run = RunNavd({"record", "--robot", fake.url(), "--camera", "dir:" + (dir_ / "camera").string() + "@5",
-                           "--out", (dir_ / "teach").string(), "--json"},
-                          dir_, [](int fd, pid_t pid) {
-                            ASSERT_EQ(::write(fd, "w", 1), 1);
-                            std::this_thread::sleep_for(std::chrono::milliseconds(1200));
-                            ::kill(pid, SIGINT);
-                          });
+  const NavdRun run = RunNavd(
+      {"record", "--robot", fake.url(), "--camera", "dir:" + (dir_ / "camera").string() + "@5",
+       "--out", (dir_ / "teach").string(), "--json"},
+      dir_, [](int fd, pid_t pid) {
+        ASSERT_EQ(::write(fd, "w", 1), 1);
+        std::this_thread::sleep_for(std::chrono::milliseconds(1200));
+        ::kill(pid, SIGINT);
+      });
   ASSERT_EQ(run.exit_code, 0) << run.err;
   const auto j = nlohmann::json::parse(run.out);
   EXPECT_EQ(j["end"], "signal");
@@ -188,21 +191,26 @@ TEST_F(NavdRobotTest, CtrlCStopsTheRobotAndKeepsTheRecording) {
 TEST_F(NavdRobotTest, UsageErrorsNeverTouchTheRobot) {
   FakeRobot fake(FakeRobot::Link::kTcp, FakeConfig{});
   ASSERT_TRUE(fake.ok());
-  NavdRun run = RunNavd({"record", "--robot", fake.url(), "--camera", "dir:" + (dir_ / "missing").string(), "--out",
-                     (dir_ / "teach").string()},
-                    dir_);
+  NavdRun run = RunNavd({"record", "--robot", fake.url(), "--camera",
+                         "dir:" + (dir_ / "missing").string(), "--out", (dir_ / "teach").string()},
+                        dir_);
   EXPECT_EQ(run.exit_code, 1);
   EXPECT_NE(run.err.find("missing: no such folder"), std::string::npos) << run.err;
   run = RunNavd({"record", "--out", (dir_ / "teach").string()}, dir_);
   EXPECT_EQ(run.exit_code, 2);
   EXPECT_NE(run.err.find("give --sim WORLD.yaml"), std::string::npos) << run.err;
-  run = RunNavd({"record", "--robot", fake.url(), "--camera", "dir:x", "--out", "o", "--stop-distance", "near"}, dir_);
+  run = RunNavd({"record", "--robot", fake.url(), "--camera", "dir:x", "--out", "o",
+                 "--stop-distance", "near"},
+                dir_);
   EXPECT_EQ(run.exit_code, 1);
-  EXPECT_NE(run.err.find("--stop-distance: stop-distance: expected a number, got 'near'"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("--stop-distance: stop-distance: expected a number, got 'near'"),
+            std::string::npos)
+      << run.err;
   std::ofstream(dir_ / "navd.yaml") << "robot: none\n\ncamera-timeout-ms: soon\n";
   run = RunNavd({"record", "--config", (dir_ / "navd.yaml").string(), "--out", "o"}, dir_);
   EXPECT_EQ(run.exit_code, 1);
-  EXPECT_NE(run.err.find("navd.yaml:3: camera-timeout-ms: expected a number"), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("navd.yaml:3: camera-timeout-ms: expected a number"), std::string::npos)
+      << run.err;
   EXPECT_EQ(fake.sessions(), 0);
 }
 
@@ -217,7 +225,8 @@ TEST_F(NavdRobotTest, StatusAndStopTalkToTheOperatorSocket) {
   st.battery_volts = 12.6;
   st.last_stop_reason = "operator_pause";
   mailbox.Publish(st);
-  auto server = OperatorServer::Start({socket}, [&](const OperatorRequest& r) { return mailbox.Handle(r); });
+  auto server =
+      OperatorServer::Start({socket}, [&](const OperatorRequest& r) { return mailbox.Handle(r); });
   ASSERT_TRUE(server.ok()) << server.status().ToString();
   NavdRun run = RunNavd({"status", "--socket", socket.string()}, dir_);
   EXPECT_EQ(run.exit_code, 0) << run.err;

@@ -1,8 +1,8 @@
 #include "libmap/camera/bounded_queue.h"
 
-#include <thread>
-
 #include <gtest/gtest.h>
+
+#include <thread>
 
 namespace vmap {
 namespace {

@@ -5,11 +5,10 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
-#include <thread>
-#include <vector>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
+#include <thread>
+#include <vector>
 
 #include "libmap/camera/bounded_queue.h"
 #include "libmap/core/files.h"
@@ -24,7 +23,8 @@ constexpr const char* kForms =
     "expected v4l2:/dev/videoN[@WxH], cv:SOURCE, video:FILE, dir:FOLDER[@FPS] or sim";
 
 Status BadUrl(std::string_view url, const std::string& why) {
-  return InvalidArgument("bad camera URL \"" + std::string(url) + "\": " + why + " (" + kForms + ")");
+  return InvalidArgument("bad camera URL \"" + std::string(url) + "\": " + why + " (" + kForms +
+                         ")");
 }
 
 bool ParseInt(std::string_view text, int* out) {
@@ -46,7 +46,8 @@ double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).coun
 class Pacer {
  public:
   explicit Pacer(double fps)
-      : period_(fps > 0 ? std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / fps))
+      : period_(fps > 0 ? std::chrono::duration_cast<Clock::duration>(
+                              std::chrono::duration<double>(1.0 / fps))
                         : Clock::duration::zero()) {}
   // Sleeps until the next frame is due, or until `deadline` when that comes first (false).
   bool WaitUntilDue(Clock::time_point deadline) const {
@@ -72,7 +73,11 @@ class Pacer {
 class DirSource final : public FrameSource {
  public:
   DirSource(std::string folder, std::vector<fs::path> files, cv::Size size, double fps, bool loop)
-      : folder_(std::move(folder)), files_(std::move(files)), size_(size), pacer_(fps), loop_(loop) {}
+      : folder_(std::move(folder)),
+        files_(std::move(files)),
+        size_(size),
+        pacer_(fps),
+        loop_(loop) {}
 
   std::string Name() const override { return "dir:" + folder_; }
   cv::Size size() const override { return size_; }
@@ -235,18 +240,19 @@ class CaptureSource final : public FrameSource {
 
   const std::string name_;
   const bool live_;
-  Pacer pacer_;                 // caller thread
-  BoundedQueue<Item> queue_;    // capture thread -> caller
+  Pacer pacer_;               // caller thread
+  BoundedQueue<Item> queue_;  // capture thread -> caller
   const Clock::time_point opened_;
   cv::Size size_;
   std::atomic<bool> stop_{false};
-  std::thread thread_;          // started in the constructor, joined in Close()
-  bool started_ = false;        // caller thread
-  bool ended_ = false;          // caller thread
-  int64_t delivered_ = 0;       // caller thread
+  std::thread thread_;     // started in the constructor, joined in Close()
+  bool started_ = false;   // caller thread
+  bool ended_ = false;     // caller thread
+  int64_t delivered_ = 0;  // caller thread
 };
 
-StatusOr<std::unique_ptr<FrameSource>> OpenCapture(const CameraUrl& url, const CameraOptions& options,
+StatusOr<std::unique_ptr<FrameSource>> OpenCapture(const CameraUrl& url,
+                                                   const CameraOptions& options,
                                                    const std::string& name) {
   cv::VideoCapture capture;
   bool live = true;
@@ -272,7 +278,8 @@ StatusOr<std::unique_ptr<FrameSource>> OpenCapture(const CameraUrl& url, const C
       break;
     case CameraUrl::Kind::kVideo: {
       std::error_code ec;
-      if (!fs::is_regular_file(url.target, ec)) return NotFound(name + ": no such video file " + url.target);
+      if (!fs::is_regular_file(url.target, ec))
+        return NotFound(name + ": no such video file " + url.target);
       capture.open(url.target);
       live = false;
       fps = options.fps;
@@ -284,14 +291,15 @@ StatusOr<std::unique_ptr<FrameSource>> OpenCapture(const CameraUrl& url, const C
   }
   if (!capture.isOpened()) return IoError(name + ": OpenCV cannot open it");
   if (url.kind == CameraUrl::Kind::kV4l2 && url.width > 0 &&
-      (capture.get(cv::CAP_PROP_FRAME_WIDTH) != url.width || capture.get(cv::CAP_PROP_FRAME_HEIGHT) != url.height)) {
+      (capture.get(cv::CAP_PROP_FRAME_WIDTH) != url.width ||
+       capture.get(cv::CAP_PROP_FRAME_HEIGHT) != url.height)) {
     return NotSupported(name + ": the device does not deliver " + std::to_string(url.width) + "x" +
                         std::to_string(url.height) + " (it offers " +
                         std::to_string(int(capture.get(cv::CAP_PROP_FRAME_WIDTH))) + "x" +
                         std::to_string(int(capture.get(cv::CAP_PROP_FRAME_HEIGHT))) + ")");
   }
-  return std::unique_ptr<FrameSource>(
-      std::make_unique<CaptureSource>(name, std::move(capture), live, fps, live ? options.live_queue : 4));
+  return std::unique_ptr<FrameSource>(std::make_unique<CaptureSource>(
+      name, std::move(capture), live, fps, live ? options.live_queue : 4));
 }
 
 std::string Num(double v) {
@@ -358,28 +366,37 @@ StatusOr<CameraUrl> ParseCameraUrl(std::string_view url) {
 
 Status CameraOptions::Validate() const {
   if (!std::isfinite(fps)) return InvalidArgument("camera fps must be a number");
-  if (live_queue < 1 || live_queue > 64) return InvalidArgument("camera live_queue must be in 1..64");
+  if (live_queue < 1 || live_queue > 64)
+    return InvalidArgument("camera live_queue must be in 1..64");
   return Status::Ok();
 }
 
-StatusOr<std::unique_ptr<FrameSource>> OpenDirSource(const std::string& folder, double fps, bool loop) {
+StatusOr<std::unique_ptr<FrameSource>> OpenDirSource(const std::string& folder, double fps,
+                                                     bool loop) {
   std::error_code ec;
   if (!fs::exists(folder, ec)) return NotFound("camera dir:" + folder + ": no such folder");
-  if (!fs::is_directory(folder, ec)) return InvalidArgument("camera dir:" + folder + ": not a folder");
-  VMAP_ASSIGN_OR_RETURN(std::vector<fs::path> files,
-                        ListFilesNatural(folder, {".png", ".jpg", ".jpeg", ".pgm", ".ppm", ".bmp", ".tif", ".tiff"}));
-  if (files.empty()) return NotFound("camera dir:" + folder + ": no images (png, jpg, pgm, ppm, bmp, tif) in the folder");
+  if (!fs::is_directory(folder, ec))
+    return InvalidArgument("camera dir:" + folder + ": not a folder");
+  VMAP_ASSIGN_OR_RETURN(
+      std::vector<fs::path> files,
+      ListFilesNatural(folder, {".png", ".jpg", ".jpeg", ".pgm", ".ppm", ".bmp", ".tif", ".tiff"}));
+  if (files.empty())
+    return NotFound("camera dir:" + folder +
+                    ": no images (png, jpg, pgm, ppm, bmp, tif) in the folder");
   const cv::Mat first = cv::imread(files.front().string(), cv::IMREAD_UNCHANGED);
   if (first.empty()) return IoError(files.front().string() + ": cannot read the image");
-  return std::unique_ptr<FrameSource>(std::make_unique<DirSource>(folder, std::move(files), first.size(), fps, loop));
+  return std::unique_ptr<FrameSource>(
+      std::make_unique<DirSource>(folder, std::move(files), first.size(), fps, loop));
 }
 
-StatusOr<std::unique_ptr<FrameSource>> OpenCamera(const CameraUrl& url, const CameraOptions& options) {
+StatusOr<std::unique_ptr<FrameSource>> OpenCamera(const CameraUrl& url,
+                                                  const CameraOptions& options) {
   VMAP_RETURN_IF_ERROR(options.Validate());
   switch (url.kind) {
     case CameraUrl::Kind::kSim:
       if (!options.sim_factory) {
-        return NotSupported("camera sim: the simulated camera is only available with the simulator (--robot sim)");
+        return NotSupported(
+            "camera sim: the simulated camera is only available with the simulator (--robot sim)");
       }
       return options.sim_factory(url, options);
     case CameraUrl::Kind::kDir: {
@@ -397,23 +414,26 @@ StatusOr<std::unique_ptr<FrameSource>> OpenCamera(const CameraUrl& url, const Ca
   return Internal("OpenCamera: unknown kind");
 }
 
-StatusOr<std::unique_ptr<FrameSource>> OpenCamera(std::string_view url, const CameraOptions& options) {
+StatusOr<std::unique_ptr<FrameSource>> OpenCamera(std::string_view url,
+                                                  const CameraOptions& options) {
   VMAP_ASSIGN_OR_RETURN(CameraUrl parsed, ParseCameraUrl(url));
   return OpenCamera(parsed, options);
 }
 
-Status CheckCameraMatches(const Camera& given, const std::string& given_origin, const Camera& expected,
-                          const std::string& expected_origin) {
+Status CheckCameraMatches(const Camera& given, const std::string& given_origin,
+                          const Camera& expected, const std::string& expected_origin) {
   std::vector<std::string> diffs;
   if (given.width != expected.width || given.height != expected.height) {
-    diffs.push_back("image size " + std::to_string(given.width) + "x" + std::to_string(given.height) + " vs " +
-                    std::to_string(expected.width) + "x" + std::to_string(expected.height));
+    diffs.push_back("image size " + std::to_string(given.width) + "x" +
+                    std::to_string(given.height) + " vs " + std::to_string(expected.width) + "x" +
+                    std::to_string(expected.height));
   }
   constexpr double kPixelTolerance = 0.5;
-  const std::pair<const char*, std::pair<double, double>> params[] = {{"fx", {given.fx, expected.fx}},
-                                                                     {"fy", {given.fy, expected.fy}},
-                                                                     {"cx", {given.cx, expected.cx}},
-                                                                     {"cy", {given.cy, expected.cy}}};
+  const std::pair<const char*, std::pair<double, double>> params[] = {
+      {"fx", {given.fx, expected.fx}},
+      {"fy", {given.fy, expected.fy}},
+      {"cx", {given.cx, expected.cx}},
+      {"cy", {given.cy, expected.cy}}};
   for (const auto& [label, values] : params) {
     if (!(std::abs(values.first - values.second) <= kPixelTolerance)) {
       diffs.push_back(std::string(label) + " " + Num(values.first) + " vs " + Num(values.second));
@@ -429,7 +449,8 @@ Status CheckCameraMatches(const Camera& given, const std::string& given_origin, 
     }
   }
   if (diffs.empty()) return Status::Ok();
-  std::string message = "calibration " + given_origin + " does not match the camera of " + expected_origin + ": ";
+  std::string message =
+      "calibration " + given_origin + " does not match the camera of " + expected_origin + ": ";
   for (size_t i = 0; i < diffs.size(); ++i) message += (i ? ", " : "") + diffs[i];
   return FailedPrecondition(message + " (navigate with the calibration the map was taught with)");
 }
@@ -437,9 +458,10 @@ Status CheckCameraMatches(const Camera& given, const std::string& given_origin, 
 Status CheckFrameSize(const Camera& camera, const std::string& camera_origin, cv::Size frame_size,
                       const std::string& source_name) {
   if (camera.width == frame_size.width && camera.height == frame_size.height) return Status::Ok();
-  return FailedPrecondition("calibration " + camera_origin + " is for " + std::to_string(camera.width) + "x" +
-                            std::to_string(camera.height) + " images but " + source_name + " delivers " +
-                            std::to_string(frame_size.width) + "x" + std::to_string(frame_size.height));
+  return FailedPrecondition(
+      "calibration " + camera_origin + " is for " + std::to_string(camera.width) + "x" +
+      std::to_string(camera.height) + " images but " + source_name + " delivers " +
+      std::to_string(frame_size.width) + "x" + std::to_string(frame_size.height));
 }
 
 }  // namespace vmap

@@ -14,10 +14,9 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <opencv2/core.hpp>
 #include <string>
 #include <string_view>
-
-#include <opencv2/core.hpp>
 
 #include "libmap/core/status.h"
 #include "libmap/core/types.h"
@@ -62,7 +61,7 @@ struct CameraUrl {
   std::string target;  // device path or index, cv source string, file or folder; empty for sim
   int width = 0;       // v4l2 requested size; 0 = the driver's default
   int height = 0;
-  double fps = 0.0;    // dir: rate from the URL; 0 = not given
+  double fps = 0.0;  // dir: rate from the URL; 0 = not given
 };
 
 // InvalidArgument naming the URL and listing the accepted forms when it is malformed.
@@ -91,19 +90,22 @@ struct CameraOptions {
 
 // Opens the source. NotFound for a missing device, file or folder (and an empty folder);
 // NotSupported for `sim` without a factory; IoError when OpenCV cannot open or read it.
-StatusOr<std::unique_ptr<FrameSource>> OpenCamera(const CameraUrl& url, const CameraOptions& options = {});
-StatusOr<std::unique_ptr<FrameSource>> OpenCamera(std::string_view url, const CameraOptions& options = {});
+StatusOr<std::unique_ptr<FrameSource>> OpenCamera(const CameraUrl& url,
+                                                  const CameraOptions& options = {});
+StatusOr<std::unique_ptr<FrameSource>> OpenCamera(std::string_view url,
+                                                  const CameraOptions& options = {});
 
 // The dir: replay source directly (tests and `navd replay` use it without a URL); fps <= 0 =
 // as fast as the caller grabs.
-StatusOr<std::unique_ptr<FrameSource>> OpenDirSource(const std::string& folder, double fps, bool loop = false);
+StatusOr<std::unique_ptr<FrameSource>> OpenDirSource(const std::string& folder, double fps,
+                                                     bool loop = false);
 
 // Refuses a calibration that is not the map's camera: the image size must be equal and the
 // intrinsics agree within 0.5 px (fx, fy, cx, cy) and 1e-4 per distortion coefficient (missing
 // coefficients count as zero). The message names both sides, e.g.
 //   "calibration cam.yaml does not match the camera of map m.db: fx 520 vs 600".
-Status CheckCameraMatches(const Camera& given, const std::string& given_origin, const Camera& expected,
-                          const std::string& expected_origin);
+Status CheckCameraMatches(const Camera& given, const std::string& given_origin,
+                          const Camera& expected, const std::string& expected_origin);
 // The frames must have the calibration's size.
 Status CheckFrameSize(const Camera& camera, const std::string& camera_origin, cv::Size frame_size,
                       const std::string& source_name);

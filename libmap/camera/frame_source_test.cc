@@ -1,11 +1,11 @@
 // Frame sources: URL parsing, dir: replay order and rate, errors a user sees, calibration checks.
 #include "libmap/camera/frame_source.h"
 
+#include <gtest/gtest.h>
+
 #include <chrono>
 #include <filesystem>
 #include <fstream>
-
-#include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
@@ -19,7 +19,8 @@ class FrameSourceTest : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = fs::path(::testing::TempDir()) /
-           ("vmap_camera_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+           ("vmap_camera_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }
@@ -66,12 +67,14 @@ TEST(CameraUrlTest, ParsesEveryKind) {
 }
 
 TEST(CameraUrlTest, BadUrlsSayWhatIsExpected) {
-  for (const char* bad : {"", "/dev/video0", "usb:/dev/video0", "v4l2:", "v4l2:/dev/video0@640",
-                          "v4l2:/dev/video0@0x480", "v4l2:@640x480", "dir:", "dir:x@0", "dir:x@fast", "video:"}) {
+  for (const char* bad :
+       {"", "/dev/video0", "usb:/dev/video0", "v4l2:", "v4l2:/dev/video0@640",
+        "v4l2:/dev/video0@0x480", "v4l2:@640x480", "dir:", "dir:x@0", "dir:x@fast", "video:"}) {
     auto url = ParseCameraUrl(bad);
     ASSERT_FALSE(url.ok()) << bad;
     EXPECT_EQ(url.status().code(), StatusCode::kInvalidArgument) << bad;
-    EXPECT_NE(url.status().message().find("bad camera URL \"" + std::string(bad) + "\""), std::string::npos)
+    EXPECT_NE(url.status().message().find("bad camera URL \"" + std::string(bad) + "\""),
+              std::string::npos)
         << url.status().message();
     EXPECT_NE(url.status().message().find("dir:FOLDER[@FPS]"), std::string::npos);
   }
@@ -165,11 +168,13 @@ TEST_F(FrameSourceTest, MissingAndEmptyFoldersAreClearErrors) {
   auto missing = OpenCamera("dir:" + (dir_ / "nope").string(), {});
   ASSERT_FALSE(missing.ok());
   EXPECT_EQ(missing.status().code(), StatusCode::kNotFound);
-  EXPECT_NE(missing.status().message().find("nope: no such folder"), std::string::npos) << missing.status().message();
+  EXPECT_NE(missing.status().message().find("nope: no such folder"), std::string::npos)
+      << missing.status().message();
   auto empty = OpenCamera("dir:" + dir_.string(), {});
   ASSERT_FALSE(empty.ok());
   EXPECT_EQ(empty.status().code(), StatusCode::kNotFound);
-  EXPECT_NE(empty.status().message().find("no images"), std::string::npos) << empty.status().message();
+  EXPECT_NE(empty.status().message().find("no images"), std::string::npos)
+      << empty.status().message();
   auto video = OpenCamera("video:" + (dir_ / "none.avi").string(), {});
   ASSERT_FALSE(video.ok());
   EXPECT_EQ(video.status().code(), StatusCode::kNotFound);
@@ -187,7 +192,8 @@ TEST_F(FrameSourceTest, DirRefusesImagesOfAnotherSize) {
   ASSERT_TRUE((*source)->Grab(100).ok());
   auto g = (*source)->Grab(100);
   ASSERT_FALSE(g.ok());
-  EXPECT_NE(g.status().message().find("1.png: image is 16x16"), std::string::npos) << g.status().message();
+  EXPECT_NE(g.status().message().find("1.png: image is 16x16"), std::string::npos)
+      << g.status().message();
 }
 
 TEST_F(FrameSourceTest, SimNeedsItsFactory) {
@@ -212,9 +218,11 @@ TEST_F(FrameSourceTest, SimNeedsItsFactory) {
 TEST_F(FrameSourceTest, VideoFileReplaysAndEnds) {
   const fs::path file = dir_ / "clip.avi";
   {
-    cv::VideoWriter writer(file.string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 25, cv::Size(64, 48), true);
+    cv::VideoWriter writer(file.string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 25,
+                           cv::Size(64, 48), true);
     if (!writer.isOpened()) GTEST_SKIP() << "this OpenCV cannot write MJPG AVI files";
-    for (int i = 0; i < 4; ++i) writer.write(cv::Mat(48, 64, CV_8UC3, cv::Scalar(i * 60, i * 60, i * 60)));
+    for (int i = 0; i < 4; ++i)
+      writer.write(cv::Mat(48, 64, CV_8UC3, cv::Scalar(i * 60, i * 60, i * 60)));
   }
   CameraOptions options;
   options.fps = -1;
@@ -247,7 +255,8 @@ TEST(CameraMatchTest, RefusesAnotherCameraWithTheDifference) {
   const Status s = CheckCameraMatches(other, "cam.yaml", map_camera, "map m.db");
   ASSERT_FALSE(s.ok());
   EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition);
-  EXPECT_NE(s.message().find("calibration cam.yaml does not match the camera of map m.db"), std::string::npos)
+  EXPECT_NE(s.message().find("calibration cam.yaml does not match the camera of map m.db"),
+            std::string::npos)
       << s.message();
   EXPECT_NE(s.message().find("fx 600 vs 520"), std::string::npos) << s.message();
   EXPECT_NE(s.message().find("distortion[0] 0.3 vs 0.1"), std::string::npos) << s.message();
@@ -258,9 +267,11 @@ TEST(CameraMatchTest, RefusesAnotherCameraWithTheDifference) {
   const Status t = CheckCameraMatches(smaller, "cam.yaml", map_camera, "map m.db");
   EXPECT_NE(t.message().find("image size 320x240 vs 640x480"), std::string::npos) << t.message();
 
-  const Status u = CheckFrameSize(map_camera, "cam.yaml", cv::Size(320, 240), "camera v4l2:/dev/video0");
+  const Status u =
+      CheckFrameSize(map_camera, "cam.yaml", cv::Size(320, 240), "camera v4l2:/dev/video0");
   ASSERT_FALSE(u.ok());
-  EXPECT_NE(u.message().find("640x480 images but camera v4l2:/dev/video0 delivers 320x240"), std::string::npos);
+  EXPECT_NE(u.message().find("640x480 images but camera v4l2:/dev/video0 delivers 320x240"),
+            std::string::npos);
 }
 
 }  // namespace

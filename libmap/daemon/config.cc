@@ -1,12 +1,12 @@
 #include "libmap/daemon/config.h"
 
+#include <yaml-cpp/yaml.h>
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
-
-#include <yaml-cpp/yaml.h>
 
 #include "libmap/core/files.h"
 
@@ -59,7 +59,9 @@ ConfigKey Number(std::string name, std::string help, Getter field, double scale 
             field(c) = x * scale;
             return Status::Ok();
           },
-          [field, scale](const NavdConfig& c) { return Num(field(const_cast<NavdConfig&>(c)) / scale); }};
+          [field, scale](const NavdConfig& c) {
+            return Num(field(const_cast<NavdConfig&>(c)) / scale);
+          }};
 }
 
 template <typename Getter>
@@ -70,18 +72,25 @@ ConfigKey Bool(std::string name, std::string help, Getter field, bool is_flag = 
             field(c) = b;
             return Status::Ok();
           },
-          [field](const NavdConfig& c) { return field(const_cast<NavdConfig&>(c)) ? "true" : "false"; }};
+          [field](const NavdConfig& c) {
+            return field(const_cast<NavdConfig&>(c)) ? "true" : "false";
+          }};
 }
 
 std::vector<ConfigKey> MakeKeys() {
   std::vector<ConfigKey> k;
-  k.push_back(Text("robot", "Robot URL: arcos:/dev/ttyS0[@9600], arcos-tcp:HOST:PORT, sim or none (dry run)",
+  k.push_back(Text("robot",
+                   "Robot URL: arcos:/dev/ttyS0[@9600], arcos-tcp:HOST:PORT, sim or none (dry run)",
                    &NavdConfig::robot));
-  k.push_back(Text("camera", "Camera URL: v4l2:/dev/video0[@640x480], cv:SOURCE, video:FILE, dir:FOLDER[@FPS], sim",
-                   &NavdConfig::camera));
-  k.push_back(Number("camera-fps", "Replay rate of dir:/video: cameras, frames/s (0 = the source's own)",
+  k.push_back(
+      Text("camera",
+           "Camera URL: v4l2:/dev/video0[@640x480], cv:SOURCE, video:FILE, dir:FOLDER[@FPS], sim",
+           &NavdConfig::camera));
+  k.push_back(Number("camera-fps",
+                     "Replay rate of dir:/video: cameras, frames/s (0 = the source's own)",
                      [](NavdConfig& c) -> double& { return c.camera_fps; }));
-  k.push_back(Text("calibration", "Camera calibration YAML (OpenCV or ROS); must match the map's camera",
+  k.push_back(Text("calibration",
+                   "Camera calibration YAML (OpenCV or ROS); must match the map's camera",
                    &NavdConfig::calibration));
   k.push_back(Text("db", "Map database", &NavdConfig::db));
   k.push_back(Text("route", "Route to repeat", &NavdConfig::route));
@@ -92,17 +101,20 @@ std::vector<ConfigKey> MakeKeys() {
                  return Status::Ok();
                },
                [](const NavdConfig& c) { return std::string(LogLevelName(c.log_level)); }});
-  k.push_back(Number("camera-timeout-ms", "Stop when the camera delivers no frame for this long, ms",
-                     [](NavdConfig& c) -> double& { return c.safety.camera_timeout_s; }, 1e-3));
+  k.push_back(Number(
+      "camera-timeout-ms", "Stop when the camera delivers no frame for this long, ms",
+      [](NavdConfig& c) -> double& { return c.safety.camera_timeout_s; }, 1e-3));
   k.push_back(Number("stop-distance", "Stop when a front sonar reads less than this, m",
                      [](NavdConfig& c) -> double& { return c.safety.stop_distance_m; }));
   k.push_back(Number("slow-distance", "Slow down when a front sonar reads less than this, m",
                      [](NavdConfig& c) -> double& { return c.safety.slow_distance_m; }));
-  k.push_back(Number("slow-scale", "Forward speed scale at the stop distance (1 at the slow distance)",
+  k.push_back(Number("slow-scale",
+                     "Forward speed scale at the stop distance (1 at the slow distance)",
                      [](NavdConfig& c) -> double& { return c.safety.slow_min_scale; }));
   k.push_back(Number("obstacle-clear", "An obstacle stop ends after the way is clear this long, s",
                      [](NavdConfig& c) -> double& { return c.safety.obstacle_clear_s; }));
-  k.push_back({"front-sonars", "Sonar discs that look ahead (0 = left ... 7 = right), e.g. 1,2,3,4,5,6", false,
+  k.push_back({"front-sonars",
+               "Sonar discs that look ahead (0 = left ... 7 = right), e.g. 1,2,3,4,5,6", false,
                [](NavdConfig& c, const std::string& v) -> Status {
                  std::vector<int> discs;
                  std::stringstream ss(v);
@@ -116,19 +128,22 @@ std::vector<ConfigKey> MakeKeys() {
                    }
                    discs.push_back(static_cast<int>(d));
                  }
-                 if (discs.empty()) return InvalidArgument("expected a list of sonar discs, e.g. 2,3,4,5");
+                 if (discs.empty())
+                   return InvalidArgument("expected a list of sonar discs, e.g. 2,3,4,5");
                  c.safety.front_sonars = discs;
                  return Status::Ok();
                },
                [](const NavdConfig& c) {
                  std::string s;
-                 for (int d : c.safety.front_sonars) s += (s.empty() ? "" : ",") + std::to_string(d);
+                 for (int d : c.safety.front_sonars)
+                   s += (s.empty() ? "" : ",") + std::to_string(d);
                  return s;
                }});
   k.push_back(Bool("stop-on-stall", "Stop when the robot reports a wheel stall",
                    [](NavdConfig& c) -> bool& { return c.safety.stop_on_stall; }));
-  k.push_back(Number("robot-timeout-ms", "Stop when the robot reports no state for this long, ms",
-                     [](NavdConfig& c) -> double& { return c.safety.robot_timeout_s; }, 1e-3));
+  k.push_back(Number(
+      "robot-timeout-ms", "Stop when the robot reports no state for this long, ms",
+      [](NavdConfig& c) -> double& { return c.safety.robot_timeout_s; }, 1e-3));
   k.push_back(Number("max-v", "Fastest forward speed ever commanded, m/s",
                      [](NavdConfig& c) -> double& { return c.limits.max_v; }));
   k.push_back(Number("max-omega", "Fastest turn ever commanded, rad/s",
@@ -139,10 +154,13 @@ std::vector<ConfigKey> MakeKeys() {
                      [](NavdConfig& c) -> double& { return c.limits.max_decel; }));
   k.push_back(Bool("vel2", "ARCOS: drive with VEL2 (wheel speeds) instead of VEL + RVEL",
                    [](NavdConfig& c) -> bool& { return c.use_vel2; }));
-  k.push_back(Text("out", "Teach recording: output folder (frames/, odometry.csv, camera.yaml)", &NavdConfig::out));
-  k.push_back(Bool("force", "Teach recording: replace an earlier recording in the output folder",
-                   [](NavdConfig& c) -> bool& { return c.force; }, true));
-  k.push_back(Number("max-seconds", "Teach recording: stop after this long, s (0 = until the operator ends it)",
+  k.push_back(Text("out", "Teach recording: output folder (frames/, odometry.csv, camera.yaml)",
+                   &NavdConfig::out));
+  k.push_back(Bool(
+      "force", "Teach recording: replace an earlier recording in the output folder",
+      [](NavdConfig& c) -> bool& { return c.force; }, true));
+  k.push_back(Number("max-seconds",
+                     "Teach recording: stop after this long, s (0 = until the operator ends it)",
                      [](NavdConfig& c) -> double& { return c.max_seconds; }));
   k.push_back(Number("teach-speed", "Teach recording: fastest forward speed from the keyboard, m/s",
                      [](NavdConfig& c) -> double& { return c.teach_speed; }));
@@ -161,10 +179,14 @@ std::string Location(const std::string& origin, const YAML::Mark& mark) {
 
 const char* LogLevelName(LogLevel level) {
   switch (level) {
-    case LogLevel::kDebug: return "debug";
-    case LogLevel::kInfo: return "info";
-    case LogLevel::kWarn: return "warn";
-    case LogLevel::kError: return "error";
+    case LogLevel::kDebug:
+      return "debug";
+    case LogLevel::kInfo:
+      return "info";
+    case LogLevel::kWarn:
+      return "warn";
+    case LogLevel::kError:
+      return "error";
   }
   return "info";
 }
@@ -180,15 +202,20 @@ StatusOr<LogLevel> ParseLogLevel(std::string_view text) {
 }
 
 Status NavdConfig::Validate() const {
-  auto bad = [](const std::string& key, const std::string& why) { return InvalidArgument(key + ": " + why); };
+  auto bad = [](const std::string& key, const std::string& why) {
+    return InvalidArgument(key + ": " + why);
+  };
   if (camera_fps < 0) return bad("camera-fps", "must not be negative");
   if (socket.empty()) return bad("socket", "must not be empty");
   if (const Status s = safety.Validate(); !s.ok()) return s;
   if (!(limits.max_v > 0 && limits.max_v <= 2)) return bad("max-v", "must be in (0, 2] m/s");
-  if (!(limits.max_omega > 0 && limits.max_omega <= 6)) return bad("max-omega", "must be in (0, 6] rad/s");
-  if (!(limits.max_accel > 0) || !(limits.max_decel > 0)) return bad("max-accel", "accelerations must be positive");
+  if (!(limits.max_omega > 0 && limits.max_omega <= 6))
+    return bad("max-omega", "must be in (0, 6] rad/s");
+  if (!(limits.max_accel > 0) || !(limits.max_decel > 0))
+    return bad("max-accel", "accelerations must be positive");
   if (max_seconds < 0) return bad("max-seconds", "must not be negative");
-  if (!(teach_speed > 0 && teach_speed <= limits.max_v)) return bad("teach-speed", "must be in (0, max-v]");
+  if (!(teach_speed > 0 && teach_speed <= limits.max_v))
+    return bad("teach-speed", "must be in (0, max-v]");
   if (!(teach_turn_rate > 0 && teach_turn_rate <= limits.max_omega)) {
     return bad("teach-turn-rate", "must be in (0, max-omega]");
   }
@@ -217,7 +244,9 @@ Status ApplyConfigText(NavdConfig& config, const std::string& text, const std::s
     return InvalidArgument(Location(origin, e.mark) + ": not valid YAML: " + e.msg);
   }
   if (root.IsNull()) return Status::Ok();
-  if (!root.IsMap()) return InvalidArgument(Location(origin, root.Mark()) + ": expected a mapping of keys to values");
+  if (!root.IsMap())
+    return InvalidArgument(Location(origin, root.Mark()) +
+                           ": expected a mapping of keys to values");
   const std::vector<ConfigKey> keys = NavdConfigKeys();
   for (const auto& item : root) {
     const std::string where = Location(origin, item.first.Mark());
@@ -228,13 +257,16 @@ Status ApplyConfigText(NavdConfig& config, const std::string& text, const std::s
       value = item.second.Scalar();
     } else if (item.second.IsSequence()) {
       for (const auto& e : item.second) {
-        if (!e.IsScalar()) return InvalidArgument(Location(origin, e.Mark()) + ": " + key + ": nested lists are not allowed");
+        if (!e.IsScalar())
+          return InvalidArgument(Location(origin, e.Mark()) + ": " + key +
+                                 ": nested lists are not allowed");
         value += (value.empty() ? "" : ",") + e.Scalar();
       }
     } else if (item.second.IsNull()) {
       value = "";
     } else {
-      return InvalidArgument(Location(origin, item.second.Mark()) + ": " + key + ": expected a value, got a mapping");
+      return InvalidArgument(Location(origin, item.second.Mark()) + ": " + key +
+                             ": expected a value, got a mapping");
     }
     bool known = false;
     for (const ConfigKey& k : keys) known = known || k.name == Normalize(key);
@@ -253,15 +285,17 @@ Status ApplyConfigFile(NavdConfig& config, const std::filesystem::path& path) {
   return ApplyConfigText(config, text, path.string());
 }
 
-StatusOr<NavdConfig> ResolveNavdConfig(const std::filesystem::path& file,
-                                       const std::vector<std::pair<std::string, std::string>>& command_line) {
+StatusOr<NavdConfig> ResolveNavdConfig(
+    const std::filesystem::path& file,
+    const std::vector<std::pair<std::string, std::string>>& command_line) {
   NavdConfig config;
   if (!file.empty()) VMAP_RETURN_IF_ERROR(ApplyConfigFile(config, file));
   for (const auto& [key, value] : command_line) {
     VMAP_RETURN_IF_ERROR(SetConfigValue(config, key, value, "--" + Normalize(key)));
   }
   if (const Status s = config.Validate(); !s.ok()) {
-    return InvalidArgument("configuration" + std::string(file.empty() ? "" : " (" + file.string() + ")") + ": " +
+    return InvalidArgument("configuration" +
+                           std::string(file.empty() ? "" : " (" + file.string() + ")") + ": " +
                            s.message());
   }
   return config;

@@ -24,25 +24,25 @@ inline constexpr const char* kDefaultSocketPath = "/run/navd/navd.sock";
 
 struct NavdConfig {
   // Connections.
-  std::string robot = "none";   // robot URL: arcos:DEV[@BAUD], arcos-tcp:HOST:PORT, sim, none
-  std::string camera;           // camera URL (libmap/camera/frame_source.h)
-  double camera_fps = 0.0;      // replay rate of dir:/video: cameras; 0 = the source's own
-  std::string calibration;      // camera calibration YAML (OpenCV or ROS)
+  std::string robot = "none";  // robot URL: arcos:DEV[@BAUD], arcos-tcp:HOST:PORT, sim, none
+  std::string camera;          // camera URL (libmap/camera/frame_source.h)
+  double camera_fps = 0.0;     // replay rate of dir:/video: cameras; 0 = the source's own
+  std::string calibration;     // camera calibration YAML (OpenCV or ROS)
   // The map and the route (navd run).
   std::string db;
   std::string route;
   // Operation.
   std::string socket = kDefaultSocketPath;  // operator socket
   LogLevel log_level = LogLevel::kInfo;
-  SafetyOptions safety;         // camera timeout, sonar distances, stall
-  RobotLimits limits;           // every velocity command is clamped to these
-  bool use_vel2 = false;        // ARCOS: VEL2 instead of VEL + RVEL
+  SafetyOptions safety;   // camera timeout, sonar distances, stall
+  RobotLimits limits;     // every velocity command is clamped to these
+  bool use_vel2 = false;  // ARCOS: VEL2 instead of VEL + RVEL
   // Teach recording with a robot (navd record --robot).
-  std::string out;              // output folder
-  bool force = false;           // replace an earlier recording there
-  double max_seconds = 0.0;     // stop recording after this long; 0 = until the operator ends it
-  double teach_speed = 0.3;     // m/s: fastest forward speed from the keyboard (5 steps)
-  double teach_turn_rate = 0.5; // rad/s: fastest turn from the keyboard (5 steps)
+  std::string out;               // output folder
+  bool force = false;            // replace an earlier recording there
+  double max_seconds = 0.0;      // stop recording after this long; 0 = until the operator ends it
+  double teach_speed = 0.3;      // m/s: fastest forward speed from the keyboard (5 steps)
+  double teach_turn_rate = 0.5;  // rad/s: fastest turn from the keyboard (5 steps)
   std::string joystick = "/dev/input/js0";  // used when present; "" = never
 
   // InvalidArgument naming the first bad key.
@@ -50,8 +50,8 @@ struct NavdConfig {
 };
 
 struct ConfigKey {
-  std::string name;  // the long option name and the YAML key: "camera-timeout-ms"
-  std::string help;  // one line, with units
+  std::string name;      // the long option name and the YAML key: "camera-timeout-ms"
+  std::string help;      // one line, with units
   bool is_flag = false;  // a command-line flag without value (true when given)
   // Parses `value` into the config; the message says what was expected (no origin).
   std::function<Status(NavdConfig&, const std::string& value)> set;
@@ -73,8 +73,9 @@ Status ApplyConfigText(NavdConfig& config, const std::string& text, const std::s
 
 // Defaults, then the file (when `file` is not empty), then the command-line values (key, value)
 // in their order; then Validate().
-StatusOr<NavdConfig> ResolveNavdConfig(const std::filesystem::path& file,
-                                       const std::vector<std::pair<std::string, std::string>>& command_line);
+StatusOr<NavdConfig> ResolveNavdConfig(
+    const std::filesystem::path& file,
+    const std::vector<std::pair<std::string, std::string>>& command_line);
 
 // The configuration as navd.yaml text, every key with its help as a comment.
 std::string FormatNavdConfig(const NavdConfig& config);

@@ -1,12 +1,12 @@
 // navd.yaml: every key parsed, errors with file:line, command line over file over defaults.
 #include "libmap/daemon/config.h"
 
+#include <gtest/gtest.h>
+
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
-#include <algorithm>
-
-#include <gtest/gtest.h>
 
 namespace vmap {
 namespace {
@@ -54,7 +54,8 @@ TEST(ConfigTest, DefaultsAreValid) {
 
 TEST(ConfigTest, EveryKeyIsParsed) {
   NavdConfig c;
-  ASSERT_TRUE(ApplyConfigText(c, kEveryKey, "navd.yaml").ok()) << ApplyConfigText(c, kEveryKey, "navd.yaml").ToString();
+  ASSERT_TRUE(ApplyConfigText(c, kEveryKey, "navd.yaml").ok())
+      << ApplyConfigText(c, kEveryKey, "navd.yaml").ToString();
   EXPECT_EQ(c.robot, "arcos-tcp:127.0.0.1:8101");
   EXPECT_EQ(c.camera, "dir:/data/run1@10");
   EXPECT_DOUBLE_EQ(c.camera_fps, 12.5);
@@ -113,9 +114,11 @@ TEST(ConfigTest, ErrorsNameFileAndLine) {
   EXPECT_EQ(s.message(), "navd.yaml:3: stop-distance: expected a number, got 'near'");
   s = ApplyConfigText(c, "robot: none\nspeeed: 3\n", "navd.yaml");
   ASSERT_FALSE(s.ok());
-  EXPECT_NE(s.message().find("navd.yaml:2: unknown key 'speeed'"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("navd.yaml:2: unknown key 'speeed'"), std::string::npos)
+      << s.message();
   s = ApplyConfigText(c, "log-level: loud\n", "navd.yaml");
-  EXPECT_NE(s.message().find("navd.yaml:1: log-level: expected debug, info, warn or error"), std::string::npos);
+  EXPECT_NE(s.message().find("navd.yaml:1: log-level: expected debug, info, warn or error"),
+            std::string::npos);
   s = ApplyConfigText(c, "a: [1, 2\n", "navd.yaml");
   ASSERT_FALSE(s.ok());
   EXPECT_NE(s.message().find("navd.yaml:"), std::string::npos);
@@ -123,9 +126,11 @@ TEST(ConfigTest, ErrorsNameFileAndLine) {
   s = ApplyConfigText(c, "- robot\n", "navd.yaml");
   EXPECT_NE(s.message().find("navd.yaml:1: expected a mapping"), std::string::npos) << s.message();
   s = ApplyConfigText(c, "robot:\n  kind: arcos\n", "navd.yaml");
-  EXPECT_NE(s.message().find("navd.yaml:2: robot: expected a value"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("navd.yaml:2: robot: expected a value"), std::string::npos)
+      << s.message();
   s = ApplyConfigText(c, "front-sonars: 3, 9\n", "navd.yaml");
-  EXPECT_NE(s.message().find("navd.yaml:1: front-sonars: sonar discs are 0..7, got '9'"), std::string::npos)
+  EXPECT_NE(s.message().find("navd.yaml:1: front-sonars: sonar discs are 0..7, got '9'"),
+            std::string::npos)
       << s.message();
   s = ApplyConfigText(c, "vel2: maybe\n", "navd.yaml");
   EXPECT_NE(s.message().find("navd.yaml:1: vel2: expected true or false"), std::string::npos);
@@ -135,22 +140,24 @@ TEST(ConfigTest, ErrorsNameFileAndLine) {
 
 TEST(ConfigTest, CommandLineOverridesFileOverDefaults) {
   const fs::path file = fs::path(::testing::TempDir()) / "vmap_navd_override.yaml";
-  std::ofstream(file) << "robot: arcos:/dev/ttyS1\nstop-distance: 0.5\nslow-distance: 1.0\ncamera: v4l2:/dev/video1\n";
+  std::ofstream(file) << "robot: arcos:/dev/ttyS1\nstop-distance: 0.5\nslow-distance: 1.0\ncamera: "
+                         "v4l2:/dev/video1\n";
   auto c = ResolveNavdConfig(file, {{"stop-distance", "0.3"}, {"camera_timeout_ms", "500"}});
   ASSERT_TRUE(c.ok()) << c.status().ToString();
-  EXPECT_EQ(c->robot, "arcos:/dev/ttyS1");               // from the file
-  EXPECT_EQ(c->camera, "v4l2:/dev/video1");               // from the file
-  EXPECT_DOUBLE_EQ(c->safety.stop_distance_m, 0.3);       // the command line wins
-  EXPECT_DOUBLE_EQ(c->safety.slow_distance_m, 1.0);       // from the file
-  EXPECT_DOUBLE_EQ(c->safety.camera_timeout_s, 0.5);      // the command line over the default
-  EXPECT_DOUBLE_EQ(c->safety.slow_min_scale, 0.25);       // default
+  EXPECT_EQ(c->robot, "arcos:/dev/ttyS1");            // from the file
+  EXPECT_EQ(c->camera, "v4l2:/dev/video1");           // from the file
+  EXPECT_DOUBLE_EQ(c->safety.stop_distance_m, 0.3);   // the command line wins
+  EXPECT_DOUBLE_EQ(c->safety.slow_distance_m, 1.0);   // from the file
+  EXPECT_DOUBLE_EQ(c->safety.camera_timeout_s, 0.5);  // the command line over the default
+  EXPECT_DOUBLE_EQ(c->safety.slow_min_scale, 0.25);   // default
 
   auto bad = ResolveNavdConfig(file, {{"stop-distance", "x"}});
   ASSERT_FALSE(bad.ok());
   EXPECT_EQ(bad.status().message(), "--stop-distance: stop-distance: expected a number, got 'x'");
   auto invalid = ResolveNavdConfig(file, {{"slow-distance", "0.1"}});
   ASSERT_FALSE(invalid.ok());
-  EXPECT_NE(invalid.status().message().find("slow distance must be at least the stop distance"), std::string::npos);
+  EXPECT_NE(invalid.status().message().find("slow distance must be at least the stop distance"),
+            std::string::npos);
   auto missing = ResolveNavdConfig(fs::path(::testing::TempDir()) / "no-such-navd.yaml", {});
   ASSERT_FALSE(missing.ok());
   EXPECT_NE(missing.status().message().find("no-such-navd.yaml"), std::string::npos);
@@ -166,7 +173,8 @@ TEST(ConfigTest, TheExampleFileIsValidAndNamesEveryKey) {
   std::ifstream in(example);
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   for (const ConfigKey& k : NavdConfigKeys()) {
-    EXPECT_NE(text.find("\n" + k.name + ":"), std::string::npos) << k.name << " is missing from " << example;
+    EXPECT_NE(text.find("\n" + k.name + ":"), std::string::npos)
+        << k.name << " is missing from " << example;
   }
 }
 

@@ -18,7 +18,7 @@ StatusOr<Camera> RouteCamera(MapStore& store, const std::string& route);
 // Loads `calibration_file` (OpenCV or ROS YAML) and checks it against the route's camera:
 // FailedPrecondition "calibration CAM.yaml does not match the camera of route R in map M.db:
 // fx 600 vs 520, ..." when they differ.
-StatusOr<Camera> LoadCalibrationForRoute(const std::filesystem::path& calibration_file, MapStore& store,
-                                         const std::string& route);
+StatusOr<Camera> LoadCalibrationForRoute(const std::filesystem::path& calibration_file,
+                                         MapStore& store, const std::string& route);
 
 }  // namespace vmap

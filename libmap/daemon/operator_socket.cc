@@ -27,8 +27,8 @@ StatusOr<sockaddr_un> Address(const std::filesystem::path& path) {
   const std::string s = path.string();
   if (s.empty()) return InvalidArgument("operator socket: empty path");
   if (s.size() >= sizeof(addr.sun_path)) {
-    return InvalidArgument("operator socket " + s + ": path longer than " + std::to_string(sizeof(addr.sun_path) - 1) +
-                           " bytes");
+    return InvalidArgument("operator socket " + s + ": path longer than " +
+                           std::to_string(sizeof(addr.sun_path) - 1) + " bytes");
   }
   std::memcpy(addr.sun_path, s.data(), s.size());
   return addr;
@@ -50,21 +50,25 @@ StatusOr<OperatorRequest::Command> CommandFromName(const std::string& name) {
   if (name == "resume") return C::kResume;
   if (name == "stop") return C::kStop;
   if (name == "run") return C::kRun;
-  return InvalidArgument("unknown command '" + name + "' (commands: status, pause, resume, stop, run ROUTE)");
+  return InvalidArgument("unknown command '" + name +
+                         "' (commands: status, pause, resume, stop, run ROUTE)");
 }
 
 // Blocking full write with a deadline on a non-blocking socket.
-Status WriteAll(int fd, const std::string& bytes, Clock::time_point deadline, const std::string& what) {
+Status WriteAll(int fd, const std::string& bytes, Clock::time_point deadline,
+                const std::string& what) {
   size_t done = 0;
   while (done < bytes.size()) {
-    const ssize_t n = ::send(fd, bytes.data() + done, bytes.size() - done, MSG_NOSIGNAL | MSG_DONTWAIT);
+    const ssize_t n =
+        ::send(fd, bytes.data() + done, bytes.size() - done, MSG_NOSIGNAL | MSG_DONTWAIT);
     if (n > 0) {
       done += static_cast<size_t>(n);
       continue;
     }
     if (n < 0 && errno == EINTR) continue;
     if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) {
-      const int left = static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count());
+      const int left = static_cast<int>(
+          std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count());
       if (left <= 0) return IoError(what + ": write timed out");
       pollfd p{fd, POLLOUT, 0};
       ::poll(&p, 1, left);
@@ -79,11 +83,16 @@ Status WriteAll(int fd, const std::string& bytes, Clock::time_point deadline, co
 
 const char* OperatorCommandName(OperatorRequest::Command command) {
   switch (command) {
-    case OperatorRequest::Command::kStatus: return "status";
-    case OperatorRequest::Command::kPause: return "pause";
-    case OperatorRequest::Command::kResume: return "resume";
-    case OperatorRequest::Command::kStop: return "stop";
-    case OperatorRequest::Command::kRun: return "run";
+    case OperatorRequest::Command::kStatus:
+      return "status";
+    case OperatorRequest::Command::kPause:
+      return "pause";
+    case OperatorRequest::Command::kResume:
+      return "resume";
+    case OperatorRequest::Command::kStop:
+      return "stop";
+    case OperatorRequest::Command::kRun:
+      return "run";
   }
   return "status";
 }
@@ -108,7 +117,8 @@ StatusOr<OperatorRequest> ParseOperatorRequest(std::string_view raw) {
   json j = json::parse(line, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded()) return InvalidArgument("not valid JSON");
   if (!j.is_object()) return InvalidArgument("a request is a JSON object with \"cmd\"");
-  if (!j.contains("cmd") || !j["cmd"].is_string()) return InvalidArgument("missing \"cmd\" (a string)");
+  if (!j.contains("cmd") || !j["cmd"].is_string())
+    return InvalidArgument("missing \"cmd\" (a string)");
   VMAP_ASSIGN_OR_RETURN(r.command, CommandFromName(j["cmd"].get<std::string>()));
   if (r.command == OperatorRequest::Command::kRun) {
     if (!j.contains("route") || !j["route"].is_string() || j["route"].get<std::string>().empty()) {
@@ -143,8 +153,10 @@ StatusOr<NavdStatus> NavdStatus::FromJson(const json& j) {
   try {
     s.state = j.value("state", "");
     s.route = j.value("route", "");
-    if (j.contains("prev_key") && !j["prev_key"].is_null()) s.prev_key = j["prev_key"].get<int64_t>();
-    if (j.contains("next_key") && !j["next_key"].is_null()) s.next_key = j["next_key"].get<int64_t>();
+    if (j.contains("prev_key") && !j["prev_key"].is_null())
+      s.prev_key = j["prev_key"].get<int64_t>();
+    if (j.contains("next_key") && !j["next_key"].is_null())
+      s.next_key = j["next_key"].get<int64_t>();
     s.v = j.value("v", 0.0);
     s.omega = j.value("omega", 0.0);
     s.battery_volts = j.value("battery_volts", 0.0);
@@ -157,19 +169,23 @@ StatusOr<NavdStatus> NavdStatus::FromJson(const json& j) {
 }
 
 StatusOr<std::unique_ptr<OperatorServer>> OperatorServer::Start(OperatorServerOptions options,
-                                                                OperatorHandler handler, LogFn log) {
+                                                                OperatorHandler handler,
+                                                                LogFn log) {
   if (!handler) return InvalidArgument("operator socket: no handler");
   VMAP_ASSIGN_OR_RETURN(sockaddr_un addr, Address(options.path));
   const std::string where = "operator socket " + options.path.string();
   struct stat st {};
   if (::lstat(addr.sun_path, &st) == 0) {
-    if (!S_ISSOCK(st.st_mode)) return FailedPrecondition(where + ": the path exists and is not a socket");
+    if (!S_ISSOCK(st.st_mode))
+      return FailedPrecondition(where + ": the path exists and is not a socket");
     // A socket file: in use by a live navd, or left behind by one that died.
     const int probe = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
-    const bool live = probe >= 0 && ::connect(probe, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) == 0;
+    const bool live =
+        probe >= 0 && ::connect(probe, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) == 0;
     if (probe >= 0) ::close(probe);
     if (live) return AlreadyExists(where + ": another navd is listening there");
-    if (::unlink(addr.sun_path) != 0) return IoError(where + ": cannot remove the stale socket: " + Errno());
+    if (::unlink(addr.sun_path) != 0)
+      return IoError(where + ": cannot remove the stale socket: " + Errno());
   }
   const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
   if (fd < 0) return IoError(where + ": socket: " + Errno());
@@ -192,16 +208,21 @@ StatusOr<std::unique_ptr<OperatorServer>> OperatorServer::Start(OperatorServerOp
     ::unlink(addr.sun_path);
     return IoError(where + ": eventfd: " + e);
   }
-  auto server = std::unique_ptr<OperatorServer>(new OperatorServer(std::move(options), std::move(handler), std::move(log), fd, wake));
+  auto server = std::unique_ptr<OperatorServer>(
+      new OperatorServer(std::move(options), std::move(handler), std::move(log), fd, wake));
   if (::stat(addr.sun_path, &st) == 0) server->socket_inode_ = st.st_ino;
   server->thread_ = std::thread([s = server.get()] { s->Run(); });
-  Log(server->log_, LogLevel::kInfo, "operator socket listening on " + server->options_.path.string());
+  Log(server->log_, LogLevel::kInfo,
+      "operator socket listening on " + server->options_.path.string());
   return server;
 }
 
-OperatorServer::OperatorServer(OperatorServerOptions options, OperatorHandler handler, LogFn log, int listen_fd,
-                               int wake_fd)
-    : options_(std::move(options)), handler_(std::move(handler)), log_(std::move(log)), listen_fd_(listen_fd),
+OperatorServer::OperatorServer(OperatorServerOptions options, OperatorHandler handler, LogFn log,
+                               int listen_fd, int wake_fd)
+    : options_(std::move(options)),
+      handler_(std::move(handler)),
+      log_(std::move(log)),
+      listen_fd_(listen_fd),
       wake_fd_(wake_fd) {}
 
 OperatorServer::~OperatorServer() { Stop(); }
@@ -216,7 +237,8 @@ void OperatorServer::Stop() {
     ::close(listen_fd_);
     listen_fd_ = -1;
     struct stat st {};
-    if (::stat(options_.path.c_str(), &st) == 0 && st.st_ino == socket_inode_) ::unlink(options_.path.c_str());
+    if (::stat(options_.path.c_str(), &st) == 0 && st.st_ino == socket_inode_)
+      ::unlink(options_.path.c_str());
   }
   if (wake_fd_ >= 0) {
     ::close(wake_fd_);
@@ -238,7 +260,8 @@ void OperatorServer::Run() {
     fds.push_back({wake_fd_, POLLIN, 0});
     fds.push_back({listen_fd_, POLLIN, 0});
     for (const Client& c : clients) {
-      fds.push_back({c.fd, static_cast<short>((c.closing ? 0 : POLLIN) | (c.out.empty() ? 0 : POLLOUT)), 0});
+      fds.push_back(
+          {c.fd, static_cast<short>((c.closing ? 0 : POLLIN) | (c.out.empty() ? 0 : POLLOUT)), 0});
     }
     if (::poll(fds.data(), fds.size(), -1) < 0) {
       if (errno == EINTR) continue;
@@ -252,8 +275,10 @@ void OperatorServer::Run() {
       const short ev = fds[i + 2].revents;
       if (ev & POLLOUT) {
         const ssize_t n = ::send(c.fd, c.out.data(), c.out.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
-        if (n > 0) c.out.erase(0, static_cast<size_t>(n));
-        else if (n < 0 && errno != EAGAIN && errno != EINTR) c.closing = true, c.out.clear();
+        if (n > 0)
+          c.out.erase(0, static_cast<size_t>(n));
+        else if (n < 0 && errno != EAGAIN && errno != EINTR)
+          c.closing = true, c.out.clear();
       }
       if (ev & (POLLIN | POLLHUP | POLLERR)) {
         char buf[1024];
@@ -272,13 +297,15 @@ void OperatorServer::Run() {
             if (Trim(line).empty()) continue;
             auto request = ParseOperatorRequest(line);
             if (!request.ok()) {
-              Log(log_, LogLevel::kWarn, "operator socket: bad request: " + request.status().message());
+              Log(log_, LogLevel::kWarn,
+                  "operator socket: bad request: " + request.status().message());
               reply(c, Error(request.status().message()));
               continue;
             }
             if (request->command != OperatorRequest::Command::kStatus) {
-              Log(log_, LogLevel::kInfo, std::string("operator: ") + OperatorCommandName(request->command) +
-                                             (request->route.empty() ? "" : " " + request->route));
+              Log(log_, LogLevel::kInfo,
+                  std::string("operator: ") + OperatorCommandName(request->command) +
+                      (request->route.empty() ? "" : " " + request->route));
             }
             json answer;
             try {
@@ -286,11 +313,13 @@ void OperatorServer::Run() {
             } catch (const std::exception& e) {
               answer = Error(std::string("internal error: ") + e.what());
             }
-            if (!answer.is_object() || !answer.contains("ok")) answer = Error("internal error: handler gave no answer");
+            if (!answer.is_object() || !answer.contains("ok"))
+              answer = Error("internal error: handler gave no answer");
             reply(c, answer);
           }
           if (c.in.size() > options_.max_line_bytes) {
-            reply(c, Error("request longer than " + std::to_string(options_.max_line_bytes) + " bytes"));
+            reply(c, Error("request longer than " + std::to_string(options_.max_line_bytes) +
+                           " bytes"));
             c.in.clear();
             c.closing = true;
           }
@@ -309,7 +338,8 @@ void OperatorServer::Run() {
       if (fd >= 0) {
         if (static_cast<int>(clients.size()) >= options_.max_clients) {
           const std::string busy = Error("too many operator connections").dump() + "\n";
-          [[maybe_unused]] ssize_t n = ::send(fd, busy.data(), busy.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+          [[maybe_unused]] ssize_t n =
+              ::send(fd, busy.data(), busy.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
           ::close(fd);
         } else {
           clients.push_back({fd, {}, {}, false});
@@ -331,14 +361,15 @@ NavdStatus OperatorMailbox::status() const {
 }
 
 json OperatorMailbox::Handle(const OperatorRequest& request) {
-  if (request.command == OperatorRequest::Command::kStatus) return {{"ok", true}, {"status", status().ToJson()}};
+  if (request.command == OperatorRequest::Command::kStatus)
+    return {{"ok", true}, {"status", status().ToJson()}};
   // Commands must never block the server: a loop that does not keep up answers busy.
   if (!commands_.TryPush(request)) return Error("navd is busy; try again");
   return {{"ok", true}, {"queued", OperatorCommandName(request.command)}};
 }
 
-StatusOr<std::string> OperatorCallRaw(const std::filesystem::path& socket_path, const std::string& line,
-                                      int timeout_ms) {
+StatusOr<std::string> OperatorCallRaw(const std::filesystem::path& socket_path,
+                                      const std::string& line, int timeout_ms) {
   VMAP_ASSIGN_OR_RETURN(sockaddr_un addr, Address(socket_path));
   const std::string where = "operator socket " + socket_path.string();
   const auto deadline = Clock::now() + std::chrono::milliseconds(timeout_ms);
@@ -351,7 +382,8 @@ StatusOr<std::string> OperatorCallRaw(const std::filesystem::path& socket_path, 
   if (::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0) {
     if (errno == ENOENT) return NotFound(where + ": no such socket (is navd running?)");
     if (errno == ECONNREFUSED) return IoError(where + ": connection refused (navd is not running)");
-    if (errno == EACCES) return IoError(where + ": permission denied (the socket is only for navd's user)");
+    if (errno == EACCES)
+      return IoError(where + ": permission denied (the socket is only for navd's user)");
     return IoError(where + ": connect: " + Errno());
   }
   VMAP_RETURN_IF_ERROR(WriteAll(fd, line + "\n", deadline, where));
@@ -359,8 +391,10 @@ StatusOr<std::string> OperatorCallRaw(const std::filesystem::path& socket_path, 
   for (;;) {
     const size_t nl = in.find('\n');
     if (nl != std::string::npos) return in.substr(0, nl);
-    const int left = static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count());
-    if (left <= 0) return IoError(where + ": no reply within " + std::to_string(timeout_ms) + " ms");
+    const int left = static_cast<int>(
+        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count());
+    if (left <= 0)
+      return IoError(where + ": no reply within " + std::to_string(timeout_ms) + " ms");
     pollfd p{fd, POLLIN, 0};
     if (::poll(&p, 1, left) < 0 && errno != EINTR) return IoError(where + ": poll: " + Errno());
     char buf[4096];
@@ -374,11 +408,15 @@ StatusOr<std::string> OperatorCallRaw(const std::filesystem::path& socket_path, 
   }
 }
 
-StatusOr<json> OperatorCall(const std::filesystem::path& socket_path, const OperatorRequest& request, int timeout_ms) {
-  VMAP_ASSIGN_OR_RETURN(std::string line, OperatorCallRaw(socket_path, OperatorRequestToJson(request).dump(), timeout_ms));
+StatusOr<json> OperatorCall(const std::filesystem::path& socket_path,
+                            const OperatorRequest& request, int timeout_ms) {
+  VMAP_ASSIGN_OR_RETURN(
+      std::string line,
+      OperatorCallRaw(socket_path, OperatorRequestToJson(request).dump(), timeout_ms));
   json j = json::parse(line, nullptr, false);
   if (j.is_discarded() || !j.is_object()) {
-    return Corruption("operator socket " + socket_path.string() + ": reply is not a JSON object: " + line);
+    return Corruption("operator socket " + socket_path.string() +
+                      ": reply is not a JSON object: " + line);
   }
   return j;
 }

@@ -19,12 +19,11 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <thread>
-
-#include <nlohmann/json.hpp>
 
 #include "libmap/camera/bounded_queue.h"
 #include "libmap/core/status.h"
@@ -53,7 +52,7 @@ struct NavdStatus {
   double v = 0.0;                   // last commanded, m/s
   double omega = 0.0;               // last commanded, rad/s
   double battery_volts = 0.0;
-  std::string last_stop_reason;     // StopReasonName, "" before any stop
+  std::string last_stop_reason;  // StopReasonName, "" before any stop
   std::string last_stop_detail;
 
   nlohmann::json ToJson() const;
@@ -65,16 +64,16 @@ using OperatorHandler = std::function<nlohmann::json(const OperatorRequest&)>;
 
 struct OperatorServerOptions {
   std::filesystem::path path;
-  int max_clients = 8;            // more are answered with an error and closed
-  size_t max_line_bytes = 4096;   // a longer line is an error and closes that client
+  int max_clients = 8;           // more are answered with an error and closed
+  size_t max_line_bytes = 4096;  // a longer line is an error and closes that client
 };
 
 class OperatorServer {
  public:
   // Creates the socket (mode 0600; a stale socket file of a dead navd is replaced; a live one
   // is AlreadyExists) and starts the server thread. The handler must outlive the server.
-  static StatusOr<std::unique_ptr<OperatorServer>> Start(OperatorServerOptions options, OperatorHandler handler,
-                                                         LogFn log = {});
+  static StatusOr<std::unique_ptr<OperatorServer>> Start(OperatorServerOptions options,
+                                                         OperatorHandler handler, LogFn log = {});
   ~OperatorServer();  // Stop()
   OperatorServer(const OperatorServer&) = delete;
   OperatorServer& operator=(const OperatorServer&) = delete;
@@ -84,16 +83,17 @@ class OperatorServer {
   const std::filesystem::path& path() const { return options_.path; }
 
  private:
-  OperatorServer(OperatorServerOptions options, OperatorHandler handler, LogFn log, int listen_fd, int wake_fd);
+  OperatorServer(OperatorServerOptions options, OperatorHandler handler, LogFn log, int listen_fd,
+                 int wake_fd);
   void Run();
 
   const OperatorServerOptions options_;
   const OperatorHandler handler_;
   const LogFn log_;
-  int listen_fd_ = -1;   // owned; closed by Stop after the thread is joined
-  int wake_fd_ = -1;     // eventfd: wakes the thread for Stop
+  int listen_fd_ = -1;         // owned; closed by Stop after the thread is joined
+  int wake_fd_ = -1;           // eventfd: wakes the thread for Stop
   uint64_t socket_inode_ = 0;  // the file we created, so Stop never removes a successor's
-  std::thread thread_;   // started by Start, joined by Stop
+  std::thread thread_;         // started by Start, joined by Stop
 };
 
 // The handler of a navd process: the loop publishes its status; requests other than status
@@ -116,10 +116,10 @@ class OperatorMailbox {
 
 // Sends one request and waits up to timeout_ms for the reply line. NotFound / IoError name the
 // socket when no navd listens there.
-StatusOr<nlohmann::json> OperatorCall(const std::filesystem::path& socket_path, const OperatorRequest& request,
-                                      int timeout_ms = 2000);
+StatusOr<nlohmann::json> OperatorCall(const std::filesystem::path& socket_path,
+                                      const OperatorRequest& request, int timeout_ms = 2000);
 // The same with a raw line (tests send malformed ones).
-StatusOr<std::string> OperatorCallRaw(const std::filesystem::path& socket_path, const std::string& line,
-                                      int timeout_ms = 2000);
+StatusOr<std::string> OperatorCallRaw(const std::filesystem::path& socket_path,
+                                      const std::string& line, int timeout_ms = 2000);
 
 }  // namespace vmap

@@ -2,6 +2,7 @@
 // test's temporary folder.
 #include "libmap/daemon/operator_socket.h"
 
+#include <gtest/gtest.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
@@ -12,8 +13,6 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
-
-#include <gtest/gtest.h>
 
 namespace vmap {
 namespace {
@@ -27,7 +26,8 @@ class OperatorSocketTest : public ::testing::Test {
   void SetUp() override {
     // Short: sun_path holds 107 bytes.
     dir_ = fs::path("/tmp") / ("vmap_op_" + std::to_string(::getpid()) + "_" +
-                               ::testing::UnitTest::GetInstance()->current_test_info()->name()).substr(0, 40);
+                               ::testing::UnitTest::GetInstance()->current_test_info()->name())
+                                  .substr(0, 40);
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     path_ = dir_ / "navd.sock";
@@ -35,7 +35,8 @@ class OperatorSocketTest : public ::testing::Test {
   void TearDown() override { fs::remove_all(dir_); }
 
   std::unique_ptr<OperatorServer> StartServer(OperatorMailbox& mailbox) {
-    auto server = OperatorServer::Start({path_}, [&](const OperatorRequest& r) { return mailbox.Handle(r); });
+    auto server =
+        OperatorServer::Start({path_}, [&](const OperatorRequest& r) { return mailbox.Handle(r); });
     EXPECT_TRUE(server.ok()) << server.status().ToString();
     return server.ok() ? std::move(*server) : nullptr;
   }
@@ -54,8 +55,8 @@ TEST(OperatorRequestTest, ParsesJsonAndPlainForms) {
   r = ParseOperatorRequest("run lab loop");
   ASSERT_TRUE(r.ok());
   EXPECT_EQ(r->route, "lab loop");
-  for (const char* bad : {"", "{", "[1]", R"({"cmd":3})", R"({"cmd":"fly"})", R"({"cmd":"run"})", "run",
-                          "status now", R"({"command":"stop"})"}) {
+  for (const char* bad : {"", "{", "[1]", R"({"cmd":3})", R"({"cmd":"fly"})", R"({"cmd":"run"})",
+                          "run", "status now", R"({"command":"stop"})"}) {
     EXPECT_FALSE(ParseOperatorRequest(bad).ok()) << bad;
   }
   EXPECT_EQ(OperatorRequestToJson({C::kRun, "a"}).dump(), R"({"cmd":"run","route":"a"})");
@@ -96,15 +97,17 @@ TEST_F(OperatorSocketTest, ClientDrivesStatusPauseResumeStopRun) {
   EXPECT_DOUBLE_EQ(s->battery_volts, 12.9);
   EXPECT_EQ(s->last_stop_reason, "obstacle");
 
-  for (const OperatorRequest& r : {OperatorRequest{C::kPause, ""}, OperatorRequest{C::kResume, ""},
-                                   OperatorRequest{C::kStop, ""}, OperatorRequest{C::kRun, "lab"}}) {
+  for (const OperatorRequest& r :
+       {OperatorRequest{C::kPause, ""}, OperatorRequest{C::kResume, ""},
+        OperatorRequest{C::kStop, ""}, OperatorRequest{C::kRun, "lab"}}) {
     auto reply = OperatorCall(path_, r);
     ASSERT_TRUE(reply.ok()) << reply.status().ToString();
     EXPECT_EQ((*reply)["ok"], true) << reply->dump();
   }
   // The loop sees the commands in order.
   std::vector<std::string> seen;
-  while (auto c = mailbox.commands().TryPop()) seen.push_back(OperatorCommandName(c->command) + (c->route.empty() ? "" : " " + c->route));
+  while (auto c = mailbox.commands().TryPop())
+    seen.push_back(OperatorCommandName(c->command) + (c->route.empty() ? "" : " " + c->route));
   EXPECT_EQ(seen, (std::vector<std::string>{"pause", "resume", "stop", "run lab"}));
 
   server->Stop();
@@ -178,14 +181,16 @@ TEST_F(OperatorSocketTest, StaleSocketIsReplacedLiveOneIsRefused) {
   OperatorMailbox mailbox;
   auto server = StartServer(mailbox);
   ASSERT_TRUE(server);
-  auto second = OperatorServer::Start({path_}, [&](const OperatorRequest& r) { return mailbox.Handle(r); });
+  auto second =
+      OperatorServer::Start({path_}, [&](const OperatorRequest& r) { return mailbox.Handle(r); });
   ASSERT_FALSE(second.ok());
   EXPECT_EQ(second.status().code(), StatusCode::kAlreadyExists);
   EXPECT_TRUE(OperatorCall(path_, {C::kStatus, ""}).ok());  // the first still serves
 
   const fs::path file = dir_ / "plain";
   std::ofstream(file) << "x";
-  auto not_socket = OperatorServer::Start({file}, [&](const OperatorRequest& r) { return mailbox.Handle(r); });
+  auto not_socket =
+      OperatorServer::Start({file}, [&](const OperatorRequest& r) { return mailbox.Handle(r); });
   ASSERT_FALSE(not_socket.ok());
   EXPECT_NE(not_socket.status().message().find("not a socket"), std::string::npos);
   EXPECT_TRUE(fs::exists(file));  // never removed

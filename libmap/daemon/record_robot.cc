@@ -16,7 +16,8 @@ using Clock = std::chrono::steady_clock;
 
 std::string CsvRow(int64_t frame, double t, const Pose2& p) {
   char buf[160];
-  std::snprintf(buf, sizeof(buf), "%lld,%.6f,%.6f,%.6f,%.6f\n", static_cast<long long>(frame), t, p.x, p.y, p.theta);
+  std::snprintf(buf, sizeof(buf), "%lld,%.6f,%.6f,%.6f,%.6f\n", static_cast<long long>(frame), t,
+                p.x, p.y, p.theta);
   return buf;
 }
 
@@ -26,11 +27,13 @@ Status PrepareOutput(const RecordRobotOptions& o) {
   const bool earlier = fs::exists(o.out_dir / "odometry.csv", ec) ||
                        (fs::is_directory(frames, ec) && !fs::is_empty(frames, ec));
   if (earlier && !o.overwrite) {
-    return AlreadyExists(o.out_dir.string() + " already holds a recording (give --force to replace it)");
+    return AlreadyExists(o.out_dir.string() +
+                         " already holds a recording (give --force to replace it)");
   }
   if (earlier) {
     fs::remove_all(frames, ec);
-    for (const char* f : {"odometry.csv", "camera.yaml", "groundtruth.csv"}) fs::remove(o.out_dir / f, ec);
+    for (const char* f : {"odometry.csv", "camera.yaml", "groundtruth.csv"})
+      fs::remove(o.out_dir / f, ec);
   }
   fs::create_directories(frames, ec);
   if (ec) return IoError(frames.string() + ": cannot create: " + ec.message());
@@ -45,14 +48,15 @@ Status WriteTrailer(const RecordRobotOptions& o, const std::string& odometry_csv
     VMAP_RETURN_IF_ERROR(SaveCameraYaml(*o.calibration, tmp));
     std::error_code ec;
     fs::rename(tmp, o.out_dir / "camera.yaml", ec);
-    if (ec) return IoError((o.out_dir / "camera.yaml").string() + ": cannot write: " + ec.message());
+    if (ec)
+      return IoError((o.out_dir / "camera.yaml").string() + ": cannot write: " + ec.message());
   }
   return WriteFileAtomic(o.out_dir / "odometry.csv", odometry_csv);
 }
 
 bool EndsRecording(StopReason r) {
-  return r == StopReason::kCameraTimeout || r == StopReason::kRobotFault || r == StopReason::kSignal ||
-         r == StopReason::kError || r == StopReason::kOperatorStop;
+  return r == StopReason::kCameraTimeout || r == StopReason::kRobotFault ||
+         r == StopReason::kSignal || r == StopReason::kError || r == StopReason::kOperatorStop;
 }
 
 }  // namespace
@@ -61,17 +65,20 @@ Status RecordRobotOptions::Validate() const {
   if (out_dir.empty()) return InvalidArgument("record: no output folder (--out)");
   VMAP_RETURN_IF_ERROR(safety.Validate());
   if (max_seconds < 0) return InvalidArgument("record: max-seconds must not be negative");
-  if (!(teach_speed > 0) || !(teach_turn_rate > 0)) return InvalidArgument("record: teach speeds must be positive");
+  if (!(teach_speed > 0) || !(teach_turn_rate > 0))
+    return InvalidArgument("record: teach speeds must be positive");
   if (key_steps < 1) return InvalidArgument("record: key steps must be at least 1");
   return Status::Ok();
 }
 
-StatusOr<RecordRobotResult> RunRecordRobot(const RecordRobotOptions& o, Robot& robot, FrameSource& camera,
-                                           TeleopInput* teleop, const std::atomic<int>* signal, const LogFn& log,
+StatusOr<RecordRobotResult> RunRecordRobot(const RecordRobotOptions& o, Robot& robot,
+                                           FrameSource& camera, TeleopInput* teleop,
+                                           const std::atomic<int>* signal, const LogFn& log,
                                            const RecordRobotProgressFn& progress) {
   VMAP_RETURN_IF_ERROR(o.Validate());
   if (o.calibration) {
-    VMAP_RETURN_IF_ERROR(CheckFrameSize(*o.calibration, o.calibration_origin, camera.size(), camera.Name()));
+    VMAP_RETURN_IF_ERROR(
+        CheckFrameSize(*o.calibration, o.calibration_origin, camera.size(), camera.Name()));
   }
   VMAP_RETURN_IF_ERROR(PrepareOutput(o));
   // From here on every exit goes through the end of this function, which stops the robot.
@@ -88,8 +95,9 @@ StatusOr<RecordRobotResult> RunRecordRobot(const RecordRobotOptions& o, Robot& r
   std::optional<Pose2> last_pose;
   cv::Size frame_size;
   double first_stamp = 0.0, last_stamp = 0.0;
-  Log(log, LogLevel::kInfo, "recording to " + o.out_dir.string() + " from " + camera.Name() + " on " + robot.Name() +
-                                " with " + (teleop ? teleop->Describe() : std::string("no operator input")));
+  Log(log, LogLevel::kInfo,
+      "recording to " + o.out_dir.string() + " from " + camera.Name() + " on " + robot.Name() +
+          " with " + (teleop ? teleop->Describe() : std::string("no operator input")));
 
   // Wait for the first frame before anything moves (a live camera takes a while to start); the
   // camera timeout counts from it.
@@ -100,7 +108,8 @@ StatusOr<RecordRobotResult> RunRecordRobot(const RecordRobotOptions& o, Robot& r
     pending = camera.Grab(100);
     if (!pending.ok() || pending->status != GrabStatus::kTimeout) break;
     if (now_s() > kFirstFrameTimeout) {
-      pending = IoError(camera.Name() + ": no frame within " + std::to_string(int(kFirstFrameTimeout)) + " s");
+      pending = IoError(camera.Name() + ": no frame within " +
+                        std::to_string(int(kFirstFrameTimeout)) + " s");
       break;
     }
   }
@@ -137,7 +146,8 @@ StatusOr<RecordRobotResult> RunRecordRobot(const RecordRobotOptions& o, Robot& r
       for (const TeleopEvent& e : *events) {
         operator_input.Apply(e);
         // A key after a stall or STOP-button hold is the operator taking over again.
-        if (supervisor.stopped() && e.kind == TeleopEvent::Kind::kKey && e.key != TeleopKey::kQuit) {
+        if (supervisor.stopped() && e.kind == TeleopEvent::Kind::kKey &&
+            e.key != TeleopKey::kQuit) {
           supervisor.Resume(now);
         }
       }
@@ -161,7 +171,8 @@ StatusOr<RecordRobotResult> RunRecordRobot(const RecordRobotOptions& o, Robot& r
         frame_size = frame.image.size();
         first_stamp = frame.timestamp;
       } else if (frame.image.size() != frame_size) {
-        failure = InvalidArgument(camera.Name() + ": frame " + std::to_string(result.frames) + " changed size");
+        failure = InvalidArgument(camera.Name() + ": frame " + std::to_string(result.frames) +
+                                  " changed size");
         supervisor.OnError(now, failure.message());
         break;
       }
@@ -175,13 +186,16 @@ StatusOr<RecordRobotResult> RunRecordRobot(const RecordRobotOptions& o, Robot& r
         break;
       }
       odometry_csv += CsvRow(result.frames, frame.timestamp, state->odometry);
-      if (last_pose) result.distance_m += std::hypot(state->odometry.x - last_pose->x, state->odometry.y - last_pose->y);
+      if (last_pose)
+        result.distance_m +=
+            std::hypot(state->odometry.x - last_pose->x, state->odometry.y - last_pose->y);
       last_pose = state->odometry;
       last_stamp = frame.timestamp;
       ++result.frames;
     }
 
-    const SafetySupervisor::Command cmd = supervisor.Filter(now, operator_input.v(), operator_input.omega());
+    const SafetySupervisor::Command cmd =
+        supervisor.Filter(now, operator_input.v(), operator_input.omega());
     bool end = false;
     for (StopEvent& e : supervisor.TakeEvents()) {
       Log(log, LogLevel::kWarn, e.ToString());
@@ -190,7 +204,8 @@ StatusOr<RecordRobotResult> RunRecordRobot(const RecordRobotOptions& o, Robot& r
       result.stops.push_back(std::move(e));
     }
     if (end) {
-      if (failure.ok()) failure = FailedPrecondition("recording stopped: " + result.stops.back().ToString());
+      if (failure.ok())
+        failure = FailedPrecondition("recording stopped: " + result.stops.back().ToString());
       break;
     }
     if (const Status s = robot.SetVelocity(cmd.v, cmd.omega); !s.ok()) {
@@ -198,7 +213,8 @@ StatusOr<RecordRobotResult> RunRecordRobot(const RecordRobotOptions& o, Robot& r
       supervisor.OnRobotError(now, failure.message());
       break;
     }
-    if (grabbed->status == GrabStatus::kFrame && progress) progress(result.frames, last_stamp - first_stamp, cmd.v, cmd.omega);
+    if (grabbed->status == GrabStatus::kFrame && progress)
+      progress(result.frames, last_stamp - first_stamp, cmd.v, cmd.omega);
     if (o.max_seconds > 0 && now >= o.max_seconds) {
       result.end = "max-seconds";
       break;
@@ -219,18 +235,21 @@ StatusOr<RecordRobotResult> RunRecordRobot(const RecordRobotOptions& o, Robot& r
   }
   if (failure.ok() && !stopped.ok()) failure = stopped.WithContext("robot");
   if (!failure.ok()) {
-    return failure.WithContext("navd record (" + std::to_string(result.frames) + " frames kept in " +
-                               o.out_dir.string() + ")");
+    return failure.WithContext("navd record (" + std::to_string(result.frames) +
+                               " frames kept in " + o.out_dir.string() + ")");
   }
   result.seconds = last_stamp - first_stamp;
   if (last_pose) result.final_odometry = *last_pose;
-  Log(log, LogLevel::kInfo, "recorded " + std::to_string(result.frames) + " frames (" + result.end + ")");
+  Log(log, LogLevel::kInfo,
+      "recorded " + std::to_string(result.frames) + " frames (" + result.end + ")");
   return result;
 }
 
-StatusOr<RecordRobotResult> RunRecordCommand(const NavdConfig& config, const CameraOptions& camera_options,
-                                             const RobotFactoryOptions& robot_options, TeleopInput* teleop,
-                                             const std::atomic<int>* signal, const LogFn& log,
+StatusOr<RecordRobotResult> RunRecordCommand(const NavdConfig& config,
+                                             const CameraOptions& camera_options,
+                                             const RobotFactoryOptions& robot_options,
+                                             TeleopInput* teleop, const std::atomic<int>* signal,
+                                             const LogFn& log,
                                              const RecordRobotProgressFn& progress) {
   VMAP_RETURN_IF_ERROR(config.Validate());
   if (config.camera.empty()) return InvalidArgument("navd record: no camera (--camera URL)");

@@ -37,14 +37,14 @@
 namespace vmap {
 
 struct RecordRobotOptions {
-  std::filesystem::path out_dir;   // created when missing
-  bool overwrite = false;          // replace an earlier recording (frames/, odometry.csv, camera.yaml)
+  std::filesystem::path out_dir;  // created when missing
+  bool overwrite = false;  // replace an earlier recording (frames/, odometry.csv, camera.yaml)
   std::optional<Camera> calibration;
   std::string calibration_origin;  // the file it came from, for messages
   SafetyOptions safety;
-  double max_seconds = 0.0;        // 0 = no limit
-  double teach_speed = 0.3;        // m/s, keyboard full speed
-  double teach_turn_rate = 0.5;    // rad/s, keyboard full turn
+  double max_seconds = 0.0;      // 0 = no limit
+  double teach_speed = 0.3;      // m/s, keyboard full speed
+  double teach_turn_rate = 0.5;  // rad/s, keyboard full turn
   int key_steps = 5;
 
   Status Validate() const;
@@ -52,29 +52,33 @@ struct RecordRobotOptions {
 
 struct RecordRobotResult {
   int64_t frames = 0;
-  double seconds = 0.0;        // from the first to the last frame
-  double distance_m = 0.0;     // odometry path length
+  double seconds = 0.0;     // from the first to the last frame
+  double distance_m = 0.0;  // odometry path length
   Pose2 final_odometry;
-  std::string end;             // why it ended: "operator", "signal", "max-seconds", "camera ended"
+  std::string end;  // why it ended: "operator", "signal", "max-seconds", "camera ended"
   std::vector<StopEvent> stops;  // every stop the supervisor made, in order
 };
 
 // Called after each written frame.
-using RecordRobotProgressFn = std::function<void(int64_t frames, double seconds, double v, double omega)>;
+using RecordRobotProgressFn =
+    std::function<void(int64_t frames, double seconds, double v, double omega)>;
 
 // `teleop` may be null (no operator input: the robot stays still, useful with a joystick-less
 // service). `signal` (may be null) holds 0, or the number of a received SIGINT/SIGTERM.
-StatusOr<RecordRobotResult> RunRecordRobot(const RecordRobotOptions& options, Robot& robot, FrameSource& camera,
-                                           TeleopInput* teleop, const std::atomic<int>* signal, const LogFn& log,
+StatusOr<RecordRobotResult> RunRecordRobot(const RecordRobotOptions& options, Robot& robot,
+                                           FrameSource& camera, TeleopInput* teleop,
+                                           const std::atomic<int>* signal, const LogFn& log,
                                            const RecordRobotProgressFn& progress = {});
 
 // Everything `navd record --robot` does after parsing: opens the calibration, the camera and the
 // robot named by `config` (robot_options supplies the sim hook and the log), records, and closes
 // them (the robot is stopped and disconnected on every path).
 // The robot's limits and VEL2 choice come from `config` (over those of robot_options.arcos).
-StatusOr<RecordRobotResult> RunRecordCommand(const NavdConfig& config, const CameraOptions& camera_options,
-                                             const RobotFactoryOptions& robot_options, TeleopInput* teleop,
-                                             const std::atomic<int>* signal, const LogFn& log,
+StatusOr<RecordRobotResult> RunRecordCommand(const NavdConfig& config,
+                                             const CameraOptions& camera_options,
+                                             const RobotFactoryOptions& robot_options,
+                                             TeleopInput* teleop, const std::atomic<int>* signal,
+                                             const LogFn& log,
                                              const RecordRobotProgressFn& progress = {});
 
 }  // namespace vmap

@@ -2,17 +2,16 @@
 // images, keys scripted through a pipe (as a terminal would send them) or injected.
 #include "libmap/daemon/record_robot.h"
 
+#include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
-#include <thread>
-
-#include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <thread>
 
 #include "libmap/daemon/map_camera.h"
 #include "libmap/daemon/robot_factory.h"
@@ -70,7 +69,8 @@ bool StoppedAfter(const std::vector<FakeRobot::Received>& r, int from) {
 // Teleop events handed out on chosen Poll calls.
 class ScriptedTeleop final : public TeleopInput {
  public:
-  explicit ScriptedTeleop(std::vector<std::pair<int, TeleopKey>> script) : script_(std::move(script)) {}
+  explicit ScriptedTeleop(std::vector<std::pair<int, TeleopKey>> script)
+      : script_(std::move(script)) {}
   StatusOr<std::vector<TeleopEvent>> Poll(int) override {
     std::vector<TeleopEvent> out;
     for (const auto& [call, key] : script_) {
@@ -93,7 +93,8 @@ class ScriptedTeleop final : public TeleopInput {
 // Delivers the first `frames` frames of a source, then nothing (a camera that died).
 class DyingCamera final : public FrameSource {
  public:
-  DyingCamera(std::unique_ptr<FrameSource> inner, int frames) : inner_(std::move(inner)), left_(frames) {}
+  DyingCamera(std::unique_ptr<FrameSource> inner, int frames)
+      : inner_(std::move(inner)), left_(frames) {}
   std::string Name() const override { return "dying camera"; }
   cv::Size size() const override { return inner_->size(); }
   StatusOr<Grabbed> Grab(int timeout_ms) override {
@@ -118,13 +119,15 @@ class RecordRobotTest : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = fs::path(::testing::TempDir()) /
-           ("vmap_record_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+           ("vmap_record_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
     fs::remove_all(dir_);
     fs::create_directories(dir_ / "camera");
     for (int i = 0; i < 8; ++i) {
       cv::Mat image(48, 64, CV_8UC1, cv::Scalar(40));
       cv::rectangle(image, cv::Rect(4 + 5 * i, 10, 12, 20), cv::Scalar(220), cv::FILLED);
-      ASSERT_TRUE(cv::imwrite((dir_ / "camera" / ("img" + std::to_string(i) + ".png")).string(), image));
+      ASSERT_TRUE(
+          cv::imwrite((dir_ / "camera" / ("img" + std::to_string(i) + ".png")).string(), image));
     }
     calibration_ = Camera{64, 48, 60, 60, 32, 24, {}, "test camera"};
     ASSERT_TRUE(SaveCameraYaml(calibration_, dir_ / "cam.yaml").ok());
@@ -136,7 +139,9 @@ class RecordRobotTest : public ::testing::Test {
     fs::remove_all(dir_);
   }
   LogFn Collect() {
-    return [this](LogLevel level, const std::string& m) { log_.push_back(std::string(LogLevelName(level)) + " " + m); };
+    return [this](LogLevel level, const std::string& m) {
+      log_.push_back(std::string(LogLevelName(level)) + " " + m);
+    };
   }
   bool Logged(const std::string& text) const {
     for (const auto& l : log_) {
@@ -161,7 +166,7 @@ TEST_F(RecordRobotTest, KeysThroughAPipeRecordAnImportableTeachRun) {
   EXPECT_EQ((*teleop)->Describe(), "keyboard (pipe)");
 
   NavdConfig config;
-  config.robot = fake_->url();                          // arcos-tcp:127.0.0.1:PORT
+  config.robot = fake_->url();  // arcos-tcp:127.0.0.1:PORT
   config.camera = "dir:" + (dir_ / "camera").string() + "@20";
   config.calibration = (dir_ / "cam.yaml").string();
   config.out = (dir_ / "teach").string();
@@ -228,10 +233,12 @@ TEST_F(RecordRobotTest, KeysThroughAPipeRecordAnImportableTeachRun) {
   auto refused = LoadCalibrationForRoute(dir_ / "other.yaml", **store, "teach");
   ASSERT_FALSE(refused.ok());
   EXPECT_EQ(refused.status().code(), StatusCode::kFailedPrecondition);
-  EXPECT_NE(refused.status().message().find("other.yaml does not match the camera of route 'teach' in map"),
+  EXPECT_NE(refused.status().message().find(
+                "other.yaml does not match the camera of route 'teach' in map"),
             std::string::npos)
       << refused.status().message();
-  EXPECT_NE(refused.status().message().find("fx 75 vs 60"), std::string::npos) << refused.status().message();
+  EXPECT_NE(refused.status().message().find("fx 75 vs 60"), std::string::npos)
+      << refused.status().message();
   auto no_route = LoadCalibrationForRoute(dir_ / "cam.yaml", **store, "nope");
   ASSERT_FALSE(no_route.ok());
   EXPECT_EQ(no_route.status().code(), StatusCode::kNotFound);
@@ -260,8 +267,10 @@ TEST_F(RecordRobotTest, LostCameraStopsTheRobotAndKeepsTheFrames) {
   auto result = RunRecordRobot(o, **robot, camera, &teleop, nullptr, Collect());
   const auto returned = Clock::now();
   ASSERT_FALSE(result.ok());
-  EXPECT_NE(result.status().message().find("camera_timeout"), std::string::npos) << result.status().message();
-  EXPECT_NE(result.status().message().find("3 frames kept"), std::string::npos) << result.status().message();
+  EXPECT_NE(result.status().message().find("camera_timeout"), std::string::npos)
+      << result.status().message();
+  EXPECT_NE(result.status().message().find("3 frames kept"), std::string::npos)
+      << result.status().message();
   EXPECT_TRUE(Logged("warn stop: camera_timeout: no camera frame for"));
   // The robot was stopped well within a second of the last frame.
   EXPECT_LT(returned - camera.last_frame_, std::chrono::milliseconds(1000));
@@ -341,7 +350,8 @@ TEST_F(RecordRobotTest, CalibrationOfAnotherSizeIsRefusedBeforeAnythingMoves) {
   o.calibration_origin = "pike.yaml";
   auto result = RunRecordRobot(o, **robot, **camera, &teleop, nullptr, Collect());
   ASSERT_FALSE(result.ok());
-  EXPECT_NE(result.status().message().find("calibration pike.yaml is for 640x480 images but dir:"), std::string::npos)
+  EXPECT_NE(result.status().message().find("calibration pike.yaml is for 640x480 images but dir:"),
+            std::string::npos)
       << result.status().message();
   EXPECT_EQ(LastMoving(fake_->received()), -1);
   EXPECT_FALSE(fs::exists(dir_ / "teach"));

@@ -9,12 +9,15 @@
 
 namespace vmap {
 
-StatusOr<std::unique_ptr<Robot>> OpenRobot(std::string_view url, const RobotFactoryOptions& options) {
+StatusOr<std::unique_ptr<Robot>> OpenRobot(std::string_view url,
+                                           const RobotFactoryOptions& options) {
   if (arcos::IsArcosUrl(url)) return arcos::OpenArcosRobot(url, options.arcos);
-  if (url == "none") return std::unique_ptr<Robot>(std::make_unique<DryRunRobot>(options.arcos.limits, options.log));
+  if (url == "none")
+    return std::unique_ptr<Robot>(std::make_unique<DryRunRobot>(options.arcos.limits, options.log));
   if (url == "sim" || url.starts_with("sim:")) {
     if (!options.sim_factory) {
-      return NotSupported("robot sim: the simulated robot needs a world (navd run/record --sim WORLD.yaml)");
+      return NotSupported(
+          "robot sim: the simulated robot needs a world (navd run/record --sim WORLD.yaml)");
     }
     return options.sim_factory(url);
   }
@@ -36,7 +39,8 @@ void DryRunRobot::AdvanceLocked(Clock::time_point now) {
 }
 
 Status DryRunRobot::SetVelocity(double v, double omega) {
-  if (!std::isfinite(v) || !std::isfinite(omega)) return InvalidArgument("dry-run robot: velocity is not a number");
+  if (!std::isfinite(v) || !std::isfinite(omega))
+    return InvalidArgument("dry-run robot: velocity is not a number");
   std::lock_guard lock(mutex_);
   AdvanceLocked(Clock::now());
   const double cv = std::clamp(v, -limits_.max_v, limits_.max_v);
@@ -62,7 +66,8 @@ StatusOr<RobotState> DryRunRobot::Read() {
 Status DryRunRobot::Stop() {
   std::lock_guard lock(mutex_);
   AdvanceLocked(Clock::now());
-  if (v_ != 0.0 || omega_ != 0.0 || state_.motors_enabled) Log(log_, LogLevel::kInfo, "dry run: stop (motors disabled)");
+  if (v_ != 0.0 || omega_ != 0.0 || state_.motors_enabled)
+    Log(log_, LogLevel::kInfo, "dry run: stop (motors disabled)");
   v_ = omega_ = 0.0;
   state_.v = state_.omega = 0.0;
   state_.motors_enabled = false;

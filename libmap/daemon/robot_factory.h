@@ -22,14 +22,15 @@ namespace vmap {
 using SimRobotFactory = std::function<StatusOr<std::unique_ptr<Robot>>(std::string_view url)>;
 
 struct RobotFactoryOptions {
-  arcos::ArcosOptions arcos;      // limits, VEL2, timeouts
-  LogFn log;                      // the dry-run robot logs here
-  SimRobotFactory sim_factory;    // the hook for `sim` / `sim:ARGS`
+  arcos::ArcosOptions arcos;    // limits, VEL2, timeouts
+  LogFn log;                    // the dry-run robot logs here
+  SimRobotFactory sim_factory;  // the hook for `sim` / `sim:ARGS`
 };
 
 // InvalidArgument listing the accepted forms for an unknown URL; NotSupported for `sim` without
 // a factory; the ARCOS driver's errors (naming the link and step) otherwise.
-StatusOr<std::unique_ptr<Robot>> OpenRobot(std::string_view url, const RobotFactoryOptions& options);
+StatusOr<std::unique_ptr<Robot>> OpenRobot(std::string_view url,
+                                           const RobotFactoryOptions& options);
 
 // `--robot none`: accepts every command, logs each change of setpoint at info, and reports the
 // commanded velocities (clamped to the limits, no ramps) integrated into odometry, no obstacles,

@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <csignal>
+#include <cstdio>
 #include <cstring>
 
 namespace vmap {
@@ -19,18 +19,30 @@ std::string Fmt(const char* format, double a, double b = 0.0) {
 
 const char* StopReasonName(StopReason reason) {
   switch (reason) {
-    case StopReason::kNone: return "";
-    case StopReason::kCameraTimeout: return "camera_timeout";
-    case StopReason::kLocalizationFailed: return "localization_failed";
-    case StopReason::kObstacle: return "obstacle";
-    case StopReason::kStall: return "stall";
-    case StopReason::kStopButton: return "stop_button";
-    case StopReason::kRobotFault: return "robot_fault";
-    case StopReason::kSignal: return "signal";
-    case StopReason::kOperatorStop: return "operator_stop";
-    case StopReason::kOperatorPause: return "operator_pause";
-    case StopReason::kEndOfRoute: return "end_of_route";
-    case StopReason::kError: return "error";
+    case StopReason::kNone:
+      return "";
+    case StopReason::kCameraTimeout:
+      return "camera_timeout";
+    case StopReason::kLocalizationFailed:
+      return "localization_failed";
+    case StopReason::kObstacle:
+      return "obstacle";
+    case StopReason::kStall:
+      return "stall";
+    case StopReason::kStopButton:
+      return "stop_button";
+    case StopReason::kRobotFault:
+      return "robot_fault";
+    case StopReason::kSignal:
+      return "signal";
+    case StopReason::kOperatorStop:
+      return "operator_stop";
+    case StopReason::kOperatorPause:
+      return "operator_pause";
+    case StopReason::kEndOfRoute:
+      return "end_of_route";
+    case StopReason::kError:
+      return "error";
   }
   return "unknown";
 }
@@ -40,14 +52,19 @@ std::string StopEvent::ToString() const {
 }
 
 Status SafetyOptions::Validate() const {
-  if (!(camera_timeout_s > 0 && camera_timeout_s <= 10)) return InvalidArgument("camera timeout must be in (0, 10] s");
-  if (!(stop_distance_m >= 0 && stop_distance_m < 5)) return InvalidArgument("stop distance must be in [0, 5) m");
+  if (!(camera_timeout_s > 0 && camera_timeout_s <= 10))
+    return InvalidArgument("camera timeout must be in (0, 10] s");
+  if (!(stop_distance_m >= 0 && stop_distance_m < 5))
+    return InvalidArgument("stop distance must be in [0, 5) m");
   if (!(slow_distance_m >= stop_distance_m && slow_distance_m <= 5)) {
     return InvalidArgument("slow distance must be at least the stop distance and at most 5 m");
   }
-  if (!(slow_min_scale > 0 && slow_min_scale <= 1)) return InvalidArgument("slow-down scale must be in (0, 1]");
-  if (!(obstacle_clear_s >= 0 && obstacle_clear_s <= 60)) return InvalidArgument("obstacle clear time must be in [0, 60] s");
-  if (!(robot_timeout_s > 0 && robot_timeout_s <= 10)) return InvalidArgument("robot timeout must be in (0, 10] s");
+  if (!(slow_min_scale > 0 && slow_min_scale <= 1))
+    return InvalidArgument("slow-down scale must be in (0, 1]");
+  if (!(obstacle_clear_s >= 0 && obstacle_clear_s <= 60))
+    return InvalidArgument("obstacle clear time must be in [0, 60] s");
+  if (!(robot_timeout_s > 0 && robot_timeout_s <= 10))
+    return InvalidArgument("robot timeout must be in (0, 10] s");
   for (int disc : front_sonars) {
     if (disc < 0 || disc >= kFrontSonars) return InvalidArgument("front sonar discs are 0..7");
   }
@@ -62,7 +79,8 @@ void SafetySupervisor::Start(double now) {
 }
 
 bool SafetySupervisor::IsLatched(StopReason reason) const {
-  return std::any_of(latched_.begin(), latched_.end(), [&](const StopEvent& e) { return e.reason == reason; });
+  return std::any_of(latched_.begin(), latched_.end(),
+                     [&](const StopEvent& e) { return e.reason == reason; });
 }
 
 void SafetySupervisor::Latch(double now, StopReason reason, std::string detail) {
@@ -81,10 +99,12 @@ void SafetySupervisor::OnRobotState(double now, const RobotState& state) {
   stop_button_now_ = state.stop_button;
   if (stop_button_now_) Latch(now, StopReason::kStopButton, "the robot's STOP button is pressed");
   if (stall_now_ && options_.stop_on_stall) {
-    Latch(now, StopReason::kStall, std::string("wheel stall (") +
-                                       (state.left_stall && state.right_stall ? "both wheels"
-                                        : state.left_stall                   ? "left wheel"
-                                                                             : "right wheel") + ")");
+    Latch(now, StopReason::kStall,
+          std::string("wheel stall (") +
+              (state.left_stall && state.right_stall ? "both wheels"
+               : state.left_stall                    ? "left wheel"
+                                                     : "right wheel") +
+              ")");
   }
   int nearest_mm = kSonarNoEchoMm;
   int disc = -1;
@@ -101,9 +121,10 @@ void SafetySupervisor::OnRobotState(double now, const RobotState& state) {
     clear_since_.reset();
     if (!obstacle_hold_) {
       obstacle_hold_ = true;
-      StopEvent e{now, StopReason::kObstacle,
-                  Fmt("obstacle %.2f m ahead (limit %.2f m)", nearest_front_m_, options_.stop_distance_m) +
-                      " on sonar " + std::to_string(disc)};
+      StopEvent e{
+          now, StopReason::kObstacle,
+          Fmt("obstacle %.2f m ahead (limit %.2f m)", nearest_front_m_, options_.stop_distance_m) +
+              " on sonar " + std::to_string(disc)};
       last_stop_ = e;
       events_.push_back(std::move(e));
     }
@@ -116,21 +137,35 @@ void SafetySupervisor::OnRobotError(double now, const std::string& error) {
   Latch(now, StopReason::kRobotFault, error);
 }
 void SafetySupervisor::OnLocalizationFailed(double now, const std::string& detail) {
-  Latch(now, StopReason::kLocalizationFailed, detail.empty() ? "localization lost and recovery failed" : detail);
+  Latch(now, StopReason::kLocalizationFailed,
+        detail.empty() ? "localization lost and recovery failed" : detail);
 }
 void SafetySupervisor::OnSignal(double now, int signal_number) {
   signalled_ = true;
-  const char* name = signal_number == SIGINT ? "SIGINT" : signal_number == SIGTERM ? "SIGTERM" : nullptr;
-  Latch(now, StopReason::kSignal,
-        name ? std::string("received ") + name : "received signal " + std::to_string(signal_number));
+  const char* name = signal_number == SIGINT    ? "SIGINT"
+                     : signal_number == SIGTERM ? "SIGTERM"
+                                                : nullptr;
+  Latch(
+      now, StopReason::kSignal,
+      name ? std::string("received ") + name : "received signal " + std::to_string(signal_number));
 }
-void SafetySupervisor::OnOperatorStop(double now) { Latch(now, StopReason::kOperatorStop, "the operator said stop"); }
-void SafetySupervisor::OnOperatorPause(double now) { Latch(now, StopReason::kOperatorPause, "paused by the operator"); }
-void SafetySupervisor::OnEndOfRoute(double now) { Latch(now, StopReason::kEndOfRoute, "the route is complete"); }
-void SafetySupervisor::OnError(double now, const std::string& error) { Latch(now, StopReason::kError, error); }
+void SafetySupervisor::OnOperatorStop(double now) {
+  Latch(now, StopReason::kOperatorStop, "the operator said stop");
+}
+void SafetySupervisor::OnOperatorPause(double now) {
+  Latch(now, StopReason::kOperatorPause, "paused by the operator");
+}
+void SafetySupervisor::OnEndOfRoute(double now) {
+  Latch(now, StopReason::kEndOfRoute, "the route is complete");
+}
+void SafetySupervisor::OnError(double now, const std::string& error) {
+  Latch(now, StopReason::kError, error);
+}
 
 void SafetySupervisor::Resume(double now) {
-  std::erase_if(latched_, [&](const StopEvent& e) { return !(signalled_ && e.reason == StopReason::kSignal); });
+  std::erase_if(latched_, [&](const StopEvent& e) {
+    return !(signalled_ && e.reason == StopReason::kSignal);
+  });
   // The camera and robot timeouts count again from the resume (a paused loop may not grab).
   start_time_ = now;
   last_frame_ = now;
@@ -151,7 +186,8 @@ SafetyVerdict SafetySupervisor::Check(double now) {
   }
   if (stop_button_now_) Latch(now, StopReason::kStopButton, "the robot's STOP button is pressed");
   if (stall_now_ && options_.stop_on_stall) Latch(now, StopReason::kStall, "wheel stall");
-  if (obstacle_hold_ && clear_since_ && now - *clear_since_ >= options_.obstacle_clear_s) obstacle_hold_ = false;
+  if (obstacle_hold_ && clear_since_ && now - *clear_since_ >= options_.obstacle_clear_s)
+    obstacle_hold_ = false;
 
   SafetyVerdict v;
   v.nearest_front_m = nearest_front_m_;
@@ -167,10 +203,12 @@ SafetyVerdict SafetySupervisor::Check(double now) {
     v.speed_scale = 0.0;
     return v;
   }
-  if (nearest_front_m_ < options_.slow_distance_m && options_.slow_distance_m > options_.stop_distance_m) {
+  if (nearest_front_m_ < options_.slow_distance_m &&
+      options_.slow_distance_m > options_.stop_distance_m) {
     const double f = (nearest_front_m_ - options_.stop_distance_m) /
                      (options_.slow_distance_m - options_.stop_distance_m);
-    v.speed_scale = options_.slow_min_scale + (1.0 - options_.slow_min_scale) * std::clamp(f, 0.0, 1.0);
+    v.speed_scale =
+        options_.slow_min_scale + (1.0 - options_.slow_min_scale) * std::clamp(f, 0.0, 1.0);
   }
   return v;
 }

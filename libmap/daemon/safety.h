@@ -44,11 +44,11 @@ enum class StopReason {
 const char* StopReasonName(StopReason reason);
 
 struct SafetyOptions {
-  double camera_timeout_s = 0.2;   // no frame for this long: stop
-  double stop_distance_m = 0.35;   // front sonar under this: stop (hold)
-  double slow_distance_m = 0.8;    // front sonar under this: slow down; >= stop_distance_m
-  double slow_min_scale = 0.25;    // forward speed scale at stop_distance_m (1 at slow_distance_m)
-  double obstacle_clear_s = 1.0;   // the way must be clear this long before an obstacle hold ends
+  double camera_timeout_s = 0.2;  // no frame for this long: stop
+  double stop_distance_m = 0.35;  // front sonar under this: stop (hold)
+  double slow_distance_m = 0.8;   // front sonar under this: slow down; >= stop_distance_m
+  double slow_min_scale = 0.25;   // forward speed scale at stop_distance_m (1 at slow_distance_m)
+  double obstacle_clear_s = 1.0;  // the way must be clear this long before an obstacle hold ends
   // Sonar discs that look ahead (0 = left ... 7 = right); the side discs 0 and 7 see walls.
   std::vector<int> front_sonars = {1, 2, 3, 4, 5, 6};
   bool stop_on_stall = true;
@@ -69,10 +69,10 @@ struct StopEvent {
 
 // What the supervisor allows at a given time.
 struct SafetyVerdict {
-  bool stop = false;          // send zero velocities (and keep them)
+  bool stop = false;                      // send zero velocities (and keep them)
   StopReason reason = StopReason::kNone;  // the first active stop, when stop
-  double speed_scale = 1.0;   // 0 when stopped, (0, 1) in the slow band, 1 otherwise
-  double nearest_front_m = 0; // nearest front sonar range seen last, m (5 m = no echo)
+  double speed_scale = 1.0;               // 0 when stopped, (0, 1) in the slow band, 1 otherwise
+  double nearest_front_m = 0;             // nearest front sonar range seen last, m (5 m = no echo)
 };
 
 class SafetySupervisor {

@@ -2,9 +2,9 @@
 // the slow-down band, latching and resume.
 #include "libmap/daemon/safety.h"
 
-#include <csignal>
-
 #include <gtest/gtest.h>
+
+#include <csignal>
 
 namespace vmap {
 namespace {
@@ -59,7 +59,8 @@ TEST_F(SafetyTest, CameraSilentFor200msStops) {
   ASSERT_EQ(events.size(), 1u);  // logged once, however often it is checked
   EXPECT_EQ(events[0].reason, StopReason::kCameraTimeout);
   EXPECT_DOUBLE_EQ(events[0].time, 1.21);
-  EXPECT_EQ(events[0].ToString(), "stop: camera_timeout: no camera frame for 0.210 s (limit 0.200 s)");
+  EXPECT_EQ(events[0].ToString(),
+            "stop: camera_timeout: no camera frame for 0.210 s (limit 0.200 s)");
   // Latched: a new frame does not restart the robot by itself.
   supervisor_.OnFrame(1.3);
   EXPECT_TRUE(supervisor_.Check(1.3).stop);
@@ -83,7 +84,8 @@ TEST_F(SafetyTest, LocalizationFailureStops) {
   const SafetyVerdict v = supervisor_.Check(0.5);
   EXPECT_TRUE(v.stop);
   EXPECT_EQ(v.reason, StopReason::kLocalizationFailed);
-  EXPECT_EQ(supervisor_.last_stop()->ToString(), "stop: localization_failed: localization lost and recovery failed");
+  EXPECT_EQ(supervisor_.last_stop()->ToString(),
+            "stop: localization_failed: localization lost and recovery failed");
 }
 
 TEST_F(SafetyTest, ObstacleStopsAndSlowDownBandScalesForwardSpeed) {
@@ -113,7 +115,8 @@ TEST_F(SafetyTest, ObstacleStopsAndSlowDownBandScalesForwardSpeed) {
   EXPECT_DOUBLE_EQ(c.v, -0.1);
   auto events = supervisor_.TakeEvents();
   ASSERT_EQ(events.size(), 1u);
-  EXPECT_EQ(events[0].ToString(), "stop: obstacle: obstacle 0.34 m ahead (limit 0.35 m) on sonar 5");
+  EXPECT_EQ(events[0].ToString(),
+            "stop: obstacle: obstacle 0.34 m ahead (limit 0.35 m) on sonar 5");
 
   // The hold ends after the way has been clear for 1 s.
   Healthy(0.45, 1.4, WithFront(600));
@@ -128,7 +131,7 @@ TEST_F(SafetyTest, SideSonarsAndEmptyReadingsAreIgnored) {
   RobotState s = Clear();
   s.sonar_mm[0] = 100;  // a wall at the left
   s.sonar_mm[7] = 100;
-  s.sonar_mm[3] = 0;    // no reading yet
+  s.sonar_mm[3] = 0;  // no reading yet
   Healthy(0.0, 0.5, s);
   EXPECT_FALSE(supervisor_.Check(0.5).stop);
   EXPECT_DOUBLE_EQ(supervisor_.Check(0.5).speed_scale, 1.0);
@@ -168,7 +171,8 @@ TEST_F(SafetyTest, SilentRobotAndDriverErrorsAreFaults) {
   s.OnRobotState(0.1, Clear());
   s.OnRobotError(0.1, "IoError: tcp 127.0.0.1:8101: connection closed by the robot");
   EXPECT_EQ(s.Check(0.1).reason, StopReason::kRobotFault);
-  EXPECT_EQ(s.last_stop()->ToString(), "stop: robot_fault: IoError: tcp 127.0.0.1:8101: connection closed by the robot");
+  EXPECT_EQ(s.last_stop()->ToString(),
+            "stop: robot_fault: IoError: tcp 127.0.0.1:8101: connection closed by the robot");
 }
 
 TEST_F(SafetyTest, SignalsAndOperatorCommands) {

@@ -23,25 +23,54 @@ std::vector<TeleopKey> KeyDecoder::Feed(std::string_view bytes) {
         pending_.clear();
       } else if (pending_.size() == 3) {
         switch (ch) {
-          case 'A': keys.push_back(TeleopKey::kUp); break;
-          case 'B': keys.push_back(TeleopKey::kDown); break;
-          case 'C': keys.push_back(TeleopKey::kRight); break;
-          case 'D': keys.push_back(TeleopKey::kLeft); break;
-          default: break;
+          case 'A':
+            keys.push_back(TeleopKey::kUp);
+            break;
+          case 'B':
+            keys.push_back(TeleopKey::kDown);
+            break;
+          case 'C':
+            keys.push_back(TeleopKey::kRight);
+            break;
+          case 'D':
+            keys.push_back(TeleopKey::kLeft);
+            break;
+          default:
+            break;
         }
         pending_.clear();
       }
       continue;
     }
     switch (ch) {
-      case '\x1b': pending_ = ch; break;
-      case 'w': case 'W': keys.push_back(TeleopKey::kUp); break;
-      case 's': case 'S': keys.push_back(TeleopKey::kDown); break;
-      case 'a': case 'A': keys.push_back(TeleopKey::kLeft); break;
-      case 'd': case 'D': keys.push_back(TeleopKey::kRight); break;
-      case ' ': keys.push_back(TeleopKey::kHalt); break;
-      case 'q': case 'Q': keys.push_back(TeleopKey::kQuit); break;
-      default: break;
+      case '\x1b':
+        pending_ = ch;
+        break;
+      case 'w':
+      case 'W':
+        keys.push_back(TeleopKey::kUp);
+        break;
+      case 's':
+      case 'S':
+        keys.push_back(TeleopKey::kDown);
+        break;
+      case 'a':
+      case 'A':
+        keys.push_back(TeleopKey::kLeft);
+        break;
+      case 'd':
+      case 'D':
+        keys.push_back(TeleopKey::kRight);
+        break;
+      case ' ':
+        keys.push_back(TeleopKey::kHalt);
+        break;
+      case 'q':
+      case 'Q':
+        keys.push_back(TeleopKey::kQuit);
+        break;
+      default:
+        break;
     }
   }
   return keys;
@@ -70,12 +99,25 @@ void TeleopState::Apply(const TeleopEvent& e) {
   switch (e.kind) {
     case TeleopEvent::Kind::kKey:
       switch (e.key) {
-        case TeleopKey::kUp: v_steps_ = std::min(v_steps_ + 1, steps_); break;
-        case TeleopKey::kDown: v_steps_ = std::max(v_steps_ - 1, -steps_); break;
-        case TeleopKey::kLeft: omega_steps_ = std::min(omega_steps_ + 1, steps_); break;
-        case TeleopKey::kRight: omega_steps_ = std::max(omega_steps_ - 1, -steps_); break;
-        case TeleopKey::kHalt: v_steps_ = omega_steps_ = 0; break;
-        case TeleopKey::kQuit: quit_ = true; v_steps_ = omega_steps_ = 0; break;
+        case TeleopKey::kUp:
+          v_steps_ = std::min(v_steps_ + 1, steps_);
+          break;
+        case TeleopKey::kDown:
+          v_steps_ = std::max(v_steps_ - 1, -steps_);
+          break;
+        case TeleopKey::kLeft:
+          omega_steps_ = std::min(omega_steps_ + 1, steps_);
+          break;
+        case TeleopKey::kRight:
+          omega_steps_ = std::max(omega_steps_ - 1, -steps_);
+          break;
+        case TeleopKey::kHalt:
+          v_steps_ = omega_steps_ = 0;
+          break;
+        case TeleopKey::kQuit:
+          quit_ = true;
+          v_steps_ = omega_steps_ = 0;
+          break;
       }
       v_ = max_v_ * v_steps_ / steps_;
       omega_ = max_omega_ * omega_steps_ / steps_;
@@ -103,7 +145,10 @@ namespace {
 class FdTeleop final : public TeleopInput {
  public:
   FdTeleop(int keyboard_fd, bool restore, termios saved, int joystick_fd, std::string joystick_path)
-      : keyboard_fd_(keyboard_fd), restore_(restore), saved_(saved), joystick_fd_(joystick_fd),
+      : keyboard_fd_(keyboard_fd),
+        restore_(restore),
+        saved_(saved),
+        joystick_fd_(joystick_fd),
         joystick_path_(std::move(joystick_path)) {}
   ~FdTeleop() override {
     if (restore_) ::tcsetattr(keyboard_fd_, TCSANOW, &saved_);

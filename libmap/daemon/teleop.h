@@ -76,8 +76,8 @@ class TeleopInput {
 };
 
 struct TeleopOptions {
-  int keyboard_fd = 0;         // -1 = no keyboard; a terminal is put in raw mode, a pipe is read as is
-  std::string joystick_path;   // "" = none; a missing device is fine (no joystick)
+  int keyboard_fd = 0;  // -1 = no keyboard; a terminal is put in raw mode, a pipe is read as is
+  std::string joystick_path;  // "" = none; a missing device is fine (no joystick)
 };
 
 // Opens the inputs. The terminal's mode is restored when the returned object is destroyed.

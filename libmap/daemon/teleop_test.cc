@@ -1,8 +1,7 @@
 #include "libmap/daemon/teleop.h"
 
-#include <unistd.h>
-
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 namespace vmap {
 namespace {
@@ -11,8 +10,10 @@ using K = TeleopKey;
 
 TEST(KeyDecoderTest, ArrowsLettersAndSplitSequences) {
   KeyDecoder d;
-  EXPECT_EQ(d.Feed("\x1b[A\x1b[B\x1b[C\x1b[D"), (std::vector<K>{K::kUp, K::kDown, K::kRight, K::kLeft}));
-  EXPECT_EQ(d.Feed("wasd q"), (std::vector<K>{K::kUp, K::kLeft, K::kDown, K::kRight, K::kHalt, K::kQuit}));
+  EXPECT_EQ(d.Feed("\x1b[A\x1b[B\x1b[C\x1b[D"),
+            (std::vector<K>{K::kUp, K::kDown, K::kRight, K::kLeft}));
+  EXPECT_EQ(d.Feed("wasd q"),
+            (std::vector<K>{K::kUp, K::kLeft, K::kDown, K::kRight, K::kHalt, K::kQuit}));
   EXPECT_TRUE(d.Feed("\x1b").empty());  // split across reads
   EXPECT_TRUE(d.Feed("[").empty());
   EXPECT_EQ(d.Feed("A"), (std::vector<K>{K::kUp}));
@@ -47,7 +48,8 @@ TEST(TeleopStateTest, KeysStepTheSetpointAndJoystickSetsIt) {
   EXPECT_EQ(e->value, -32767);
   s.Apply(*e);
   EXPECT_NEAR(s.v(), 0.3, 1e-9);
-  uint8_t centre[8] = {0, 0, 0, 0, 0x10, 0x00, 0x82, 0};  // initial state, axis 0 within the dead zone
+  uint8_t centre[8] = {0,    0,    0,    0,
+                       0x10, 0x00, 0x82, 0};  // initial state, axis 0 within the dead zone
   e = DecodeJoystickEvent(centre);
   ASSERT_TRUE(e.has_value());
   s.Apply(*e);
