@@ -1,14 +1,17 @@
 # navd's operation layer: configuration, the safety supervisor, the operator socket, robot URLs
 # and teach recording with a real robot and camera. Library code never prints: events go to a
-# LogFn that navd routes to spdlog (navd_log, below, is not part of the installed package so
+# LogFn that navd routes to spdlog (vmap_daemon_spdlog, below, is not part of the installed package so
 # that find_package(vmap) needs no spdlog).
 vmap_add_module(daemon
   SOURCES safety.cc config.cc operator_socket.cc teleop.cc robot_factory.cc map_camera.cc record_robot.cc
+          drive_guard.cc
   HEADERS log.h safety.h config.h operator_socket.h teleop.h robot_factory.h map_camera.h record_robot.h
+          drive_guard.h
   PUBLIC_LIBS vmap_core vmap_robot vmap_camera vmap_store nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE_LIBS vmap_io yaml-cpp opencv_core)
 
 vmap_add_test(vmap_daemon_test SOURCES safety_test.cc config_test.cc operator_socket_test.cc teleop_test.cc
+  drive_guard_test.cc
   LIBS vmap_daemon)
 # Teach recording against the fake ARCOS robot on loopback TCP; the output goes through RunImport.
 vmap_add_test(vmap_daemon_record_test SOURCES record_robot_test.cc
