@@ -4,14 +4,14 @@
 # that find_package(vmap) needs no spdlog).
 vmap_add_module(daemon
   SOURCES safety.cc config.cc operator_socket.cc teleop.cc robot_factory.cc map_camera.cc record_robot.cc
-          drive_guard.cc
+          drive_guard.cc run_log.cc
   HEADERS log.h safety.h config.h operator_socket.h teleop.h robot_factory.h map_camera.h record_robot.h
-          drive_guard.h
+          drive_guard.h run_log.h
   PUBLIC_LIBS vmap_core vmap_robot vmap_camera vmap_store nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE_LIBS vmap_io yaml-cpp opencv_core)
 
 vmap_add_test(vmap_daemon_test SOURCES safety_test.cc config_test.cc operator_socket_test.cc teleop_test.cc
-  drive_guard_test.cc
+  drive_guard_test.cc run_log_test.cc
   LIBS vmap_daemon)
 # Teach recording against the fake ARCOS robot on loopback TCP; the output goes through RunImport.
 vmap_add_test(vmap_daemon_record_test SOURCES record_robot_test.cc
