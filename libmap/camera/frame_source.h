@@ -6,7 +6,8 @@
 //   video:FILE                   a video file, replayed at its own rate (or --fps)
 //   dir:FOLDER[@FPS]             the PNG/JPEG images of FOLDER in natural order ("2" < "10")
 //   sim                          the simulated camera (needs CameraOptions::sim_factory)
-// Timestamps are seconds since the source was opened, on the steady clock.
+// Timestamps are seconds on the steady clock since the source was opened (dir: since its first
+// grab).
 // Thread safety: a FrameSource is used by one thread (live sources capture on a thread of their
 // own, which they start at open and join in Close/the destructor).
 #pragma once
