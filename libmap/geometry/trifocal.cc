@@ -185,8 +185,15 @@ StatusOr<TrifocalTensor> EstimateTrifocalLinear(std::span<const LineTriplet> tri
       Eigen::Matrix2d jjt;
       double line_norms = 1.0;
       SampsonTerms(prior_n, tn, &e_prior, &jjt, &line_norms);
+      // Cauchy weight on the prior's geometric error (scale 1 px, pixels through h's scale is close
+      // enough): the last outliers inside the threshold bias a plain least-squares fit.
+      double robust = 1.0;
+      if (std::abs(jjt.determinant()) > 0.0) {
+        const double err2 = e_prior.dot(jjt.inverse() * e_prior) / (h[0](0, 0) * h[0](0, 0));
+        if (std::isfinite(err2) && err2 >= 0.0) robust = 1.0 / std::sqrt(1.0 + err2);
+      }
       for (int e = 0; e < 2; ++e) {
-        if (jjt(e, e) > 0.0 && std::isfinite(jjt(e, e))) weight[e] = line_norms / std::sqrt(jjt(e, e));
+        if (jjt(e, e) > 0.0 && std::isfinite(jjt(e, e))) weight[e] = robust * line_norms / std::sqrt(jjt(e, e));
       }
     }
     for (int e = 0; e < 2; ++e) {
@@ -305,24 +312,36 @@ StatusOr<TrifocalRansacResult> EstimateTrifocalRansac(std::span<const LineTriple
     }
     auto model = EstimateTrifocalLinear(sample);
     if (!model.ok()) continue;
-    const double cost = classify(*model, &inliers);
+    double cost = classify(*model, &inliers);
+    // Local optimization (LO-RANSAC, Chum et al. 2003) for every promising sample, not only a new
+    // best: a 13-line minimal solution from noisy endpoints is poor, so its score says little about
+    // where it leads. Re-estimate (Sampson-weighted) on the triplets within a shrinking threshold,
+    // 3x down to 1x: the loose first sets pull the model towards the whole consensus.
+    const bool promising = cost < best_cost || static_cast<int>(inliers.size()) >= std::max<int>(
+                                                   2 * kMinimalSample, best.inliers.size() / 2);
+    if (!promising) continue;
+    TrifocalTensor local = *model;
+    for (double k : {3.0, 2.0, 1.5, 1.0}) {
+      lo_subset.clear();
+      for (int q = 0; q < n; ++q) {
+        if (TrifocalLineError(local, triplets[q]) <= k * options.threshold_px) lo_subset.push_back(triplets[q]);
+      }
+      if (static_cast<int>(lo_subset.size()) <= kMinimalSample) break;
+      auto refined = EstimateTrifocalLinear(lo_subset, &local);
+      if (!refined.ok()) break;
+      local = *refined;
+    }
+    std::vector<int> local_inliers;
+    const double local_cost = classify(local, &local_inliers);
+    if (local_cost < cost) {
+      cost = local_cost;
+      model = local;
+      inliers = local_inliers;
+    }
     if (cost < best_cost) {
       best_cost = cost;
       best.tensor = *model;
       best.inliers = inliers;
-      // Local optimization (LO-RANSAC): a 13-line minimal solution is noisy, so re-estimate on
-      // its consensus set until it stops growing; that recovers the inliers a noisy sample misses.
-      for (int round = 0; round < 4 && static_cast<int>(best.inliers.size()) > kMinimalSample; ++round) {
-        lo_subset.clear();
-        for (int k : best.inliers) lo_subset.push_back(triplets[k]);
-        auto refined = EstimateTrifocalLinear(lo_subset, &best.tensor);
-        if (!refined.ok()) break;
-        const double refined_cost = classify(*refined, &inliers);
-        if (refined_cost >= best_cost) break;
-        best_cost = refined_cost;
-        best.tensor = *refined;
-        best.inliers = inliers;
-      }
       // (2.20): N = log(1 - p) / log(1 - w^m).
       const double w = static_cast<double>(best.inliers.size()) / n;
       const double pw = std::pow(w, kMinimalSample);
@@ -339,20 +358,29 @@ StatusOr<TrifocalRansacResult> EstimateTrifocalRansac(std::span<const LineTriple
     return FailedPrecondition("trifocal RANSAC: no consistent set of 13 line triplets among " +
                               std::to_string(n));
   }
-  // Least-squares re-estimation on the consensus set, then re-classification.
-  std::vector<LineTriplet> subset;
+  // Final polish from the best model: the same shrinking-threshold re-estimation, repeated while
+  // the MSAC score improves, then the consensus set of the final model.
   for (int round = 0; round < options.refinement_rounds; ++round) {
-    subset.clear();
-    for (int k : best.inliers) subset.push_back(triplets[k]);
-    auto model = EstimateTrifocalLinear(subset, &best.tensor);
-    if (!model.ok()) break;
-    const double cost = classify(*model, &inliers);
-    if (cost > best_cost) break;
-    best_cost = cost;
-    const bool same = inliers == best.inliers;
-    best.tensor = *model;
-    best.inliers = inliers;
-    if (same) break;
+    bool improved = false;
+    TrifocalTensor local = best.tensor;
+    for (double k : {3.0, 2.0, 1.5, 1.0}) {
+      lo_subset.clear();
+      for (int q = 0; q < n; ++q) {
+        if (TrifocalLineError(local, triplets[q]) <= k * options.threshold_px) lo_subset.push_back(triplets[q]);
+      }
+      if (static_cast<int>(lo_subset.size()) <= kMinimalSample) break;
+      auto refined = EstimateTrifocalLinear(lo_subset, &local);
+      if (!refined.ok()) break;
+      local = *refined;
+      const double cost = classify(local, &inliers);
+      if (cost < best_cost) {
+        best_cost = cost;
+        best.tensor = local;
+        best.inliers = inliers;
+        improved = true;
+      }
+    }
+    if (!improved) break;
   }
   return best;
 }

@@ -58,7 +58,9 @@ TEST(TrifocalTest, TooFewTripletsIsAnError) {
 class TrifocalRansacTest : public ::testing::TestWithParam<double> {};
 
 // Noisy lines (sigma 0.5 px on every endpoint) with a fraction of wrong triplets: one view's
-// segment replaced by the segment of another 3D line, as a wrong match does.
+// segment replaced by the segment of another 3D line, as a wrong match does. A replacement that
+// happens to agree with the true geometry (error under the threshold for the exact tensor) is
+// labelled an inlier: no geometric test could call it wrong.
 TEST_P(TrifocalRansacTest, FindsInliersAndTransfersHeldOutLinesWithinAPixel) {
   const double outlier_fraction = GetParam();
   const auto cams = ThreeCameras();
@@ -67,13 +69,21 @@ TEST_P(TrifocalRansacTest, FindsInliersAndTransfersHeldOutLinesWithinAPixel) {
   std::vector<LineTriplet> triplets;
   std::vector<bool> is_outlier;
   std::uniform_real_distribution<double> u01(0, 1);
+  std::vector<LineTriplet> exact;
+  for (int i = 0; i < 40; ++i) exact.push_back(DrawTriplet(cams, rng, 0.0));
+  const auto truth = EstimateTrifocalLinear(exact);
+  ASSERT_TRUE(truth.ok());
+  const double threshold = TrifocalRansacOptions().threshold_px;
+  int outliers = 0;
   for (int i = 0; i < n; ++i) {
     LineTriplet t = DrawTriplet(cams, rng, 0.5);
-    const bool outlier = i < static_cast<int>(outlier_fraction * n);
-    if (outlier) {
+    bool outlier = false;
+    if (i < static_cast<int>(outlier_fraction * n)) {
       const int view = static_cast<int>(u01(rng) * 3) % 3;
       t.view[view] = DrawTriplet(cams, rng, 0.5).view[view];
+      outlier = TrifocalLineError(*truth, t) > threshold;
     }
+    outliers += outlier ? 1 : 0;
     triplets.push_back(t);
     is_outlier.push_back(outlier);
   }
@@ -92,7 +102,7 @@ TEST_P(TrifocalRansacTest, FindsInliersAndTransfersHeldOutLinesWithinAPixel) {
   ASSERT_TRUE(result.ok()) << result.status().ToString();
   int true_positive = 0;
   for (int k : result->inliers) true_positive += shuffled_outlier[k] ? 0 : 1;
-  const int true_inliers = n - static_cast<int>(outlier_fraction * n);
+  const int true_inliers = n - outliers;
   const double precision = static_cast<double>(true_positive) / result->inliers.size();
   const double recall = static_cast<double>(true_positive) / true_inliers;
   RecordProperty("precision", std::to_string(precision));
@@ -114,14 +124,12 @@ TEST_P(TrifocalRansacTest, FindsInliersAndTransfersHeldOutLinesWithinAPixel) {
   const double median = errors[50], p90 = errors[90];
   EXPECT_LT(median, 0.5);
   EXPECT_LT(p90, 1.0);
+  EXPECT_LT(errors.back(), 1.0);  // every well-conditioned held-out line within a pixel
   std::printf("outliers %.0f%%: precision %.3f recall %.3f iterations %d held-out transfer median %.3f p90 %.3f max %.3f px\n",
               100 * outlier_fraction, precision, recall, result->iterations, median, p90, errors.back());
 }
 
-// 30 % outliers is asserted. At 40-50 % the recall depends on the seed (0.6 to 1.0 over five seeds,
-// precision stays > 0.92): noisy 13-line minimal solutions rarely reach the full consensus within
-// the 20000-sample cap. See the issue note; a guided (descriptor-ordered) sampler is the next step.
-INSTANTIATE_TEST_SUITE_P(OutlierFractions, TrifocalRansacTest, ::testing::Values(0.3));
+INSTANTIATE_TEST_SUITE_P(OutlierFractions, TrifocalRansacTest, ::testing::Values(0.3, 0.4, 0.5));
 
 }  // namespace
 }  // namespace vmap
