@@ -25,7 +25,7 @@ struct CornerOptions {
 std::vector<cv::Point2f> DetectCorners(const cv::Mat& image, const CornerOptions& options = {});
 
 struct TrackOptions {
-  int window_px = 15;          // pyramidal LK window
+  int window_px = 13;          // pyramidal LK window (the refinement polishes its result)
   int pyramid_levels = 3;
   // [DSRC11] refinement of every LK track against the reference patch, model
   //   T(u) ~ a I(c + s u) + b   (isotropic scale s, contrast a, brightness b, centre c)

@@ -205,15 +205,11 @@ StatusOr<TrifocalTensor> EstimateTrifocalLinear(std::span<const LineTriplet> tri
       }
     }
   }
-  Eigen::Matrix<double, 27, 1> t;
-  if (n == kMinimalSample) {
-    // The 27x27 normal matrix is enough for a minimal sample and several times faster.
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 27, 27>> eig(a.transpose() * a);
-    t = eig.eigenvectors().col(0);
-  } else {
-    Eigen::JacobiSVD<Eigen::MatrixXd> svd(a, Eigen::ComputeFullV);
-    t = svd.matrixV().col(26);
-  }
+  // Null vector from the 27x27 normal matrix: after the normalization its conditioning is fine
+  // for double precision, and it is several times faster than an SVD of the tall A (RANSAC calls
+  // this thousands of times).
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 27, 27>> eig(a.transpose() * a);
+  Eigen::Matrix<double, 27, 1> t = eig.eigenvectors().col(0);
   std::array<Eigen::Matrix3d, 3> tn;
   auto unpack = [&tn](const Eigen::Matrix<double, 27, 1>& v) {
     for (int i = 0; i < 3; ++i) {
@@ -243,8 +239,9 @@ StatusOr<TrifocalTensor> EstimateTrifocalLinear(std::span<const LineTriplet> tri
     int rank = 0;
     for (int k = 0; k < 18; ++k) rank += se.singularValues()(k) > 1e-9 * se.singularValues()(0) ? 1 : 0;
     const Eigen::MatrixXd ur = se.matrixU().leftCols(rank);
-    Eigen::JacobiSVD<Eigen::MatrixXd> sa(a * ur, Eigen::ComputeFullV);
-    const Eigen::Matrix<double, 27, 1> tv = ur * sa.matrixV().col(rank - 1);
+    const Eigen::MatrixXd au = a * ur;
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> sa(au.transpose() * au);
+    const Eigen::Matrix<double, 27, 1> tv = ur * sa.eigenvectors().col(0);
     unpack(tv);
   }
   // De-normalization: lines map as l^ = H^-T l, hence T_i = sum_j H1(j, i) H2^-1 T^_j H3^-T.
