@@ -16,6 +16,8 @@
 #include <vector>
 
 #include "libmap/matching/match.h"
+#include "libmap/mapping/contact_sheet.h"
+#include "libmap/mapping/select_keys.h"
 #include "libmap/ops/import.h"
 #include "libmap/ops/inspect.h"
 #include "libmap/store/map_store.h"
@@ -171,6 +173,115 @@ void AddCheck(CLI::App& app, const GlobalFlags& global, std::function<int()>* ru
   };
 }
 
+// ---- select-keys ----
+void AddSelectKeys(CLI::App& app, const GlobalFlags& global, std::function<int()>* run) {
+  auto* cmd = app.add_subcommand(
+      "select-keys", "Choose the key images of a sequence (the visual memory) with one feature family");
+  auto o = std::make_shared<vmap::SelectKeysOptions>();
+  auto family = std::make_shared<std::string>("lines+points");
+  auto json = std::make_shared<bool>(false);
+  cmd->add_option("map", o->map_path, "Map database file")->required();
+  cmd->add_option("--sequence", o->sequence, "Sequence to select key images from")->required();
+  cmd->add_option("--features", *family,
+                  "Feature family and its selection rule: mi (5.2.2), lines (6.2.2), lines+points (7.2.1)")
+      ->check(CLI::IsMember({"mi", "lines", "lines+points"}))
+      ->capture_default_str();
+  cmd->add_option("--route", o->route, "Name of the route to write (default: the sequence's name)");
+  auto& th = o->thresholds;
+  cmd->add_option("--min-lines", th.min_lines, "lines: new key image when fewer lines survive three-view matching")
+      ->capture_default_str();
+  cmd->add_option("--min-inlier-ratio", th.min_inlier_ratio,
+                  "lines: new key image when the trifocal RANSAC inlier ratio is lower")
+      ->capture_default_str();
+  cmd->add_option("--min-features", th.min_features,
+                  "lines+points: new key image when lines + points tracked fall below this (epsilon)")
+      ->capture_default_str();
+  cmd->add_option("--min-mi-ratio", th.min_mi_ratio, "mi: new key image when MI(I_c, I_k) / MI(I_k, I_k) is lower")
+      ->capture_default_str();
+  cmd->add_option("--max-shift", th.max_shift_fraction,
+                  "mi: new key image when the registration shift exceeds this fraction of the width")
+      ->capture_default_str();
+  cmd->add_option("--mi-downscale", th.mi_downscale, "mi: compute MI on images reduced by this factor")
+      ->capture_default_str();
+  cmd->add_option("--max-threshold-fraction", th.max_threshold_fraction,
+                  "lines, lines+points: thresholds are at most this fraction of the key image's own features "
+                  "(low-texture views)")
+      ->capture_default_str();
+  cmd->add_option("--max-orb-points", o->max_orb_points,
+                  "lines+points: ORB descriptors kept per key image for initial localization")
+      ->capture_default_str();
+  cmd->add_flag("--json", *json, "Print the result as one JSON object on stdout");
+  cmd->footer("Re-running replaces the sequence's key images, edges and route in one transaction;\n"
+              "an error or Ctrl-C leaves the previous selection intact.");
+  *run = [o, family, json, &global]() -> int {
+    auto f = vmap::ParseKeyFamily(*family);
+    if (!f.ok()) return ReportError("select-keys", f.status(), *json);
+    o->family = *f;
+    InstallInterruptHandler();
+    vmap::cli::Progress progress("select-keys", "frames", ProgressMode(global.quiet || *json));
+    auto r = vmap::RunSelectKeys(*o, [&](int64_t d, int64_t t) { progress.Update(d, t); }, &g_cancel);
+    progress.Finish();
+    if (!r.ok()) return ReportError("select-keys", r.status(), *json);
+    double spacing = 0.0;
+    for (double d : r->spacing_m) spacing += d;
+    if (!r->spacing_m.empty()) spacing /= double(r->spacing_m.size());
+    if (*json) {
+      std::cout << nlohmann::json{{"ok", true},
+                                  {"sequence", o->sequence},
+                                  {"features", *family},
+                                  {"route", r->route},
+                                  {"frames", r->frames_read},
+                                  {"key_images", r->key_frames.size()},
+                                  {"key_frames", r->key_frames},
+                                  {"shared_features", r->shared},
+                                  {"thresholds", r->thresholds},
+                                  {"forced", r->forced},
+                                  {"spacing_m", r->spacing_m},
+                                  {"replaced", r->replaced},
+                                  {"camera_assumed", r->camera_assumed},
+                                  {"seconds", r->seconds},
+                                  {"frames_per_second", r->frames_per_second}}
+                       .dump(2)
+                << "\n";
+    } else {
+      std::printf("selected %zu key images from %lld frames of '%s' (%s) in %.1f s, %.1f frames/s%s\n",
+                  r->key_frames.size(), static_cast<long long>(r->frames_read), o->sequence.c_str(), family->c_str(),
+                  r->seconds, r->frames_per_second, r->replaced ? " (replaced the previous selection)" : "");
+      if (!r->spacing_m.empty()) std::printf("  key images %.2f m apart on average\n", spacing);
+      std::printf("  route '%s' written\n", r->route.c_str());
+      if (r->camera_assumed) std::printf("  note: the sequence has no calibration; a focal length of the image width was assumed\n");
+    }
+    return 0;
+  };
+}
+
+// ---- export ----
+void AddExport(CLI::App& app, std::function<int()>* run) {
+  auto* cmd = app.add_subcommand("export", "Export from a map: the key images of a sequence as a contact sheet");
+  auto o = std::make_shared<vmap::ContactSheetOptions>();
+  auto json = std::make_shared<bool>(false);
+  cmd->add_option("map", o->map_path, "Map database file")->required();
+  cmd->add_option("--sequence", o->sequence, "Sequence whose key images to export")->required();
+  cmd->add_option("--contact-sheet", o->output, "Write the key images as a labelled grid (PNG)")->required();
+  cmd->add_option("--columns", o->columns, "Images per row")->capture_default_str();
+  cmd->add_option("--thumb-width", o->thumb_width, "Width of each image, pixels")->capture_default_str();
+  cmd->add_flag("--json", *json, "Print the result as one JSON object on stdout");
+  *run = [o, json]() -> int {
+    auto r = vmap::RunExportContactSheet(*o);
+    if (!r.ok()) return ReportError("export", r.status(), *json);
+    if (*json) {
+      std::cout << nlohmann::json{{"ok", true}, {"contact_sheet", o->output.string()}, {"key_images", r->key_images},
+                                  {"width", r->width}, {"height", r->height}}
+                       .dump(2)
+                << "\n";
+    } else {
+      std::printf("wrote %d key images of '%s' to %s (%dx%d)\n", r->key_images, o->sequence.c_str(),
+                  o->output.c_str(), r->width, r->height);
+    }
+    return 0;
+  };
+}
+
 // ---- match ----
 void AddMatch(CLI::App& app, std::function<int()>* run) {
   auto* cmd = app.add_subcommand(
@@ -226,11 +337,13 @@ int main(int argc, char** argv) {
   app.footer("Run 'mapctl COMMAND --help' for the options of a command.\n"
              "Exit codes: 0 ok, 1 failed, 2 bad usage, 3 check found problems, 130 interrupted.");
   std::function<int()> run_import, run_inspect, run_check;
-  std::function<int()> run_match;
+  std::function<int()> run_match, run_select_keys, run_export;
   AddImport(app, global, &run_import);
   AddInspect(app, &run_inspect);
   AddCheck(app, global, &run_check);
   AddMatch(app, &run_match);
+  AddSelectKeys(app, global, &run_select_keys);
+  AddExport(app, &run_export);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -241,5 +354,7 @@ int main(int argc, char** argv) {
   if (app.got_subcommand("inspect")) return run_inspect();
   if (app.got_subcommand("check")) return run_check();
   if (app.got_subcommand("match")) return run_match();
+  if (app.got_subcommand("select-keys")) return run_select_keys();
+  if (app.got_subcommand("export")) return run_export();
   return kExitUsage;
 }

@@ -36,6 +36,9 @@ decals:
   - {wall: c.0, at: 8.0, bottom: 1.0, width: 1.2, height: 0.9, material: notice}
   - {wall: c.1, at: 8.5, bottom: 1.2, width: 0.6, height: 0.8, material: poster_b}
   - {wall: c.2, at: 1.0, bottom: 1.0, width: 0.7, height: 1.0, material: poster_a}
+  # The end of the first leg, which the robot faces while it turns: a notice board and a poster.
+  - {wall: c.1, at: 0.9, bottom: 0.9, width: 1.0, height: 0.8, material: notice}
+  - {wall: c.0, at: 20.3, bottom: 1.2, width: 0.5, height: 0.7, material: poster_b}
 lights:
   - {name: lamp1, at: [1, 0]}
   - {name: lamp2, at: [4, 0]}
