@@ -66,7 +66,7 @@ int main(int argc, char** argv) {
   CLI::App app{
       "navd: vmap navigation daemon (records teach runs and repeats routes by visual servoing)"};
   app.set_version_flag("--version", std::string("navd (vmap) ") + VMAP_VERSION);
-  app.footer("Navigation commands (run, replay, status) arrive with the navigation issues.");
+  app.footer("Repeating a route (navd run, navd replay) arrives with the navigation core.");
 
   vmap::sim::RecordSimOptions rec;
   bool json = false, quiet = false;

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The demo: installs what is missing, builds, then runs vmap's main job on an embedded default.
 # Today: record a teach run of the simulated Pioneer around the `room` world, import it into a
-# fresh map, inspect and check the map. Output goes to demo-out/ (or $VMAP_DEMO_DIR).
+# fresh map, select its key images, export a contact sheet, inspect and check the map.
+# Output goes to demo-out/ (or $VMAP_DEMO_DIR).
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build=${VMAP_BUILD_DIR:-$root/build}
@@ -16,6 +17,10 @@ echo "== navd record: teach run in the simulated room"
 echo "== mapctl import"
 "$mapctl" import "$out/map.db" --name room --images "$out/teach/frames" \
   --camera "$out/teach/camera.yaml" --odometry "$out/teach/odometry.csv"
+echo "== mapctl select-keys (lines + points)"
+"$mapctl" select-keys "$out/map.db" --sequence room --features lines+points
+echo "== mapctl export: contact sheet of the key images"
+"$mapctl" export "$out/map.db" --sequence room --contact-sheet "$out/key_images.png"
 echo "== mapctl inspect"
 "$mapctl" inspect "$out/map.db"
 echo "== mapctl check"
