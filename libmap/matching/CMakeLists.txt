@@ -16,7 +16,7 @@ endif()
 if(VMAP_BUILD_BENCHMARKS)
   add_executable(vmap_measurement_benchmark measurement_benchmark.cc)
   target_link_libraries(vmap_measurement_benchmark PRIVATE vmap_matching vmap_features vmap_similarity
-                        vmap_geometry opencv_imgcodecs benchmark::benchmark vmap_warnings)
+                        vmap_geometry vmap_sim opencv_imgcodecs benchmark::benchmark vmap_warnings)
   target_compile_definitions(vmap_measurement_benchmark PRIVATE
-    VMAP_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+    VMAP_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data" VMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()

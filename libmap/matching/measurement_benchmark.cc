@@ -1,4 +1,5 @@
-// Speed of the measurement layer on real 640x480 frames (../shared/data/real/office_realsense),
+// Speed of the measurement layer on 640x480 frames, real (../shared/data/real/office_realsense) or
+// rendered by the simulator (VMAP_BENCH_FRAMES=rendered),
 // one core (cv::setNumThreads(1)). Run: vmap_measurement_benchmark [--benchmark_filter=...].
 // BM_FrameMeasurement is the per-frame cost of navigation with lines + points: one new frame
 // against two key images whose lines, key-key line matches and corners are precomputed (they are
@@ -6,6 +7,9 @@
 #include <benchmark/benchmark.h>
 
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
 #include <filesystem>
 
 #include <opencv2/core/utility.hpp>
@@ -17,6 +21,7 @@
 #include "libmap/geometry/essential.h"
 #include "libmap/geometry/trifocal.h"
 #include "libmap/similarity/mutual_information.h"
+#include "libmap/sim/record.h"
 
 namespace vmap {
 namespace {
@@ -26,6 +31,32 @@ cv::Mat Frame(int n) {
   std::snprintf(name, sizeof(name), "rgb%05d.png", n);
   return cv::imread((std::filesystem::path(VMAP_SHARED_DATA_DIR) / "real" / "office_realsense" / "rgb" / name).string(),
                     cv::IMREAD_GRAYSCALE);
+}
+
+// Rendered frames: a 2 s teach run of the simulator's `room` (15 frames/s), frame n of it.
+cv::Mat RenderedFrame(int n) {
+  static const std::filesystem::path dir = [] {
+    const auto d = std::filesystem::temp_directory_path() / "vmap_measurement_bench_room";
+    std::filesystem::remove_all(d);
+    sim::RecordSimOptions o;
+    o.world_file = std::filesystem::path(VMAP_SOURCE_DIR) / "data" / "worlds" / "room.yaml";
+    o.out_dir = d;
+    o.max_seconds = 2.0;
+    (void)sim::RunRecordSim(o);
+    return d;
+  }();
+  char name[32];
+  std::snprintf(name, sizeof(name), "%06d.png", n);
+  return cv::imread((dir / "frames" / name).string(), cv::IMREAD_GRAYSCALE);
+}
+
+// VMAP_BENCH_FRAMES=rendered measures on simulator frames; the default is the real office
+// sequence (and rendered frames when ../shared is absent).
+bool UseRendered() {
+  const char* v = std::getenv("VMAP_BENCH_FRAMES");
+  if (v && std::string(v) == "rendered") return true;
+  if (v && std::string(v) == "real") return false;
+  return Frame(60).empty();
 }
 
 Camera GuessCamera() {  // the README's RealSense guess; only the 5-point threshold depends on it
@@ -39,7 +70,11 @@ Camera GuessCamera() {  // the README's RealSense guess; only the 5-point thresh
 }
 
 struct Fixture {
-  cv::Mat k1 = Frame(60), k2 = Frame(64), cur = Frame(62);
+  // Key images two frames either side of the current one (about 4 cm apart when rendered).
+  bool rendered = UseRendered();
+  cv::Mat k1 = rendered ? RenderedFrame(0) : Frame(60);
+  cv::Mat k2 = rendered ? RenderedFrame(6) : Frame(64);
+  cv::Mat cur = rendered ? RenderedFrame(3) : Frame(62);
   bool ok() const { return !k1.empty() && !k2.empty() && !cur.empty(); }
 };
 
@@ -57,7 +92,7 @@ std::vector<LineTriplet> Segments(const std::vector<LineTripletMatch>& t, const 
 
 #define REQUIRE_DATA(state)                                        \
   if (!Data().ok()) {                                              \
-    state.SkipWithError("no ../shared/data/real/office_realsense"); \
+    state.SkipWithError("no frames (office_realsense or rendered)"); \
     return;                                                        \
   }
 
