@@ -249,15 +249,8 @@ StatusOr<SelectKeysResult> RunSelectKeys(const SelectKeysOptions& o, const Selec
   result.frames_read = int64_t(frames.size());
 
   // Odometry distance along the sequence, for the edge costs.
-  std::vector<double> along(frames.size(), 0.0);
-  bool odometry = frames.front().odometry.has_value();
-  for (size_t i = 1; i < frames.size(); ++i) {
-    odometry = odometry && frames[i].odometry.has_value();
-    if (odometry) {
-      along[i] = along[i - 1] + std::hypot(frames[i].odometry->x - frames[i - 1].odometry->x,
-                                           frames[i].odometry->y - frames[i - 1].odometry->y);
-    }
-  }
+  bool odometry = false;
+  const std::vector<double> along = CumulativeOdometryDistance(frames, &odometry);
 
   // Everything is written in one transaction, replacing the previous selection.
   VMAP_ASSIGN_OR_RETURN(auto txn, store->BeginWrite());

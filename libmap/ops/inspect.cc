@@ -28,15 +28,7 @@ StatusOr<MapSummary> RunInspect(const std::filesystem::path& map_path) {
     if (all_odometry) {
       // Distance driven between key images: the odometry path length over the frames between them.
       VMAP_ASSIGN_OR_RETURN(const auto frames, store->ListFrames(q.id));
-      std::vector<double> along(frames.size(), 0.0);
-      for (size_t i = 1; i < frames.size(); ++i) {
-        double step = 0.0;
-        if (frames[i].odometry && frames[i - 1].odometry) {
-          step = std::hypot(frames[i].odometry->x - frames[i - 1].odometry->x,
-                            frames[i].odometry->y - frames[i - 1].odometry->y);
-        }
-        along[i] = along[i - 1] + step;
-      }
+      const std::vector<double> along = CumulativeOdometryDistance(frames);
       double sum = 0.0, lo = 1e300, hi = 0.0;
       for (size_t i = 1; i < keys.size(); ++i) {
         const double d = along[size_t(keys[i].frame_index)] - along[size_t(keys[i - 1].frame_index)];

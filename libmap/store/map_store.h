@@ -119,6 +119,11 @@ struct RouteRecord {
   std::vector<KeyId> keys;             // in driving order
 };
 
+// Distance driven up to each frame, metres: the odometry path length from frame 0 (steps between
+// two frames of which one has no odometry count 0). `complete` is set to whether every frame has
+// odometry.
+std::vector<double> CumulativeOdometryDistance(const std::vector<FrameRecord>& frames, bool* complete = nullptr);
+
 // A write transaction. Commit() makes its changes durable; destroying it without Commit() rolls
 // them back. At most one is open per MapStore.
 class Transaction {

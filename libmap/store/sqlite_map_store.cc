@@ -3,6 +3,7 @@
 #include <sqlite3.h>
 
 #include <cerrno>
+#include <cmath>
 #include <chrono>
 #include <cstring>
 #include <ctime>
@@ -20,6 +21,23 @@ namespace vmap {
 namespace fs = std::filesystem;
 
 int LatestSchemaVersion() { return internal::Migrations().back().version; }
+
+std::vector<double> CumulativeOdometryDistance(const std::vector<FrameRecord>& frames, bool* complete) {
+  std::vector<double> along(frames.size(), 0.0);
+  bool all = true;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    all = all && frames[i].odometry.has_value();
+    if (i == 0) continue;
+    double step = 0.0;
+    if (frames[i].odometry && frames[i - 1].odometry) {
+      step = std::hypot(frames[i].odometry->x - frames[i - 1].odometry->x,
+                        frames[i].odometry->y - frames[i - 1].odometry->y);
+    }
+    along[i] = along[i - 1] + step;
+  }
+  if (complete) *complete = all;
+  return along;
+}
 
 namespace {
 
@@ -311,22 +329,28 @@ Status SqliteMapStore::Initialize(bool is_new_file) {
   return Status::Ok();
 }
 
+// Binds the camera columns in the order name, width, height, fx, fy, cx, cy, distortion_count,
+// distortion (parameters 1-9) of both the lookup and the insert.
+void BindCamera(sqlite3_stmt* q, const Camera& c, const std::string& dist) {
+  sqlite3_bind_text(q, 1, c.name.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_int(q, 2, c.width);
+  sqlite3_bind_int(q, 3, c.height);
+  sqlite3_bind_double(q, 4, c.fx);
+  sqlite3_bind_double(q, 5, c.fy);
+  sqlite3_bind_double(q, 6, c.cx);
+  sqlite3_bind_double(q, 7, c.cy);
+  sqlite3_bind_int(q, 8, int(c.distortion.size()));
+  if (c.distortion.empty()) sqlite3_bind_null(q, 9);
+  else sqlite3_bind_blob(q, 9, dist.data(), int(dist.size()), SQLITE_TRANSIENT);
+}
+
 StatusOr<CameraId> SqliteMapStore::FindOrAddCamera(const Camera& c) {
   const std::string dist(reinterpret_cast<const char*>(c.distortion.data()), c.distortion.size() * sizeof(double));
   {
     VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
         "SELECT camera_id FROM cameras WHERE name = ? AND width = ? AND height = ? AND fx = ? AND "
         "fy = ? AND cx = ? AND cy = ? AND distortion_count = ? AND distortion IS ?", __LINE__));
-    sqlite3_bind_text(s->get(), 1, c.name.c_str(), -1, SQLITE_TRANSIENT);
-    sqlite3_bind_int(s->get(), 2, c.width);
-    sqlite3_bind_int(s->get(), 3, c.height);
-    sqlite3_bind_double(s->get(), 4, c.fx);
-    sqlite3_bind_double(s->get(), 5, c.fy);
-    sqlite3_bind_double(s->get(), 6, c.cx);
-    sqlite3_bind_double(s->get(), 7, c.cy);
-    sqlite3_bind_int(s->get(), 8, int(c.distortion.size()));
-    if (c.distortion.empty()) sqlite3_bind_null(s->get(), 9);
-    else sqlite3_bind_blob(s->get(), 9, dist.data(), int(dist.size()), SQLITE_TRANSIENT);
+    BindCamera(s->get(), c, dist);
     const int rc = sqlite3_step(s->get());
     if (rc == SQLITE_ROW) {
       const CameraId id{sqlite3_column_int64(s->get(), 0)};
@@ -339,16 +363,7 @@ StatusOr<CameraId> SqliteMapStore::FindOrAddCamera(const Camera& c) {
   VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
       "INSERT INTO cameras(name, width, height, fx, fy, cx, cy, distortion_count, distortion) "
       "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)", __LINE__));
-  sqlite3_bind_text(s->get(), 1, c.name.c_str(), -1, SQLITE_TRANSIENT);
-  sqlite3_bind_int(s->get(), 2, c.width);
-  sqlite3_bind_int(s->get(), 3, c.height);
-  sqlite3_bind_double(s->get(), 4, c.fx);
-  sqlite3_bind_double(s->get(), 5, c.fy);
-  sqlite3_bind_double(s->get(), 6, c.cx);
-  sqlite3_bind_double(s->get(), 7, c.cy);
-  sqlite3_bind_int(s->get(), 8, int(c.distortion.size()));
-  if (c.distortion.empty()) sqlite3_bind_null(s->get(), 9);
-  else sqlite3_bind_blob(s->get(), 9, dist.data(), int(dist.size()), SQLITE_TRANSIENT);
+  BindCamera(s->get(), c, dist);
   VMAP_RETURN_IF_ERROR(StepDone(s, __LINE__));
   return CameraId{sqlite3_last_insert_rowid(db_)};
 }
