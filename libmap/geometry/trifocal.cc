@@ -294,6 +294,19 @@ StatusOr<TrifocalRansacResult> EstimateTrifocalRansac(std::span<const LineTriple
     }
     return cost;
   };
+  // One step of the shrinking-threshold re-estimation: refit `model` (Sampson-weighted by itself)
+  // on the triplets within k * threshold of it. False when too few remain or the fit fails.
+  auto refit_within = [&](double k, TrifocalTensor* model) {
+    lo_subset.clear();
+    for (int q = 0; q < n; ++q) {
+      if (TrifocalLineError(*model, triplets[q]) <= k * options.threshold_px) lo_subset.push_back(triplets[q]);
+    }
+    if (static_cast<int>(lo_subset.size()) <= kMinimalSample) return false;
+    auto refined = EstimateTrifocalLinear(lo_subset, model);
+    if (!refined.ok()) return false;
+    *model = *refined;
+    return true;
+  };
 
   TrifocalRansacResult best;
   double best_cost = std::numeric_limits<double>::infinity();
@@ -319,14 +332,7 @@ StatusOr<TrifocalRansacResult> EstimateTrifocalRansac(std::span<const LineTriple
     if (!promising) continue;
     TrifocalTensor local = *model;
     for (double k : {3.0, 2.0, 1.5, 1.0}) {
-      lo_subset.clear();
-      for (int q = 0; q < n; ++q) {
-        if (TrifocalLineError(local, triplets[q]) <= k * options.threshold_px) lo_subset.push_back(triplets[q]);
-      }
-      if (static_cast<int>(lo_subset.size()) <= kMinimalSample) break;
-      auto refined = EstimateTrifocalLinear(lo_subset, &local);
-      if (!refined.ok()) break;
-      local = *refined;
+      if (!refit_within(k, &local)) break;
     }
     std::vector<int> local_inliers;
     const double local_cost = classify(local, &local_inliers);
@@ -361,14 +367,7 @@ StatusOr<TrifocalRansacResult> EstimateTrifocalRansac(std::span<const LineTriple
     bool improved = false;
     TrifocalTensor local = best.tensor;
     for (double k : {3.0, 2.0, 1.5, 1.0}) {
-      lo_subset.clear();
-      for (int q = 0; q < n; ++q) {
-        if (TrifocalLineError(local, triplets[q]) <= k * options.threshold_px) lo_subset.push_back(triplets[q]);
-      }
-      if (static_cast<int>(lo_subset.size()) <= kMinimalSample) break;
-      auto refined = EstimateTrifocalLinear(lo_subset, &local);
-      if (!refined.ok()) break;
-      local = *refined;
+      if (!refit_within(k, &local)) break;
       const double cost = classify(local, &inliers);
       if (cost < best_cost) {
         best_cost = cost;
