@@ -1,4 +1,5 @@
 #include "libmap/robot/arcos_packet.h"
+#include "libmap/robot/arcos_hex_test_util.h"
 
 #include <cstdint>
 #include <sstream>
@@ -9,15 +10,6 @@
 
 namespace vmap::arcos {
 namespace {
-
-// "FA FB 03 00 00 00" -> bytes.
-std::vector<uint8_t> Hex(const std::string& text) {
-  std::istringstream in(text);
-  std::vector<uint8_t> out;
-  std::string tok;
-  while (in >> tok) out.push_back(static_cast<uint8_t>(std::stoul(tok, nullptr, 16)));
-  return out;
-}
 
 std::vector<uint8_t> Int(Command c, int v) {
   auto r = EncodeInt(c, v);

@@ -1,4 +1,5 @@
 #include "libmap/robot/arcos_sip.h"
+#include "libmap/robot/arcos_hex_test_util.h"
 
 #include <cmath>
 #include <numbers>
@@ -10,14 +11,6 @@
 
 namespace vmap::arcos {
 namespace {
-
-std::vector<uint8_t> Hex(const std::string& text) {
-  std::istringstream in(text);
-  std::vector<uint8_t> out;
-  std::string tok;
-  while (in >> tok) out.push_back(static_cast<uint8_t>(std::stoul(tok, nullptr, 16)));
-  return out;
-}
 
 // Parses exactly one checksum-valid packet out of `bytes`.
 Packet ParseOne(const std::vector<uint8_t>& bytes) {
