@@ -34,6 +34,13 @@ class MapStoreTest : public ::testing::Test {
     return s.ok() ? std::move(s).value() : nullptr;
   }
   static std::string Hash(const fs::path& p) { return Sha256Hex(*ReadFileBytes(p)); }
+  // Runs `sql` on the file with plain SQLite, behind the store's back (to damage or age a map).
+  static void ExecRaw(const fs::path& p, const std::string& sql) {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(p.c_str(), &db), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK) << sql;
+    sqlite3_close(db);
+  }
 
   // Adds a sequence with `n` embedded 4-byte "images" (the store does not decode).
   static SequenceId AddSequence(MapStore& s, const std::string& name, int n) {
@@ -168,10 +175,7 @@ TEST_F(MapStoreTest, RefusesNonSqliteFileUntouched) {
 }
 
 TEST_F(MapStoreTest, RefusesForeignSqliteFileUntouched) {
-  sqlite3* db = nullptr;
-  ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
-  ASSERT_EQ(sqlite3_exec(db, "CREATE TABLE t(x); INSERT INTO t VALUES (1);", nullptr, nullptr, nullptr), SQLITE_OK);
-  sqlite3_close(db);
+  ExecRaw(path_, "CREATE TABLE t(x); INSERT INTO t VALUES (1);");
   const std::string before = Hash(path_);
   auto s = MapStore::Open(path_);
   ASSERT_FALSE(s.ok());
@@ -181,11 +185,7 @@ TEST_F(MapStoreTest, RefusesForeignSqliteFileUntouched) {
 
 TEST_F(MapStoreTest, RefusesNewerSchemaVersion) {
   { auto s = OpenOrDie(path_); }
-  sqlite3* db = nullptr;
-  ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
-  const std::string sql = "PRAGMA user_version = " + std::to_string(LatestSchemaVersion() + 1);
-  ASSERT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
-  sqlite3_close(db);
+  ExecRaw(path_, "PRAGMA user_version = " + std::to_string(LatestSchemaVersion() + 1));
   const std::string before = Hash(path_);
   auto s = MapStore::Open(path_);
   ASSERT_FALSE(s.ok());
@@ -241,12 +241,7 @@ TEST_F(MapStoreTest, DamagedBlobFoundByHash) {
     auto s = OpenOrDie(path_);
     AddSequence(*s, "hall", 3);
   }
-  sqlite3* db = nullptr;
-  ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
-  ASSERT_EQ(sqlite3_exec(db, "UPDATE frames SET image = CAST('imgX' AS BLOB) WHERE frame_index = 1", nullptr,
-                         nullptr, nullptr),
-            SQLITE_OK);
-  sqlite3_close(db);
+  ExecRaw(path_, "UPDATE frames SET image = CAST('imgX' AS BLOB) WHERE frame_index = 1");
   auto s = OpenOrDie(path_, false);
   auto problems = s->Check();
   ASSERT_TRUE(problems.ok());
@@ -438,12 +433,7 @@ TEST_F(VisualMemoryTest, MismatchedFeatureShapesRefused) {
 TEST_F(VisualMemoryTest, CheckFindsDamagedKeyImage) {
   MakeKeys();
   store_.reset();
-  sqlite3* db = nullptr;
-  ASSERT_EQ(sqlite3_open(path_.c_str(), &db), SQLITE_OK);
-  ASSERT_EQ(sqlite3_exec(db, "UPDATE key_images SET image = substr(image, 1, 20) WHERE key_index = 1", nullptr,
-                         nullptr, nullptr),
-            SQLITE_OK);
-  sqlite3_close(db);
+  ExecRaw(path_, "UPDATE key_images SET image = substr(image, 1, 20) WHERE key_index = 1");
   auto s = OpenOrDie(path_, false);
   auto problems = s->Check();
   ASSERT_TRUE(problems.ok()) << problems.status().ToString();

@@ -118,7 +118,7 @@ class SqliteMapStore : public MapStore {
   }
 
   // Checks, sets up and migrates a freshly opened connection.
-  Status Initialize(bool is_new_file);
+  Status Initialize();
 
   const fs::path& path() const override { return path_; }
   int schema_version() const override { return schema_version_; }
@@ -261,7 +261,7 @@ StatusOr<int64_t> SqliteMapStore::QueryInt(const char* sql, int line) {
   return v;
 }
 
-Status SqliteMapStore::Initialize(bool is_new_file) {
+Status SqliteMapStore::Initialize() {
   VMAP_RETURN_IF_ERROR(CheckRc(sqlite3_busy_timeout(db_, 5000), "busy_timeout", __LINE__));
   // Reading the header pragmas does not write; nothing is changed before we know the file is ours.
   VMAP_ASSIGN_OR_RETURN(const int64_t app_id, QueryInt("PRAGMA application_id", __LINE__));
@@ -287,7 +287,6 @@ Status SqliteMapStore::Initialize(bool is_new_file) {
     schema_version_ = int(version);
     return Exec("PRAGMA foreign_keys = ON", __LINE__);
   }
-  (void)is_new_file;
   VMAP_ASSIGN_OR_RETURN(Statement * jm, Prepare("PRAGMA journal_mode = WAL", __LINE__));
   {
     const int rc = sqlite3_step(jm->get());
@@ -1030,7 +1029,7 @@ StatusOr<std::unique_ptr<MapStore>> MapStore::Open(const fs::path& path, const O
   }
   sqlite3_extended_result_codes(db, 1);
   auto store = std::make_unique<SqliteMapStore>(path, db, options.read_only);
-  Status st = store->Initialize(!exists);
+  Status st = store->Initialize();
   if (!st.ok()) {
     store.reset();
     if (!exists) {  // do not leave an empty file behind when creating it failed
