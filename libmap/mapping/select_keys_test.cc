@@ -103,8 +103,6 @@ std::pair<double, double> TurnAndStraightSpacing(const Recording& rec, const std
   double turn_sum = 0, straight_sum = 0;
   int turn_n = 0, straight_n = 0;
   for (size_t i = 0; i + 1 < keys.size(); ++i) {
-    const auto& a = rec.truth[size_t(keys[i])].pose;
-    const auto& b = rec.truth[size_t(keys[i + 1])].pose;
     double dist = 0, turn = 0;
     for (int64_t f = keys[i]; f < keys[i + 1]; ++f) {
       const auto& p = rec.truth[size_t(f)].pose;
@@ -112,8 +110,6 @@ std::pair<double, double> TurnAndStraightSpacing(const Recording& rec, const std
       dist += std::hypot(q.x - p.x, q.y - p.y);
       turn += std::abs(std::remainder(q.theta - p.theta, 2 * M_PI));
     }
-    (void)a;
-    (void)b;
     if (dist < 1e-6) continue;
     if (turn / dist > 0.6) {
       turn_sum += dist;

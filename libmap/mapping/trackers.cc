@@ -90,33 +90,28 @@ class LineChain {
       return {int(key_to_previous_.size()), 1.0};
     }
     const std::vector<LineTripletMatch> triplets = MatchThreeViews(key_, previous_, current, {}, &key_to_previous_);
-    std::vector<LineTriplet> segments;
-    segments.reserve(triplets.size());
-    for (const auto& t : triplets) {
-      segments.push_back({{key_.segments[size_t(t.i0)], previous_.segments[size_t(t.i1)], current.segments[size_t(t.i2)]}});
-    }
-    std::vector<LineMatch> next;
-    int inliers = 0;
+    std::vector<LineMatch> next;  // the key's lines followed into `current`
+    double ratio = 1.0;
     if (triplets.size() < 13) {
       // Too few for the trifocal tensor (a low-texture view): the chained triplets count as they
       // are, unverified, so that a plain wall does not make every frame a key image.
-      inliers = int(triplets.size());
       for (const auto& t : triplets) next.push_back({t.i0, t.i2, 0});
-      key_to_previous_ = std::move(next);
-      previous_ = current;
-      return {inliers, 1.0};
-    }
-    {
+    } else {
+      std::vector<LineTriplet> segments;
+      segments.reserve(triplets.size());
+      for (const auto& t : triplets) {
+        segments.push_back({{key_.segments[size_t(t.i0)], previous_.segments[size_t(t.i1)], current.segments[size_t(t.i2)]}});
+      }
       auto ransac = EstimateTrifocalRansac(segments);
       if (ransac.ok()) {
-        inliers = int(ransac->inliers.size());
         for (int k : ransac->inliers) next.push_back({triplets[size_t(k)].i0, triplets[size_t(k)].i2, 0});
       }
+      ratio = double(next.size()) / double(triplets.size());
     }
+    const int surviving = int(next.size());
     key_to_previous_ = std::move(next);
     previous_ = current;
-    const double ratio = triplets.empty() ? 0.0 : double(inliers) / double(triplets.size());
-    return {inliers, ratio};
+    return {surviving, ratio};
   }
   int key_lines() const { return key_lines_; }
 
