@@ -91,8 +91,7 @@ void AddImport(CLI::App& app, const GlobalFlags& global, std::function<int()>* r
       "The import is one transaction: an error or an interruption leaves MAP unchanged.\n"
       "Example: mapctl import map.db --name hall --images run1/frames --odometry run1/odometry.csv "
       "--camera run1/camera.yaml");
-  *run = [o, json, &global, cmd]() -> int {
-    (void)cmd;
+  *run = [o, json, &global]() -> int {
     InstallInterruptHandler();
     vmap::cli::Progress progress("import", "frames", ProgressMode(global.quiet || *json));
     auto result = vmap::RunImport(*o, [&](int64_t done, int64_t total) { progress.Update(done, total); },
