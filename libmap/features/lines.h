@@ -1,5 +1,6 @@
 // Line segment features (thesis 2.1.2, 6.2.1): EDLines detection (cv::ximgproc::EdgeDrawing),
-// LBD binary descriptors (cv::line_descriptor, the Zhang-Koch implementation), pairwise matching
+// LBD binary descriptors (those of cv::line_descriptor, the Zhang-Koch implementation, computed
+// by a faster equivalent in lines.cc), pairwise matching
 // by descriptor plus the geometric consistency of [ZK13], and three-view chaining.
 //
 // All coordinates are pixels of the image the lines were detected in.
@@ -30,6 +31,9 @@ struct LineDetectorOptions {
   int min_length_px = 25;         // shorter segments are dropped (they match poorly)
   int max_lines = 250;            // the longest are kept
   int gradient_threshold = 20;    // EdgeDrawing GradientThresholdValue
+  // LBD with AVX2 when the CPU has it. The descriptors are the same either way (bit for bit, and
+  // those of OpenCV's BinaryDescriptor); false is for tests of the portable path.
+  bool simd = true;
   Status Validate() const;
 };
 

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/line_descriptor.hpp>
 
 #include "libmap/features/test_images_test_util.h"
 #include "libmap/geometry/trifocal.h"
@@ -23,6 +24,80 @@ TEST(LinesTest, DetectsAndDescribesLinesOnARealFrame) {
   EXPECT_EQ(lines->descriptors.rows, lines->size());
   EXPECT_EQ(lines->descriptors.cols, 32);
   for (const auto& s : lines->segments) EXPECT_GE(s.Length(), 25.0);
+}
+
+// The descriptors OpenCV's BinaryDescriptor computes for the detected segments, as keylines of
+// octave 0 (what LineDetector used before it had its own LBD).
+cv::Mat OpenCvLbd(const cv::Mat& gray, const DetectedLines& lines) {
+  std::vector<cv::line_descriptor::KeyLine> keylines;
+  for (int i = 0; i < lines.size(); ++i) {
+    const LineSegment2& s = lines.segments[size_t(i)];
+    cv::line_descriptor::KeyLine k;
+    k.startPointX = k.sPointInOctaveX = static_cast<float>(s.start.x());
+    k.startPointY = k.sPointInOctaveY = static_cast<float>(s.start.y());
+    k.endPointX = k.ePointInOctaveX = static_cast<float>(s.end.x());
+    k.endPointY = k.ePointInOctaveY = static_cast<float>(s.end.y());
+    k.pt = cv::Point2f(static_cast<float>(s.Midpoint().x()), static_cast<float>(s.Midpoint().y()));
+    k.lineLength = static_cast<float>(s.Length());
+    k.angle = static_cast<float>(s.Angle());
+    k.octave = 0;
+    k.class_id = i;
+    k.response = k.lineLength / static_cast<float>(std::max(gray.cols, gray.rows));
+    k.size = k.lineLength;
+    k.numOfPixels = static_cast<int>(k.lineLength);
+    keylines.push_back(k);
+  }
+  cv::Mat desc;
+  cv::line_descriptor::BinaryDescriptor::createBinaryDescriptor()->compute(gray, keylines, desc);
+  return desc;
+}
+
+void ExpectOpenCvDescriptors(const cv::Mat& gray, bool simd) {
+  LineDetectorOptions options;
+  options.simd = simd;
+  LineDetector detector(options);
+  auto lines = detector.Detect(gray);
+  ASSERT_TRUE(lines.ok()) << lines.status().ToString();
+  ASSERT_GT(lines->size(), 10);
+  const cv::Mat reference = OpenCvLbd(gray, *lines);
+  ASSERT_EQ(reference.rows, lines->size());
+  ASSERT_EQ(reference.cols, 32);
+  int differing = 0;
+  for (int i = 0; i < lines->size(); ++i) {
+    if (cv::norm(reference.row(i), lines->descriptors.row(i), cv::NORM_HAMMING) != 0) ++differing;
+  }
+  EXPECT_EQ(differing, 0) << "of " << lines->size() << " lines";
+}
+
+// A synthetic scene: shaded rectangles, lines at many angles, some running off the image (the
+// support region is clamped at the border), noise.
+cv::Mat SyntheticScene() {
+  cv::Mat img(480, 640, CV_8U, cv::Scalar(90));
+  cv::RNG rng(7);
+  for (int k = 0; k < 40; ++k) {
+    const cv::Point a(rng.uniform(-60, 700), rng.uniform(-60, 540));
+    const cv::Point b(rng.uniform(-60, 700), rng.uniform(-60, 540));
+    if (k % 2 == 0) {
+      cv::rectangle(img, a, b, cv::Scalar(rng.uniform(0, 255)), cv::FILLED);
+    } else {
+      cv::line(img, a, b, cv::Scalar(rng.uniform(0, 255)), rng.uniform(2, 6), cv::LINE_AA);
+    }
+  }
+  cv::Mat noise(img.size(), CV_8U);
+  rng.fill(noise, cv::RNG::NORMAL, 0, 4);
+  img += noise;
+  cv::GaussianBlur(img, img, cv::Size(3, 3), 0.8);
+  return img;
+}
+
+TEST(LinesTest, DescriptorsAreThoseOfOpenCvsBinaryDescriptor) {
+  for (bool simd : {true, false}) {
+    SCOPED_TRACE(simd ? "simd" : "portable");
+    ExpectOpenCvDescriptors(SyntheticScene(), simd);
+    if (std::filesystem::exists(OfficeFrame(50))) {
+      for (int f : {10, 50, 120}) ExpectOpenCvDescriptors(LoadGray(OfficeFrame(f)), simd);
+    }
+  }
 }
 
 TEST(LinesTest, RejectsBadImages) {
