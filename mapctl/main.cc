@@ -124,11 +124,14 @@ void AddImport(CLI::App& app, const GlobalFlags& global, std::function<int()>* r
 
 // ---- inspect ----
 void AddInspect(CLI::App& app, std::function<int()>* run) {
-  auto* cmd = app.add_subcommand("inspect", "Summarize a map: schema version, sequences, cameras, odometry");
+  auto* cmd = app.add_subcommand(
+      "inspect", "Summarize a map: schema version, sequences, cameras, odometry, key images, routes, "
+                 "and the navigation runs navd recorded beside it (MAP.db.runs/)");
   auto path = std::make_shared<std::string>();
   auto json = std::make_shared<bool>(false);
   cmd->add_option("map", *path, "Map database file")->required();
-  cmd->add_flag("--json", *json, "Print one JSON object (schema_version, sequences: [...]) on stdout");
+  cmd->add_flag("--json", *json,
+                "Print one JSON object (schema_version, sequences: [...], routes: [...], runs: [...]) on stdout");
   *run = [path, json]() -> int {
     auto s = vmap::RunInspect(*path);
     if (!s.ok()) return ReportError("inspect", s.status(), *json);

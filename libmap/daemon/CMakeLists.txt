@@ -7,7 +7,7 @@ vmap_add_module(daemon
           drive_guard.cc run_log.cc
   HEADERS log.h safety.h config.h operator_socket.h teleop.h robot_factory.h map_camera.h record_robot.h
           drive_guard.h run_log.h
-  PUBLIC_LIBS vmap_core vmap_robot vmap_camera vmap_store nlohmann_json::nlohmann_json Threads::Threads
+  PUBLIC_LIBS vmap_core vmap_robot vmap_camera vmap_store vmap_ops nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE_LIBS vmap_io yaml-cpp opencv_core)
 
 vmap_add_test(vmap_daemon_test SOURCES safety_test.cc config_test.cc operator_socket_test.cc teleop_test.cc

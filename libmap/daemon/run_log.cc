@@ -1,6 +1,5 @@
 #include "libmap/daemon/run_log.h"
 
-#include <algorithm>
 #include <chrono>
 #include <ctime>
 #include <nlohmann/json.hpp>
@@ -31,8 +30,6 @@ std::string SafeName(const std::string& route) {
 }
 
 }  // namespace
-
-fs::path RunsDirFor(const fs::path& map_path) { return fs::path(map_path.string() + ".runs"); }
 
 StatusOr<std::unique_ptr<RunLogWriter>> RunLogWriter::Create(const RunStartInfo& info) {
   const fs::path dir = RunsDirFor(info.map_path);
@@ -79,7 +76,13 @@ Status RunLogWriter::Frame(const RunFrameLog& f) {
                   {"next_key", Key(f.next_key)},
                   {"v", f.v},
                   {"omega", f.omega},
-                  {"odometry", {f.odometry.x, f.odometry.y, f.odometry.theta}}};
+                  {"odometry", {f.odometry.x, f.odometry.y, f.odometry.theta}},
+                  {"held", f.held},
+                  {"switched", f.switched},
+                  {"omega_law", f.omega_law},
+                  {"lines", f.lines},
+                  {"points", f.points},
+                  {"ms", f.ms}};
   return WriteLine(j.dump());
 }
 
@@ -98,58 +101,6 @@ Status RunLogWriter::End(const std::string& result, const std::string& reason, d
                   {"result", result},  {"reason", reason},
                   {"frames", frames_}, {"distance_m", distance_m}};
   return WriteLine(j.dump());
-}
-
-StatusOr<std::vector<RunSummary>> ListRuns(const fs::path& map_path) {
-  std::vector<RunSummary> runs;
-  const fs::path dir = RunsDirFor(map_path);
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec)) return runs;
-  std::vector<fs::path> files;
-  for (const auto& e : fs::directory_iterator(dir, ec)) {
-    if (e.is_regular_file() && e.path().extension() == ".jsonl") files.push_back(e.path());
-  }
-  if (ec) return IoError(dir.string() + ": " + ec.message());
-  std::sort(files.begin(), files.end());
-  for (const fs::path& file : files) {
-    std::ifstream in(file);
-    if (!in) return IoError(file.string() + ": cannot read");
-    RunSummary s;
-    s.path = file;
-    s.result = "interrupted";
-    std::string line;
-    std::vector<std::string> lines;
-    while (std::getline(in, line)) lines.push_back(line);
-    for (size_t i = 0; i < lines.size(); ++i) {
-      if (lines[i].empty()) continue;
-      const json j = json::parse(lines[i], nullptr, false);
-      if (j.is_discarded() || !j.is_object() || !j.contains("type")) {
-        if (i + 1 == lines.size()) break;  // torn last line of a crashed run
-        return Corruption(file.string() + ":" + std::to_string(i + 1) + ": not a run log line");
-      }
-      const std::string type = j.value("type", "");
-      try {
-        if (type == "start") {
-          s.route = j.value("route", "");
-          s.robot = j.value("robot", "");
-          s.started_at = j.value("started_at", "");
-        } else if (type == "frame") {
-          ++s.frames;
-        } else if (type == "stop") {
-          ++s.stops;
-        } else if (type == "end") {
-          s.ended_at = j.value("ended_at", "");
-          s.result = j.value("result", "");
-          s.reason = j.value("reason", "");
-          s.distance_m = j.value("distance_m", 0.0);
-        }
-      } catch (const json::exception& e) {
-        return Corruption(file.string() + ":" + std::to_string(i + 1) + ": " + e.what());
-      }
-    }
-    runs.push_back(std::move(s));
-  }
-  return runs;
 }
 
 }  // namespace vmap

@@ -3,14 +3,17 @@
 // into a folder beside the map, MAP.db.runs/, named START-ROUTE.jsonl (START is UTC,
 // 20261212T220514Z). Lines, in order:
 //   {"type":"start","version":1,"route":R,"map":M,"robot":..,"camera":..,"started_at":ISO}
-//   {"type":"frame","t":s,"frame":i,"state":"localized"|"lost"|"end","prev_key":id|null,
-//    "next_key":id|null,"v":m/s,"omega":rad/s,"odometry":[x,y,theta]}       one per frame
+//   {"type":"frame","t":s,"frame":i,"state":"localized"|"lost"|"end"|"failed","prev_key":id|null,
+//    "next_key":id|null,"v":m/s,"omega":rad/s,"odometry":[x,y,theta],
+//    "held":bool,"switched":bool,"omega_law":rad/s,"lines":n,"points":n,"ms":ms}  one per frame
+//    (v and omega as sent to the robot; held: a safety stop or a pause held it still)
 //   {"type":"stop","t":s,"reason":StopReasonName,"detail":text}             each safety stop
 //   {"type":"end","ended_at":ISO,"result":"success"|"failed"|"stopped","reason":..,
 //    "frames":n,"distance_m":d}
 // Every line is flushed when written, so a crashed run keeps its log; a file without an end line
-// lists as result "interrupted". `t` is seconds since the run started.
-// Thread safety: a RunLogWriter is used by one thread; ListRuns is a pure reader.
+// lists as result "interrupted". `t` is seconds since the run started. ListRuns
+// (libmap/ops/inspect.h, for `mapctl inspect`) reads them back.
+// Thread safety: a RunLogWriter is used by one thread.
 #pragma once
 
 #include <cstdint>
@@ -24,11 +27,9 @@
 #include "libmap/core/status.h"
 #include "libmap/core/types.h"
 #include "libmap/daemon/safety.h"
+#include "libmap/ops/inspect.h"  // RunsDirFor, RunSummary and ListRuns, the reader of these files
 
 namespace vmap {
-
-// MAP.db -> MAP.db.runs
-std::filesystem::path RunsDirFor(const std::filesystem::path& map_path);
 
 struct RunStartInfo {
   std::filesystem::path map_path;
@@ -40,10 +41,15 @@ struct RunStartInfo {
 struct RunFrameLog {
   double time = 0.0;  // s since the run started
   int64_t frame = 0;
-  std::string state = "localized";  // "localized", "lost" or "end"
+  std::string state = "localized";  // "localized", "lost", "end" or "failed"
   std::optional<int64_t> prev_key, next_key;
-  double v = 0.0, omega = 0.0;
+  double v = 0.0, omega = 0.0;  // sent to the robot
   Pose2 odometry;
+  bool held = false;        // the robot was held still (pause or a safety stop)
+  bool switched = false;    // I_P, I_N moved forward on this frame
+  double omega_law = 0.0;   // rad/s, as the control law gave it
+  int lines = 0, points = 0;  // features the law used
+  double ms = 0.0;          // processing time of the frame
 };
 
 class RunLogWriter {
@@ -69,23 +75,5 @@ class RunLogWriter {
   int64_t frames_ = 0;
   bool ended_ = false;
 };
-
-struct RunSummary {
-  std::filesystem::path path;
-  std::string route;
-  std::string robot;
-  std::string started_at;
-  std::string ended_at;  // empty when interrupted
-  std::string result;    // "success", "failed", "stopped" or "interrupted"
-  std::string reason;
-  int64_t frames = 0;  // frame lines in the file
-  int64_t stops = 0;
-  double distance_m = 0.0;
-};
-
-// The runs recorded beside `map_path`, oldest first; empty when there is no runs folder.
-// Corruption naming the file and line for a damaged line (a torn last line of a crashed run is
-// ignored).
-StatusOr<std::vector<RunSummary>> ListRuns(const std::filesystem::path& map_path);
 
 }  // namespace vmap

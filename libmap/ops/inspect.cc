@@ -1,11 +1,70 @@
 #include "libmap/ops/inspect.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <map>
 #include <sstream>
 
 namespace vmap {
+
+namespace fs = std::filesystem;
+
+fs::path RunsDirFor(const fs::path& map_path) { return fs::path(map_path.string() + ".runs"); }
+
+StatusOr<std::vector<RunSummary>> ListRuns(const fs::path& map_path) {
+  using json = nlohmann::json;
+  std::vector<RunSummary> runs;
+  const fs::path dir = RunsDirFor(map_path);
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return runs;
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    if (e.is_regular_file() && e.path().extension() == ".jsonl") files.push_back(e.path());
+  }
+  if (ec) return IoError(dir.string() + ": " + ec.message());
+  std::sort(files.begin(), files.end());
+  for (const fs::path& file : files) {
+    std::ifstream in(file);
+    if (!in) return IoError(file.string() + ": cannot read");
+    RunSummary s;
+    s.path = file;
+    s.result = "interrupted";
+    std::string line;
+    std::vector<std::string> lines;
+    while (std::getline(in, line)) lines.push_back(line);
+    for (size_t i = 0; i < lines.size(); ++i) {
+      if (lines[i].empty()) continue;
+      const json j = json::parse(lines[i], nullptr, false);
+      if (j.is_discarded() || !j.is_object() || !j.contains("type")) {
+        if (i + 1 == lines.size()) break;  // torn last line of a crashed run
+        return Corruption(file.string() + ":" + std::to_string(i + 1) + ": not a run log line");
+      }
+      try {
+        const std::string type = j.value("type", "");
+        if (type == "start") {
+          s.route = j.value("route", "");
+          s.robot = j.value("robot", "");
+          s.started_at = j.value("started_at", "");
+        } else if (type == "frame") {
+          ++s.frames;
+        } else if (type == "stop") {
+          ++s.stops;
+        } else if (type == "end") {
+          s.ended_at = j.value("ended_at", "");
+          s.result = j.value("result", "");
+          s.reason = j.value("reason", "");
+          s.distance_m = j.value("distance_m", 0.0);
+        }
+      } catch (const json::exception& e) {
+        return Corruption(file.string() + ":" + std::to_string(i + 1) + ": " + e.what());
+      }
+    }
+    runs.push_back(std::move(s));
+  }
+  return runs;
+}
 
 StatusOr<MapSummary> RunInspect(const std::filesystem::path& map_path) {
   VMAP_ASSIGN_OR_RETURN(auto store, MapStore::Open(map_path));
@@ -55,6 +114,13 @@ StatusOr<MapSummary> RunInspect(const std::filesystem::path& map_path) {
   for (const auto& e : edges) ++by_kind[e.kind];
   s.edges_by_kind.assign(by_kind.begin(), by_kind.end());
   s.size_on_disk = store->SizeOnDisk();
+  // A damaged run record must not hide the map: it is reported beside the summary.
+  auto runs = ListRuns(map_path);
+  if (runs.ok()) {
+    s.runs = std::move(*runs);
+  } else {
+    s.runs_error = runs.status().message();
+  }
   return s;
 }
 
@@ -97,12 +163,28 @@ nlohmann::json SummaryToJson(const MapSummary& s) {
   }
   nlohmann::json edges = nlohmann::json::object();
   for (const auto& [kind, n] : s.edges_by_kind) edges[kind] = n;
-  return {{"path", s.path.string()},
-          {"schema_version", s.schema_version},
-          {"size_on_disk", s.size_on_disk},
-          {"sequences", seqs},
-          {"routes", routes},
-          {"edges", edges}};
+  nlohmann::json runs = nlohmann::json::array();
+  for (const auto& r : s.runs) {
+    runs.push_back({{"file", r.path.string()},
+                    {"route", r.route},
+                    {"robot", r.robot},
+                    {"start", r.started_at},
+                    {"end", r.ended_at.empty() ? nlohmann::json(nullptr) : nlohmann::json(r.ended_at)},
+                    {"result", r.result},
+                    {"reason", r.reason},
+                    {"frames", r.frames},
+                    {"stops", r.stops},
+                    {"distance_m", r.distance_m}});
+  }
+  nlohmann::json j = {{"path", s.path.string()},
+                      {"schema_version", s.schema_version},
+                      {"size_on_disk", s.size_on_disk},
+                      {"sequences", seqs},
+                      {"routes", routes},
+                      {"edges", edges},
+                      {"runs", runs}};
+  if (!s.runs_error.empty()) j["runs_error"] = s.runs_error;
+  return j;
 }
 
 namespace {
@@ -172,6 +254,19 @@ std::string SummaryToText(const MapSummary& s) {
     out << "\ngraph edges";
     for (const auto& [kind, n] : s.edges_by_kind) out << "  " << kind << " " << n;
     out << "\n";
+  }
+  if (!s.runs.empty() || !s.runs_error.empty()) {
+    out << "\nnavigation runs (" << RunsDirFor(s.path).string() << ")\n";
+    for (const auto& r : s.runs) {
+      char buf[96];
+      std::snprintf(buf, sizeof buf, "%lld frames, %.2f m", static_cast<long long>(r.frames), r.distance_m);
+      out << "  " << (r.started_at.empty() ? "?" : r.started_at) << "  '" << r.route << "': " << r.result;
+      if (!r.reason.empty()) out << " (" << r.reason << ")";
+      out << ", " << buf;
+      if (r.stops > 0) out << ", " << r.stops << (r.stops == 1 ? " stop" : " stops");
+      out << "  " << r.path.filename().string() << "\n";
+    }
+    if (!s.runs_error.empty()) out << "  cannot list the runs: " << s.runs_error << "\n";
   }
   return out.str();
 }

@@ -30,6 +30,30 @@ struct RouteSummary {
   int64_t key_images = 0;
 };
 
+// Navigation runs recorded beside a map by navd: one JSON-lines file per run in MAP.db.runs/
+// (the format and its writer are in libmap/daemon/run_log.h; the reader lives here so that
+// inspect, below the daemon, lists them).
+// MAP.db -> MAP.db.runs
+std::filesystem::path RunsDirFor(const std::filesystem::path& map_path);
+
+struct RunSummary {
+  std::filesystem::path path;
+  std::string route;
+  std::string robot;
+  std::string started_at;
+  std::string ended_at;  // empty when interrupted
+  std::string result;    // "success", "failed", "stopped" or "interrupted"
+  std::string reason;
+  int64_t frames = 0;  // frame lines in the file
+  int64_t stops = 0;
+  double distance_m = 0.0;
+};
+
+// The runs recorded beside `map_path`, oldest first; empty when there is no runs folder.
+// Corruption naming the file and line for a damaged line (a torn last line of a crashed run is
+// ignored). Thread safety: a pure reader.
+StatusOr<std::vector<RunSummary>> ListRuns(const std::filesystem::path& map_path);
+
 struct MapSummary {
   std::filesystem::path path;
   int schema_version = 0;
@@ -38,6 +62,8 @@ struct MapSummary {
   std::vector<KeySummary> keys;  // one per sequence, same order
   std::vector<RouteSummary> routes;
   std::vector<std::pair<std::string, int64_t>> edges_by_kind;  // ("sequence", n), ...
+  std::vector<RunSummary> runs;  // navigation runs beside the map (ListRuns)
+  std::string runs_error;        // why the runs could not be listed; empty when they could
 };
 
 StatusOr<MapSummary> RunInspect(const std::filesystem::path& map_path);
@@ -45,7 +71,9 @@ StatusOr<MapSummary> RunInspect(const std::filesystem::path& map_path);
 // The --json object: {"path", "schema_version", "size_on_disk", "sequences": [{"name", "frames",
 // "camera": {fx, fy, cx, cy, width, height, distortion} | null, "odometry_frames", "key_images",
 // "key_family", "key_features": {kind: mean}, "key_spacing_m": {mean, min, max} | null, ...}],
-// "routes": [{"name", "key_images", "family", "sequence"}], "edges": {kind: count}}.
+// "routes": [{"name", "key_images", "family", "sequence"}], "edges": {kind: count},
+// "runs": [{"file", "route", "robot", "start", "end" | null, "result", "reason", "frames",
+// "stops", "distance_m"}], "runs_error" (only when the runs could not be read)}.
 nlohmann::json SummaryToJson(const MapSummary& summary);
 // A readable multi-line summary.
 std::string SummaryToText(const MapSummary& summary);
