@@ -1,0 +1,204 @@
+// Open-loop replay: a teach run replayed against its own map localizes on every frame, passes the
+// key images in order and ends; bad folders are refused with the file named.
+#include "libmap/navigation/replay.h"
+
+#include <fstream>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "libmap/core/files.h"
+#include "libmap/navsim/teach_cache.h"
+#include "libmap/store/map_store.h"
+
+namespace vmap {
+namespace {
+
+namespace fs = std::filesystem;
+
+// 12 s of the room's loop at 7.5 frames/s: its first straight side and the start of the turn.
+navsim::TeachMaps Teach() { return navsim::testing::CachedTeachMaps("room", 7.5, 12); }
+
+fs::path TestDir() {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  std::string name = std::string(info->test_suite_name()) + "_" + info->name();
+  for (char& c : name) {
+    if (c == '/') c = '_';
+  }
+  const fs::path dir = fs::path(::testing::TempDir()) / ("vmap_replay_" + name);
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+std::vector<int64_t> KeyFrames(const fs::path& map) {
+  auto store = MapStore::Open(map);
+  EXPECT_TRUE(store.ok());
+  auto seq = (*store)->FindSequence("teach");
+  auto keys = (*store)->ListKeyImages((*seq)->id);
+  std::vector<int64_t> out;
+  for (const auto& k : *keys) out.push_back(k.frame_index);
+  return out;
+}
+
+class ReplayTeach : public ::testing::TestWithParam<KeyFamily> {};
+
+TEST_P(ReplayTeach, LocalizesEveryFrameAndPassesTheKeysInOrder) {
+  const auto maps = Teach();
+  ASSERT_FALSE(maps.maps.empty());
+  const auto* map = maps.Find(GetParam());
+  ASSERT_NE(map, nullptr);
+  const std::vector<int64_t> keys = KeyFrames(map->map);
+  ASSERT_GE(keys.size(), 3u);
+  ReplayOptions o;
+  o.map_path = map->map;
+  o.route = "teach";
+  o.images_dir = maps.recording / "frames";
+  o.odometry_file = maps.recording / "odometry.csv";
+  o.fps = 7.5;
+  auto r = RunReplay(o);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  ASSERT_EQ(r->summary.frames, maps.frames);
+  ASSERT_EQ(r->frames.size(), size_t(maps.frames));
+  EXPECT_EQ(r->summary.lost_frames, 0);
+  EXPECT_FALSE(r->summary.failed);
+  EXPECT_EQ(r->summary.relocalizations, 0);
+  EXPECT_TRUE(r->summary.reached_end);
+  EXPECT_EQ(r->summary.final_state, "end");
+  EXPECT_EQ(r->frames.back().step.state, NavState::kEnd);
+  // Every key image is passed, one at a time, in order: (I_P, I_N) = (k, k + 1) for k = 0 ... K - 2.
+  EXPECT_EQ(r->summary.key_switches, int(keys.size()) - 2);
+  int last_prev = -1;
+  bool ended = false;
+  for (const auto& f : r->frames) {
+    SCOPED_TRACE("frame " + std::to_string(f.frame));
+    if (f.step.state == NavState::kEnd) {
+      ended = true;
+      continue;
+    }
+    EXPECT_FALSE(ended) << "a frame after the end is not in state end";
+    ASSERT_EQ(f.step.state, NavState::kLocalized);
+    ASSERT_GE(f.step.prev, 0);
+    EXPECT_EQ(f.step.next, f.step.prev + 1);
+    EXPECT_TRUE(f.step.prev == last_prev || f.step.prev == last_prev + 1 || last_prev == -1)
+        << "from " << last_prev << " to " << f.step.prev;
+    if (last_prev == -1) {
+      EXPECT_EQ(f.step.prev, 0);
+    }
+    last_prev = f.step.prev;
+    EXPECT_EQ(f.prev_key_frame, keys[size_t(f.step.prev)]);
+    EXPECT_EQ(f.next_key_frame, keys[size_t(f.step.next)]);
+    // The frame lies on the segment (I_P, I_N), or has just passed I_N: never a segment off.
+    EXPECT_GE(f.frame, f.prev_key_frame - 2);
+    EXPECT_LE(f.frame, keys[std::min(keys.size() - 1, size_t(f.step.next) + 1)]);
+    EXPECT_GT(f.step.v, 0.0);
+  }
+  EXPECT_EQ(last_prev, int(keys.size()) - 2);
+  // The JSON has the shape `navd replay --json` prints.
+  const auto j = ToJson(*r);
+  ASSERT_EQ(j["frames"].size(), r->frames.size());
+  const auto& f0 = j["frames"][0];
+  EXPECT_EQ(f0["frame"], 0);
+  EXPECT_EQ(f0["name"], "000000.png");
+  EXPECT_EQ(f0["state"], "localized");
+  EXPECT_EQ(f0["prev_key_frame"], keys[0]);
+  EXPECT_EQ(f0["next_key_frame"], keys[1]);
+  EXPECT_EQ(f0["prev_key"], r->frames[0].prev_key.value);
+  EXPECT_TRUE(f0.contains("omega") && f0.contains("v") && f0.contains("next_key"));
+  EXPECT_EQ(j["frames"].back()["state"], "end");
+  EXPECT_EQ(j["summary"]["frames"], maps.frames);
+  EXPECT_EQ(j["summary"]["reached_end"], true);
+  EXPECT_EQ(j["summary"]["key_switches"], int(keys.size()) - 2);
+  EXPECT_GT(j["summary"]["processing_ms"]["median"].get<double>(), 0.0);
+  std::printf("[ result ] %s: %lld frames, %zu key images, %d switches, processing %.1f ms median, %.1f ms p95\n",
+              KeyFamilyName(GetParam()), static_cast<long long>(r->summary.frames), keys.size(),
+              r->summary.key_switches, r->summary.processing_ms_median, r->summary.processing_ms_p95);
+}
+
+std::string FamilyName(const ::testing::TestParamInfo<KeyFamily>& p) {
+  return p.param == KeyFamily::kMi ? "Mi" : p.param == KeyFamily::kLines ? "Lines" : "LinesPoints";
+}
+
+INSTANTIATE_TEST_SUITE_P(Families, ReplayTeach,
+                         ::testing::Values(KeyFamily::kLinesPoints, KeyFamily::kLines, KeyFamily::kMi), FamilyName);
+
+TEST(ReplayInput, AnImageOfAnotherSizeIsRefusedByName) {
+  const auto maps = Teach();
+  ASSERT_FALSE(maps.maps.empty());
+  const fs::path dir = TestDir();
+  for (int i = 0; i < 3; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "%06d.png", i);
+    fs::copy_file(maps.recording / "frames" / name, dir / name);
+  }
+  cv::Mat frame = cv::imread((dir / "000002.png").string(), cv::IMREAD_UNCHANGED);
+  ASSERT_FALSE(frame.empty());
+  cv::Mat small;
+  cv::resize(frame, small, cv::Size(320, 240));
+  ASSERT_TRUE(cv::imwrite((dir / "000003.png").string(), small));
+  ReplayOptions o;
+  o.map_path = maps.Find(KeyFamily::kLinesPoints)->map;
+  o.route = "teach";
+  o.images_dir = dir;
+  int progressed = 0;
+  auto r = RunReplay(o, [&](const ReplayFrame&, int64_t total) {
+    EXPECT_EQ(total, 4);
+    ++progressed;
+  });
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(r.status().message().find("000003.png"), std::string::npos) << r.status().message();
+  EXPECT_NE(r.status().message().find("320x240"), std::string::npos) << r.status().message();
+  EXPECT_NE(r.status().message().find("640x480"), std::string::npos) << r.status().message();
+  EXPECT_EQ(progressed, 3);
+}
+
+TEST(ReplayInput, MissingEmptyOrDamagedInputIsAnError) {
+  const auto maps = Teach();
+  ASSERT_FALSE(maps.maps.empty());
+  const fs::path dir = TestDir();
+  ReplayOptions o;
+  o.map_path = maps.Find(KeyFamily::kLines)->map;
+  o.route = "teach";
+  o.images_dir = dir / "absent";
+  auto r = RunReplay(o);
+  EXPECT_EQ(r.status().code(), StatusCode::kNotFound);
+  EXPECT_NE(r.status().message().find("absent"), std::string::npos);
+
+  fs::create_directories(dir / "empty");
+  std::ofstream(dir / "empty" / "notes.txt") << "not an image\n";
+  o.images_dir = dir / "empty";
+  r = RunReplay(o);
+  EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(r.status().message().find("empty"), std::string::npos);
+
+  fs::create_directories(dir / "damaged");
+  fs::copy_file(maps.recording / "frames" / "000000.png", dir / "damaged" / "000000.png");
+  auto bytes = ReadFileBytes(maps.recording / "frames" / "000001.png");
+  ASSERT_TRUE(bytes.ok());
+  std::ofstream(dir / "damaged" / "000001.png", std::ios::binary) << bytes->substr(0, bytes->size() / 2);
+  o.images_dir = dir / "damaged";
+  r = RunReplay(o);
+  EXPECT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("000001.png"), std::string::npos) << r.status().message();
+
+  // An odometry file naming a frame the folder does not have.
+  std::ofstream(dir / "odometry.csv") << "frame,timestamp,x,y,theta\n0,0,0,0,0\n7,0.9,0.1,0,0\n";
+  o.odometry_file = dir / "odometry.csv";
+  fs::create_directories(dir / "two");
+  for (const char* name : {"000000.png", "000001.png"}) fs::copy_file(maps.recording / "frames" / name, dir / "two" / name);
+  o.images_dir = dir / "two";
+  r = RunReplay(o);
+  EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(r.status().message().find("odometry.csv:3"), std::string::npos) << r.status().message();
+
+  o.odometry_file.clear();
+  o.route = "no-such-route";
+  EXPECT_EQ(RunReplay(o).status().code(), StatusCode::kNotFound);
+  o.route.clear();
+  EXPECT_EQ(RunReplay(o).status().code(), StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace vmap

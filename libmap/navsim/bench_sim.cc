@@ -1,0 +1,208 @@
+// Teach maps for repeat runs and the `navd bench-sim` table.
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "libmap/mapping/select_keys.h"
+#include "libmap/navsim/navsim.h"
+#include "libmap/ops/import.h"
+#include "libmap/sim/record.h"
+
+namespace vmap::navsim {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string MapFileName(KeyFamily f) {
+  std::string name = KeyFamilyName(f);
+  for (char& c : name) {
+    if (c == '+') c = '_';
+  }
+  return name + ".db";
+}
+
+struct BenchLaw {
+  KeyFamily family;
+  CombineLaw law;
+};
+
+constexpr BenchLaw kBenchLaws[] = {{KeyFamily::kLines, CombineLaw::kWeighted},
+                                   {KeyFamily::kLinesPoints, CombineLaw::kWeighted},
+                                   {KeyFamily::kLinesPoints, CombineLaw::kLeastSquares},
+                                   {KeyFamily::kMi, CombineLaw::kWeighted}};
+
+// The law column: only lines+points combines two laws.
+std::string LawLabel(const BenchLaw& l) { return l.family == KeyFamily::kLinesPoints ? CombineLawName(l.law) : "-"; }
+
+std::string TableText(const nlohmann::json& rows) {
+  std::ostringstream out;
+  char buf[320];
+  std::snprintf(buf, sizeof buf, "%-14s %-12s %-13s %7s %5s %4s %-7s %8s %8s %6s %8s  %s\n", "world", "family", "law",
+                "start_m", "light", "occl", "result", "lat_p95", "lat_max", "keysw", "ms_med", "failure");
+  out << buf;
+  for (const auto& r : rows) {
+    std::snprintf(buf, sizeof buf, "%-14s %-12s %-13s %7.2f %5.2f %4s %-7s %8.3f %8.3f %6d %8.1f  %s\n",
+                  r["world"].get<std::string>().c_str(), r["family"].get<std::string>().c_str(),
+                  r["law"].get<std::string>().c_str(), r["start_m"].get<double>(), r["light"].get<double>(),
+                  r["occluders"].get<bool>() ? "on" : "off", r["success"].get<bool>() ? "ok" : "FAIL",
+                  r["lateral_p95_m"].get<double>(), r["lateral_max_m"].get<double>(), r["key_switches"].get<int>(),
+                  r["processing_ms_median"].get<double>(), r["failure"].get<std::string>().c_str());
+    out << buf;
+  }
+  int ok = 0;
+  for (const auto& r : rows) ok += r["success"].get<bool>();
+  out << ok << " of " << rows.size() << " runs succeeded\n";
+  return out.str();
+}
+
+}  // namespace
+
+Status TeachMapsOptions::Validate() const {
+  if (world_file.empty()) return InvalidArgument("teach maps: a world file is required");
+  if (out_dir.empty()) return InvalidArgument("teach maps: an output folder is required");
+  if (families.empty()) return InvalidArgument("teach maps: no feature family");
+  if (!(max_seconds >= 0)) return InvalidArgument("teach maps: max seconds must be >= 0");
+  return Status::Ok();
+}
+
+const TeachMap* TeachMaps::Find(KeyFamily family) const {
+  for (const auto& m : maps) {
+    if (m.family == family) return &m;
+  }
+  return nullptr;
+}
+
+StatusOr<TeachMaps> RecordTeachMaps(const TeachMapsOptions& o, const std::atomic<bool>* cancel) {
+  VMAP_RETURN_IF_ERROR(o.Validate());
+  std::error_code ec;
+  fs::create_directories(o.out_dir, ec);
+  if (ec) return IoError(o.out_dir.string() + ": cannot create: " + ec.message());
+  TeachMaps out;
+  out.recording = o.out_dir / "rec";
+  sim::RecordSimOptions rec;
+  rec.world_file = o.world_file;
+  rec.path_name = o.path_name;
+  rec.out_dir = out.recording;
+  rec.fps = o.fps;
+  rec.speed = o.speed;
+  rec.seed = o.seed;
+  rec.max_seconds = o.max_seconds;
+  rec.overwrite = true;
+  VMAP_ASSIGN_OR_RETURN(auto recorded, sim::RunRecordSim(rec, {}, cancel));
+  out.frames = recorded.frames;
+  out.path_length_m = recorded.distance;
+  for (KeyFamily family : o.families) {
+    TeachMap m;
+    m.family = family;
+    m.map = o.out_dir / MapFileName(family);
+    for (const char* suffix : {"", "-wal", "-shm"}) fs::remove(m.map.string() + suffix, ec);
+    ImportOptions io;
+    io.map_path = m.map;
+    io.name = "teach";
+    io.images_dir = out.recording / "frames";
+    io.odometry_file = out.recording / "odometry.csv";
+    io.camera_file = out.recording / "camera.yaml";
+    io.reference = o.reference_frames;
+    VMAP_RETURN_IF_ERROR(RunImport(io, {}, cancel).status());
+    SelectKeysOptions so;
+    so.map_path = m.map;
+    so.sequence = "teach";
+    so.family = family;
+    VMAP_ASSIGN_OR_RETURN(auto selected, RunSelectKeys(so, {}, cancel));
+    m.key_images = int64_t(selected.key_frames.size());
+    out.maps.push_back(m);
+  }
+  return out;
+}
+
+Status BenchSimOptions::Validate() const {
+  if (work_dir.empty()) return InvalidArgument("bench-sim: a work folder is required");
+  if (worlds.empty()) return InvalidArgument("bench-sim: no world");
+  if (!(fps > 0 && fps <= 100)) return InvalidArgument("bench-sim: fps must be in (0, 100]");
+  for (double f : start_fractions) {
+    if (!(f >= 0 && f < 1)) return InvalidArgument("bench-sim: start fractions must be in [0, 1)");
+  }
+  for (const auto& c : conditions) {
+    if (!(c.light_gain > 0)) return InvalidArgument("bench-sim: light gains must be positive");
+  }
+  if (start_fractions.empty() || conditions.empty()) return InvalidArgument("bench-sim: nothing to run");
+  return navigator.Validate();
+}
+
+StatusOr<nlohmann::json> RunBenchSim(const BenchSimOptions& o, const BenchSimProgressFn& progress,
+                                     const std::atomic<bool>* cancel) {
+  VMAP_RETURN_IF_ERROR(o.Validate());
+  nlohmann::json rows = nlohmann::json::array(), teach = nlohmann::json::array();
+  for (const std::string& world : o.worlds) {
+    const fs::path world_file = o.worlds_dir / (world + ".yaml");
+    TeachMapsOptions to;
+    to.world_file = world_file;
+    to.out_dir = o.work_dir / world;
+    to.fps = o.teach_fps;
+    to.speed = o.teach_speed;
+    to.max_seconds = o.teach_max_seconds;
+    to.reference_frames = true;  // the recording stays in the work folder: three maps need not copy it
+    VMAP_ASSIGN_OR_RETURN(TeachMaps maps, RecordTeachMaps(to, cancel));
+    nlohmann::json keys = nlohmann::json::object();
+    for (const auto& m : maps.maps) keys[KeyFamilyName(m.family)] = m.key_images;
+    teach.push_back({{"world", world}, {"frames", maps.frames}, {"length_m", maps.path_length_m}, {"key_images", keys}});
+    if (progress) {
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "%s: teach run of %lld frames, %.1f m", world.c_str(),
+                    static_cast<long long>(maps.frames), maps.path_length_m);
+      progress(buf);
+    }
+    for (const BenchLaw& law : kBenchLaws) {
+      const TeachMap* map = maps.Find(law.family);
+      for (double fraction : o.start_fractions) {
+        for (const auto& condition : o.conditions) {
+          SimRunOptions so;
+          so.map_path = map->map;
+          so.route = "teach";
+          so.world_file = world_file;
+          so.navigator = o.navigator;
+          so.navigator.law = law.law;
+          if (fraction > 0) so.start_at = fraction * maps.path_length_m;
+          so.seed = o.seed;
+          so.light_gain = condition.light_gain;
+          so.occluders = condition.occluders;
+          so.fps = o.fps;
+          VMAP_ASSIGN_OR_RETURN(SimRunSummary r, RunNavSim(so, {}, cancel));
+          nlohmann::json row = {{"world", world},
+                                {"family", KeyFamilyName(law.family)},
+                                {"law", LawLabel(law)},
+                                {"start", fraction > 0 ? "part-way" : "start"},
+                                {"start_m", so.start_at.value_or(0.0)},
+                                {"light", condition.light_gain},
+                                {"occluders", condition.occluders},
+                                {"success", r.success},
+                                {"reached_end", r.reached_end},
+                                {"failure", r.failure},
+                                {"lateral_p95_m", r.lateral_error_m.p95},
+                                {"lateral_max_m", r.lateral_error_m.max},
+                                {"end_error_m", r.end_error_m},
+                                {"key_switches", r.key_switches},
+                                {"relocalizations", r.relocalizations},
+                                {"processing_ms_median", r.processing_ms.median},
+                                {"frames", r.frames}};
+          if (progress) {
+            char buf[320];
+            std::snprintf(buf, sizeof buf, "%s %s %s start %.1f m light %.1f occluders %s: %s, lateral p95 %.3f m",
+                          world.c_str(), KeyFamilyName(law.family), LawLabel(law).c_str(), so.start_at.value_or(0.0),
+                          condition.light_gain, condition.occluders ? "on" : "off",
+                          r.success ? "ok" : r.failure.c_str(), r.lateral_error_m.p95);
+            progress(buf);
+          }
+          rows.push_back(std::move(row));
+        }
+      }
+    }
+  }
+  nlohmann::json out;
+  out["text"] = TableText(rows);
+  out["rows"] = std::move(rows);
+  out["teach"] = std::move(teach);
+  return out;
+}
+
+}  // namespace vmap::navsim

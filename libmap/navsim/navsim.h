@@ -1,0 +1,174 @@
+// Closed-loop repeat runs in the simulator (`navd run --sim`): a taught route of a map is driven
+// by the Navigator against the simulated camera and Pioneer of a world, frame after frame, until
+// the route ends or the run fails; the run is scored against the teach run's ground truth.
+// Also the bench table over worlds and families (`navd bench-sim`) and the open-loop replay of
+// a recorded image folder (`navd replay`).
+#pragma once
+
+#include <atomic>
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include "libmap/core/status.h"
+#include "libmap/core/types.h"
+#include "libmap/navigation/navigator.h"
+#include "libmap/sim/world.h"
+
+namespace vmap::navsim {
+
+struct SimRunOptions {
+  std::filesystem::path map_path;
+  std::string route;
+  std::filesystem::path world_file;
+  NavRouteOptions route_options;       // route_options.family: --features (default: mapped family)
+  NavigatorOptions navigator;          // --law goes to navigator.law
+  std::optional<double> start_at;      // m along the taught path (ground truth) to start from
+  std::optional<Pose2> start_pose;     // world frame; exclusive with start_at; neither: the teach start
+  uint64_t seed = 0;                   // odometry, image noise, occluder placement
+  double light_gain = 1.0;             // global image gain of the repeat run (1 = as taught)
+  std::string light;                   // optional LightSpec text (libmap/sim/record.h), overrides gain
+  bool occluders = false;              // people walking across the route during the run
+  double fps = 15.0;                   // camera rate; the controller runs at every frame
+  double max_seconds = 0.0;            // 0: 3 x the taught path length / v_turn, at least 60 s
+  // The teach run's ground truth (frame,timestamp,x,y,theta CSV in the world frame). Empty: the
+  // groundtruth.csv next to the teach sequence's source folder, else the teach odometry placed at
+  // the world path's start pose.
+  std::filesystem::path teach_truth;
+  std::optional<std::filesystem::path> report_path;  // RUN.json
+  Status Validate() const;
+};
+
+struct Stats {
+  double median = 0.0, p95 = 0.0, max = 0.0;
+};
+
+struct SimRunFrame {
+  double t = 0.0;
+  Pose2 truth, odometry;
+  NavStep step;
+  KeyId prev_key{-1}, next_key{-1};
+  double lateral_error = 0.0;  // m, distance of the true pose to the taught ground-truth path
+};
+
+struct SimRunSummary {
+  bool success = false;      // stopped by itself at the end, within 0.5 m of the last key image's true place, no failure
+  bool reached_end = false;  // the navigator entered kEnd
+  std::string failure;       // why not, when not success
+  std::string world, route, features, law;
+  double distance_m = 0.0;   // driven, ground truth
+  double end_error_m = 0.0;  // distance of the final true pose to the last key image's true place
+  Stats lateral_error_m;
+  int key_switches = 0;
+  int relocalizations = 0;
+  int64_t frames = 0;
+  Stats processing_ms;       // Stats::max unused in the JSON
+  double rate_hz = 0.0;      // frames processed per second of wall time
+  double sim_seconds = 0.0;
+  std::vector<SimRunFrame> log;
+};
+
+using SimRunProgressFn = std::function<void(const SimRunFrame& frame)>;
+
+// Runs the loop. Errors (bad options, unreadable map, world or route) are returned; a run that
+// fails to navigate is a summary with success = false. With report_path the RUN.json is written
+// atomically (temporary name + rename) even when the navigation failed.
+StatusOr<SimRunSummary> RunNavSim(const SimRunOptions& options, const SimRunProgressFn& progress = {},
+                                  const std::atomic<bool>* cancel = nullptr);
+
+// {"summary": {success, reached_end, failure, world, route, features, law, distance_m,
+//   end_error_m, lateral_error_m: {median, p95, max}, key_switches, relocalizations, frames,
+//   processing_ms: {median, p95}, rate_hz, sim_seconds},
+//  "frames": [{t, truth: [x, y, theta], odometry: [x, y, theta], state, prev_key, next_key, v,
+//   omega, lines, points, mi_n, mi_nn, lateral_error_m, ms}, ...]}
+nlohmann::json ToJson(const SimRunSummary& summary, bool with_frames = true);
+
+// The people that `occluders` adds to a world: `count` walkers crossing the taught path (the
+// polyline of `truth`, world frame) at evenly spread places (jittered from `seed`), each walking
+// back and forth across it over up to 2 m on either side (less where a wall is closer), at
+// 0.4-0.7 m/s from a seed-drawn phase. Deterministic in (world, truth, seed, count).
+std::vector<sim::Person> CrossingPeople(const sim::World& world, const std::vector<Pose2>& truth, uint64_t seed,
+                                        int count = 3);
+
+// Distance (m) from p to the polyline through `path` (a single point when it has one pose);
+// +infinity when `path` is empty.
+double DistanceToPolyline(const std::vector<Pose2>& path, const Eigen::Vector2d& p);
+
+// Median, 95th percentile (linear interpolation between order statistics) and maximum; zeros
+// when `values` is empty.
+Stats ComputeStats(std::vector<double> values);
+
+// A teach run recorded in the simulator and imported into one map per feature family, each with
+// its key images selected: what a repeat run (RunNavSim) needs.
+struct TeachMapsOptions {
+  std::filesystem::path world_file;
+  std::string path_name;          // empty: the world's first path
+  std::filesystem::path out_dir;  // created; gets rec/ (the recording) and one map per family
+  double fps = 15.0;              // teach camera rate
+  double speed = 0.3;             // m/s
+  double max_seconds = 0.0;       // shortens the teach run; 0 = the whole path
+  uint64_t seed = 7;
+  bool reference_frames = false;  // import the frames by reference (`mapctl import --reference`): small maps
+  std::vector<KeyFamily> families = {KeyFamily::kMi, KeyFamily::kLines, KeyFamily::kLinesPoints};
+  Status Validate() const;
+};
+
+struct TeachMap {
+  KeyFamily family = KeyFamily::kLinesPoints;
+  std::filesystem::path map;  // out_dir/<mi|lines|lines_points>.db: sequence and route "teach"
+  int64_t key_images = 0;
+};
+
+struct TeachMaps {
+  std::filesystem::path recording;  // out_dir/rec: frames/, odometry.csv, groundtruth.csv, camera.yaml
+  int64_t frames = 0;
+  double path_length_m = 0.0;       // driven in the teach run (ground truth)
+  std::vector<TeachMap> maps;
+  const TeachMap* Find(KeyFamily family) const;
+};
+
+// Records (an existing out_dir is replaced), imports and selects. `cancel` is polled between the
+// steps and inside them.
+StatusOr<TeachMaps> RecordTeachMaps(const TeachMapsOptions& options, const std::atomic<bool>* cancel = nullptr);
+
+// `navd bench-sim`: repeat runs over worlds, feature families, laws, start places and light.
+struct BenchSimCondition {
+  double light_gain = 1.0;
+  bool occluders = false;
+};
+
+struct BenchSimOptions {
+  std::filesystem::path work_dir;    // teach recordings and maps go here (created)
+  std::filesystem::path worlds_dir;  // holds <world>.yaml (data/worlds)
+  std::vector<std::string> worlds = {"room", "corridor", "room_corridor"};  // the first path of each
+  double teach_fps = 15.0;
+  double teach_speed = 0.3;
+  double teach_max_seconds = 0.0;    // 0: the whole path
+  double fps = 15.0;                 // camera rate of the repeat runs
+  // Start places: 0 = the teach start, else this fraction of the teach length along it.
+  std::vector<double> start_fractions = {0.0, 0.3};
+  std::vector<BenchSimCondition> conditions = {{0.7, true}, {1.3, true}};
+  uint64_t seed = 1;
+  NavigatorOptions navigator;        // navigator.law is overridden per row
+  Status Validate() const;
+};
+
+// One line of text per finished run (for a progress display).
+using BenchSimProgressFn = std::function<void(const std::string& line)>;
+
+// Runs every (world, family/law, start, condition): lines, lines+points weighted, lines+points
+// least-squares, mi. Returns {"rows": [{world, family, law, start, start_m, light, occluders,
+// success, reached_end, failure, lateral_p95_m, lateral_max_m, end_error_m, key_switches,
+// relocalizations, processing_ms_median, frames}, ...], "teach": [{world, frames, length_m,
+// key_images: {family: n}}], "text": "the table as fixed-width text"}. A run that fails to
+// navigate is a row with success false; errors (a world that does not load, a teach run that
+// cannot be recorded) are returned.
+StatusOr<nlohmann::json> RunBenchSim(const BenchSimOptions& options, const BenchSimProgressFn& progress = {},
+                                     const std::atomic<bool>* cancel = nullptr);
+
+}  // namespace vmap::navsim

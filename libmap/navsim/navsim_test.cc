@@ -1,0 +1,288 @@
+// Closed-loop repeat runs in the simulator: the Navigator drives the simulated Pioneer along a
+// route taught in the same world, under changed light and with people crossing the path, from the
+// teach start and from part-way along. Scored against the teach run's ground truth (thesis
+// Tables 5.3, 6.3, 7.3: 3-7 cm lateral drift). Plus the pieces of the loop.
+#include "libmap/navsim/navsim.h"
+
+#include <cmath>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "libmap/core/files.h"
+#include "libmap/navsim/teach_cache.h"
+#include "libmap/sim/world.h"
+
+namespace vmap::navsim {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::CachedTeachMaps;
+using testing::WorldFile;
+
+// The tests' teach runs: 25 s of each world's first path at 7.5 frames/s (about 7 m: the room's
+// straight side and its two turns, the first 7 m of the corridor, the room_corridor's diagonal
+// start and its turn into the corridor).
+constexpr double kTeachFps = 7.5;
+constexpr double kTeachSeconds = 25.0;
+
+TeachMaps Teach(const std::string& world) { return CachedTeachMaps(world, kTeachFps, kTeachSeconds); }
+
+fs::path TestDir() {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  std::string name = std::string(info->test_suite_name()) + "_" + info->name();
+  for (char& c : name) {
+    if (c == '/') c = '_';
+  }
+  const fs::path dir = fs::path(::testing::TempDir()) / ("vmap_navsim_" + name);
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Pieces.
+
+TEST(Polyline, DistanceToSegmentsAndEnds) {
+  const std::vector<Pose2> path = {{0, 0, 0}, {2, 0, 0}, {2, 2, M_PI / 2}};
+  EXPECT_NEAR(DistanceToPolyline(path, {1, 0.3}), 0.3, 1e-12);
+  EXPECT_NEAR(DistanceToPolyline(path, {2.4, 1}), 0.4, 1e-12);
+  EXPECT_NEAR(DistanceToPolyline(path, {-3, 4}), 5.0, 1e-12);  // beyond the first point
+  EXPECT_NEAR(DistanceToPolyline(path, {3, 3}), std::sqrt(2.0), 1e-12);
+  EXPECT_NEAR(DistanceToPolyline({{1, 1, 0}}, {1, 2}), 1.0, 1e-12);
+  EXPECT_TRUE(std::isinf(DistanceToPolyline({}, {0, 0})));
+}
+
+TEST(Stats, MedianPercentileMax) {
+  std::vector<double> v;
+  for (int i = 100; i >= 0; --i) v.push_back(i);  // 0..100, unsorted
+  const Stats s = ComputeStats(v);
+  EXPECT_DOUBLE_EQ(s.median, 50);
+  EXPECT_DOUBLE_EQ(s.p95, 95);
+  EXPECT_DOUBLE_EQ(s.max, 100);
+  const Stats two = ComputeStats({1.0, 3.0});
+  EXPECT_DOUBLE_EQ(two.median, 2.0);
+  EXPECT_DOUBLE_EQ(two.p95, 2.9);
+  const Stats none = ComputeStats({});
+  EXPECT_EQ(none.max, 0.0);
+}
+
+// The walkers cross the taught path at distinct places, from one side to the other, inside the
+// walls, and the same seed places them the same way.
+TEST(Occluders, PeopleCrossThePathInsideTheWalls) {
+  auto world = sim::LoadWorld(WorldFile("corridor"));
+  ASSERT_TRUE(world.ok()) << world.status().ToString();
+  std::vector<Pose2> path;
+  for (int i = 0; i <= 100; ++i) path.push_back({0.2 * i, 0.0, 0.0});  // the corridor's first 20 m
+  const auto people = CrossingPeople(*world, path, 3);
+  ASSERT_EQ(people.size(), 3u);
+  const auto again = CrossingPeople(*world, path, 3);
+  const auto other = CrossingPeople(*world, path, 4);
+  double last_x = -1;
+  for (size_t i = 0; i < people.size(); ++i) {
+    const auto& p = people[i];
+    EXPECT_EQ(p.from, again[i].from);
+    EXPECT_EQ(p.phase, again[i].phase);
+    EXPECT_NE(p.phase, other[i].phase);
+    EXPECT_LT(p.from.y() * p.to.y(), 0) << "person " << i << " does not cross y = 0";
+    // The corridor is 2 m wide (y in [-1, 1]): the walks stay clear of its walls.
+    EXPECT_LE(std::abs(p.from.y()), 0.7);
+    EXPECT_LE(std::abs(p.to.y()), 0.7);
+    EXPECT_GE(std::abs(p.from.y()), 0.6);
+    EXPECT_NEAR(p.from.x(), p.to.x(), 1e-9);  // across the path
+    EXPECT_GT(p.from.x(), last_x + 2.0);
+    last_x = p.from.x();
+    EXPECT_GE(p.speed, 0.4);
+    EXPECT_LE(p.speed, 0.7);
+    EXPECT_EQ(world->material_names[size_t(p.material)], "person");
+  }
+  EXPECT_GT(last_x, 13.0);
+  EXPECT_LT(people.front().from.x(), 7.0);
+}
+
+TEST(RunNavSimOptions, BadOptionsAreRefused) {
+  SimRunOptions o;
+  EXPECT_EQ(RunNavSim(o).status().code(), StatusCode::kInvalidArgument);
+  o.map_path = "/nonexistent/map.db";
+  o.route = "teach";
+  o.world_file = WorldFile("room");
+  o.start_at = 1.0;
+  o.start_pose = Pose2{1, 1, 0};
+  auto r = RunNavSim(o);
+  EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(r.status().message().find("exclusive"), std::string::npos);
+  o.start_pose.reset();
+  o.fps = 0;
+  EXPECT_EQ(RunNavSim(o).status().code(), StatusCode::kInvalidArgument);
+  o.fps = 7.5;
+  r = RunNavSim(o);
+  EXPECT_EQ(r.status().code(), StatusCode::kNotFound) << r.status().ToString();
+  EXPECT_NE(r.status().message().find("/nonexistent/map.db"), std::string::npos);
+}
+
+TEST(RunNavSimOptions, MapErrorsNameWhatIsWrong) {
+  const TeachMaps maps = Teach("room");
+  ASSERT_FALSE(maps.maps.empty());
+  SimRunOptions o;
+  o.map_path = maps.Find(KeyFamily::kLines)->map;
+  o.world_file = WorldFile("room");
+  o.route = "no-such-route";
+  EXPECT_EQ(RunNavSim(o).status().code(), StatusCode::kNotFound);
+  o.route = "teach";
+  o.start_at = 100.0;  // the taught path is about 7 m
+  auto r = RunNavSim(o);
+  EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(r.status().message().find("only"), std::string::npos) << r.status().message();
+  o.start_at.reset();
+  o.light = "gain=0.8,dead=no_such_lamp";
+  r = RunNavSim(o);
+  EXPECT_EQ(r.status().code(), StatusCode::kNotFound);
+  EXPECT_NE(r.status().message().find("no_such_lamp"), std::string::npos);
+  o.light = "brightness=2";
+  EXPECT_EQ(RunNavSim(o).status().code(), StatusCode::kInvalidArgument);
+  o.light.clear();
+  o.world_file = "/nonexistent/world.yaml";
+  EXPECT_FALSE(RunNavSim(o).ok());
+}
+
+// A run that cannot navigate (started facing the wrong way, in a corner of the room) is a
+// summary with success = false and a report, not an error; an interrupted one writes its report
+// and returns Cancelled.
+TEST(RunNavSimReport, FailedAndCancelledRunsWriteTheReport) {
+  const TeachMaps maps = Teach("room");
+  ASSERT_FALSE(maps.maps.empty());
+  const fs::path dir = TestDir();
+  SimRunOptions o;
+  o.map_path = maps.Find(KeyFamily::kLines)->map;
+  o.world_file = WorldFile("room");
+  o.route = "teach";
+  o.fps = kTeachFps;
+  o.start_pose = Pose2{0.6, 5.4, 2.4};  // north-west corner, facing the walls
+  o.max_seconds = 12;
+  o.report_path = dir / "RUN.json";
+  auto r = RunNavSim(o);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_FALSE(r->success);
+  EXPECT_FALSE(r->reached_end);
+  EXPECT_FALSE(r->failure.empty());
+  auto text = ReadFileBytes(dir / "RUN.json");
+  ASSERT_TRUE(text.ok());
+  const auto j = nlohmann::json::parse(*text);
+  EXPECT_EQ(j["summary"]["success"], false);
+  EXPECT_EQ(j["summary"]["failure"], r->failure);
+  EXPECT_EQ(j["summary"]["world"], "room");
+  EXPECT_EQ(j["summary"]["frames"].get<int64_t>(), int64_t(j["frames"].size()));
+  // Nothing is left behind under a temporary name.
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(dir)) files += e.is_regular_file();
+  EXPECT_EQ(files, 1);
+
+  std::atomic<bool> cancel{false};
+  o.start_pose.reset();
+  o.report_path = dir / "RUN2.json";
+  int frames = 0;
+  r = RunNavSim(o, [&](const SimRunFrame&) { if (++frames == 5) cancel = true; }, &cancel);
+  EXPECT_EQ(r.status().code(), StatusCode::kCancelled);
+  text = ReadFileBytes(dir / "RUN2.json");
+  ASSERT_TRUE(text.ok());
+  const auto c = nlohmann::json::parse(*text);
+  EXPECT_EQ(c["summary"]["failure"], "cancelled");
+  EXPECT_EQ(c["summary"]["frames"], 5);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Closed loop. Every (world, family, law) runs once in CI, each under another condition: the
+// full cross product is `navd bench-sim`.
+
+struct LoopCase {
+  const char* world;
+  KeyFamily family;
+  CombineLaw law;
+  double start_fraction;  // 0 = the teach start
+  double light_gain;
+  uint64_t seed;
+};
+
+void PrintTo(const LoopCase& c, std::ostream* os) {
+  *os << c.world << " " << KeyFamilyName(c.family) << " " << CombineLawName(c.law) << " start " << c.start_fraction
+      << " light " << c.light_gain << " seed " << c.seed;
+}
+
+std::string CaseName(const ::testing::TestParamInfo<LoopCase>& info) {
+  const LoopCase& c = info.param;
+  std::string family = c.family == KeyFamily::kMi ? "Mi" : c.family == KeyFamily::kLines ? "Lines" : "LinesPoints";
+  if (c.family == KeyFamily::kLinesPoints) family += c.law == CombineLaw::kWeighted ? "Weighted" : "LeastSquares";
+  std::string world = c.world;
+  for (char& ch : world) {
+    if (ch == '_') ch = 'X';
+  }
+  return world + "_" + family + (c.start_fraction > 0 ? "_PartWay" : "_FromStart") +
+         (c.light_gain < 1 ? "_Dark" : "_Bright") + "_Seed" + std::to_string(c.seed);
+}
+
+class ClosedLoop : public ::testing::TestWithParam<LoopCase> {};
+
+TEST_P(ClosedLoop, RepeatsTheTaughtPath) {
+  const LoopCase& c = GetParam();
+  const TeachMaps maps = Teach(c.world);
+  ASSERT_FALSE(maps.maps.empty());
+  const TeachMap* map = maps.Find(c.family);
+  ASSERT_NE(map, nullptr);
+  const fs::path dir = TestDir();
+  SimRunOptions o;
+  o.map_path = map->map;
+  o.route = "teach";
+  o.world_file = WorldFile(c.world);
+  o.navigator.law = c.law;
+  if (c.start_fraction > 0) o.start_at = c.start_fraction * maps.path_length_m;
+  o.seed = c.seed;
+  o.light_gain = c.light_gain;
+  o.occluders = true;
+  o.fps = kTeachFps;
+  o.report_path = dir / "RUN.json";
+  auto r = RunNavSim(o);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  const double limit = c.family == KeyFamily::kMi ? 0.10 : 0.05;
+  std::printf("[ result ] %s: success %d, lateral median %.3f p95 %.3f max %.3f m, end error %.3f m, %d key "
+              "switches of %lld key images, %d relocalizations, %lld frames, %.1f ms median per frame\n",
+              CaseName({c, 0}).c_str(), int(r->success), r->lateral_error_m.median, r->lateral_error_m.p95,
+              r->lateral_error_m.max, r->end_error_m, r->key_switches, static_cast<long long>(map->key_images),
+              r->relocalizations, static_cast<long long>(r->frames), r->processing_ms.median);
+  EXPECT_TRUE(r->success) << r->failure;
+  EXPECT_TRUE(r->reached_end);
+  EXPECT_LE(r->lateral_error_m.p95, limit);
+  EXPECT_LE(r->end_error_m, 0.5);
+  // From the start every key image is passed; from part-way, those after the start.
+  EXPECT_GE(r->key_switches, c.start_fraction > 0 ? 1 : int(map->key_images) - 3);
+  EXPECT_LE(r->key_switches, int(map->key_images) - 2);
+  // It drove the route, not a short cut: the distance is the remaining taught length.
+  EXPECT_GT(r->distance_m, 0.8 * (1.0 - c.start_fraction) * maps.path_length_m);
+  EXPECT_LT(r->distance_m, 1.2 * (1.0 - c.start_fraction) * maps.path_length_m + 0.3);
+  auto text = ReadFileBytes(o.report_path.value());
+  ASSERT_TRUE(text.ok());
+  const auto j = nlohmann::json::parse(*text);
+  EXPECT_EQ(j["summary"]["success"], r->success);
+  EXPECT_EQ(j["frames"].size(), size_t(r->frames));
+  EXPECT_EQ(j["frames"].back()["state"], "end");
+}
+
+// Each world gets both start places and both light gains over its four laws; people cross the
+// path in every run.
+INSTANTIATE_TEST_SUITE_P(
+    Worlds, ClosedLoop,
+    ::testing::Values(LoopCase{"room", KeyFamily::kLines, CombineLaw::kWeighted, 0.0, 0.7, 1},
+                      LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 1.3, 2},
+                      LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.0, 1.3, 3},
+                      LoopCase{"room", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 0.7, 4},
+                      LoopCase{"corridor", KeyFamily::kLines, CombineLaw::kWeighted, 0.3, 1.3, 5},
+                      LoopCase{"corridor", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.0, 0.7, 6},
+                      LoopCase{"corridor", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.3, 0.7, 7},
+                      LoopCase{"corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.0, 1.3, 8},
+                      LoopCase{"room_corridor", KeyFamily::kLines, CombineLaw::kWeighted, 0.0, 1.3, 9},
+                      LoopCase{"room_corridor", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 0.7, 10},
+                      LoopCase{"room_corridor", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.0, 0.7, 11},
+                      LoopCase{"room_corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 1.3, 12}),
+    CaseName);
+
+}  // namespace
+}  // namespace vmap::navsim

@@ -1,0 +1,114 @@
+#include "libmap/navsim/teach_cache.h"
+
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "libmap/core/files.h"
+#include "libmap/core/sha256.h"
+
+namespace vmap::navsim::testing {
+namespace {
+
+namespace fs = std::filesystem;
+
+// The test executable's name and modification time: any change of the code it links relinks
+// it, and the maps built by the old code are not reused.
+std::string ExecutableStamp() {
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (ec) return "unknown";
+  const auto mtime = fs::last_write_time(exe, ec);
+  const long long ticks = ec ? 0 : static_cast<long long>(mtime.time_since_epoch().count());
+  return exe.filename().string() + "_" + std::to_string(ticks);
+}
+
+// File lock held for the lifetime of the object.
+class FileLock {
+ public:
+  explicit FileLock(const fs::path& path) : fd_(::open(path.c_str(), O_CREAT | O_RDWR, 0644)) {
+    if (fd_ >= 0) ::flock(fd_, LOCK_EX);
+  }
+  ~FileLock() {
+    if (fd_ >= 0) {
+      ::flock(fd_, LOCK_UN);
+      ::close(fd_);
+    }
+  }
+  FileLock(const FileLock&) = delete;
+  FileLock& operator=(const FileLock&) = delete;
+
+ private:
+  int fd_;
+};
+
+}  // namespace
+
+fs::path WorldFile(const std::string& world) {
+  return fs::path(VMAP_SOURCE_DIR) / "data" / "worlds" / (world + ".yaml");
+}
+
+TeachMaps CachedTeachMaps(const std::string& world, double fps, double max_seconds) {
+  const fs::path world_file = WorldFile(world);
+  auto bytes = ReadFileBytes(world_file);
+  EXPECT_TRUE(bytes.ok()) << bytes.status().ToString();
+  if (!bytes.ok()) return {};
+  char key[160];
+  std::snprintf(key, sizeof key, "%s_%.2f_%.1f_%s", world.c_str(), fps, max_seconds,
+                Sha256Hex(*bytes).substr(0, 12).c_str());
+  const fs::path root = fs::path(::testing::TempDir()) / ("vmap_navsim_cache_" + ExecutableStamp());
+  const fs::path dir = root / key;
+  fs::create_directories(root);
+  FileLock lock(dir.string() + ".lock");
+  const fs::path done = dir / "done";
+  TeachMapsOptions o;
+  o.world_file = world_file;
+  o.out_dir = dir;
+  o.fps = fps;
+  o.speed = 0.3;
+  o.max_seconds = max_seconds;
+  o.seed = 7;
+  o.reference_frames = true;
+  TeachMaps maps;
+  if (!fs::exists(done)) {
+    std::error_code ec;
+    fs::remove_all(dir, ec);
+    auto made = RecordTeachMaps(o);
+    EXPECT_TRUE(made.ok()) << made.status().ToString();
+    if (!made.ok()) return {};
+    maps = *made;
+    std::ofstream out(done);
+    out << maps.frames << "\t" << maps.path_length_m << "\n";
+    for (const auto& m : maps.maps) out << KeyFamilyName(m.family) << "\t" << m.key_images << "\t" << m.map.string() << "\n";
+    return maps;
+  }
+  // Read back what the first process built.
+  std::ifstream in(done);
+  maps.recording = dir / "rec";
+  std::string line;
+  std::getline(in, line);
+  long long frames = 0;
+  std::sscanf(line.c_str(), "%lld\t%lf", &frames, &maps.path_length_m);
+  maps.frames = frames;
+  while (std::getline(in, line)) {
+    const size_t a = line.find('\t'), b = line.find('\t', a + 1);
+    if (a == std::string::npos || b == std::string::npos) continue;
+    auto f = ParseKeyFamily(line.substr(0, a));
+    EXPECT_TRUE(f.ok()) << line;
+    if (!f.ok()) continue;
+    TeachMap m;
+    m.family = *f;
+    m.key_images = std::stoll(line.substr(a + 1, b - a - 1));
+    m.map = line.substr(b + 1);
+    maps.maps.push_back(m);
+  }
+  return maps;
+}
+
+}  // namespace vmap::navsim::testing
