@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <memory>
 
 #include <Eigen/Dense>
 #include <opencv2/features2d.hpp>
@@ -42,6 +43,61 @@ inline float Apply(const float* data, int step, const Bilinear& b) {
   return b.w00 * p[0] + b.w01 * p[1] + b.w10 * p[step] + b.w11 * p[step + 1];
 }
 
+}  // namespace
+
+// The reference side of the [DSRC11] refinement for one corner: its patch, the Jacobian of the
+// model there, and the normal matrix H0 (see RefineScaleContrast).
+struct CornerPatch {
+  bool valid = false;  // false: the patch leaves the image or is flat; the corner is never tracked
+  double tstd = 0;     // standard deviation of the patch
+  Eigen::Matrix<double, 5, 5> h0;
+  std::vector<float> tmpl;                 // (2 r + 1)^2 intensities, row-major
+  std::vector<std::array<float, 5>> jac;   // per pixel: (Tx, Ty, Tx dx + Ty dy, T, 1)
+};
+
+struct ReferenceCorners::Patches {
+  std::vector<CornerPatch> corners;
+};
+
+namespace {
+
+CornerPatch MakeCornerPatch(const TrackingImage& ref, const cv::Point2f& ref_pt, int r) {
+  CornerPatch p;
+  const int count = (2 * r + 1) * (2 * r + 1);
+  p.tmpl.resize(size_t(count));
+  p.jac.resize(size_t(count));
+  const int rstep = static_cast<int>(ref.intensity.step1());
+  double mean = 0, var = 0;
+  p.h0.setZero();
+  int k = 0;
+  for (int dy = -r; dy <= r; ++dy) {
+    for (int dx = -r; dx <= r; ++dx, ++k) {
+      Bilinear w;
+      if (!MakeBilinear(ref.intensity, ref_pt.x + dx, ref_pt.y + dy, &w)) return p;
+      const float tv = Apply(ref.intensity.ptr<float>(), rstep, w);
+      const float tx = Apply(ref.grad_x.ptr<float>(), rstep, w), ty = Apply(ref.grad_y.ptr<float>(), rstep, w);
+      p.tmpl[size_t(k)] = tv;
+      p.jac[size_t(k)] = {tx, ty, tx * dx + ty * dy, tv, 1.0f};
+      mean += tv;
+    }
+  }
+  mean /= count;
+  for (int i = 0; i < count; ++i) {
+    var += (p.tmpl[size_t(i)] - mean) * (p.tmpl[size_t(i)] - mean);
+    // The outer product is symmetric (float products commute): its upper triangle suffices.
+    const std::array<float, 5>& j = p.jac[size_t(i)];
+    for (int a = 0; a < 5; ++a) {
+      for (int b = a; b < 5; ++b) p.h0(a, b) += static_cast<double>(j[size_t(a)] * j[size_t(b)]);
+    }
+  }
+  for (int a = 0; a < 5; ++a) {
+    for (int b = 0; b < a; ++b) p.h0(a, b) = p.h0(b, a);
+  }
+  p.tstd = std::sqrt(var / count);
+  p.valid = p.tstd >= 1.0;  // a flat patch cannot be refined
+  return p;
+}
+
 // The [DSRC11] model T(u) ~ a I(c + s u) + b, solved in inverse-compositional form [Baker and
 // Matthews 2004] so that the 5x5 normal matrix comes from the key image's patch, once per feature:
 // minimize sum_u [I(W(u; p)) - alpha T(W(u; dp)) - beta]^2 with W(u; p) = s u + c, alpha = 1/a,
@@ -49,58 +105,52 @@ inline float Apply(const float* data, int step, const Bilinear& b) {
 // columns, so H(alpha) = S H0 S with S = diag(alpha, alpha, alpha, 1, 1) and H0 fixed. Each
 // iteration then costs one bilinear sample per pixel. Returns false when the patch leaves the
 // image or the model degenerates.
-bool RefineScaleContrast(const TrackingImage& ref, const TrackingImage& cur, const cv::Point2f& ref_pt,
-                         const TrackOptions& o, TrackedPoint* t) {
+bool RefineScaleContrast(const CornerPatch& patch, const TrackingImage& cur, const TrackOptions& o,
+                         TrackedPoint* t) {
+  if (!patch.valid) return false;
   const int r = o.patch_radius_px;
-  const int count = (2 * r + 1) * (2 * r + 1);
-  constexpr int kMaxCount = 41 * 41;
-  if (count > kMaxCount) return false;
-  std::array<float, kMaxCount> tmpl;
-  std::array<std::array<float, 5>, kMaxCount> jac;
-  const int rstep = static_cast<int>(ref.intensity.step1());
-  double mean = 0, var = 0;
-  Eigen::Matrix<double, 5, 5> h0 = Eigen::Matrix<double, 5, 5>::Zero();
-  int k = 0;
-  for (int dy = -r; dy <= r; ++dy) {
-    for (int dx = -r; dx <= r; ++dx, ++k) {
-      Bilinear w;
-      if (!MakeBilinear(ref.intensity, ref_pt.x + dx, ref_pt.y + dy, &w)) return false;
-      const float tv = Apply(ref.intensity.ptr<float>(), rstep, w);
-      const float tx = Apply(ref.grad_x.ptr<float>(), rstep, w), ty = Apply(ref.grad_y.ptr<float>(), rstep, w);
-      tmpl[k] = tv;
-      jac[k] = {tx, ty, tx * dx + ty * dy, tv, 1.0f};
-      mean += tv;
-    }
-  }
-  mean /= count;
-  for (int i = 0; i < count; ++i) {
-    var += (tmpl[i] - mean) * (tmpl[i] - mean);
-    Eigen::Map<const Eigen::Matrix<float, 5, 1>> j(jac[i].data());
-    h0 += (j * j.transpose()).cast<double>();
-  }
-  const double tstd = std::sqrt(var / count);
-  if (tstd < 1.0) return false;  // flat patch
+  const int side = 2 * r + 1, count = side * side;
+  constexpr int kMaxSide = 41;
+  if (side > kMaxSide) return false;
   const int step = static_cast<int>(cur.intensity.step1());
   const float* ci = cur.intensity.ptr<float>();
+  const double max_x = cur.intensity.cols - 1, max_y = cur.intensity.rows - 1;
+  // The sample grid c + s u is separable: bilinear offsets and weights per column and per row.
+  std::array<int, kMaxSide> col_offset, row_offset;
+  std::array<float, kMaxSide> fx, fy;
   double cx = t->position.x, cy = t->position.y, s = 1, alpha = 1, beta = 0, rms = 0;
   for (int it = 0; it < 8; ++it) {
+    for (int i = 0; i < side; ++i) {
+      const double x = cx + s * (i - r), y = cy + s * (i - r);
+      if (x < 0 || y < 0 || x >= max_x || y >= max_y) return false;
+      const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+      col_offset[size_t(i)] = x0;
+      fx[size_t(i)] = static_cast<float>(x - x0);
+      row_offset[size_t(i)] = y0 * step;
+      fy[size_t(i)] = static_cast<float>(y - y0);
+    }
     float g[5] = {0, 0, 0, 0, 0};
     float sse = 0;
-    k = 0;
+    int k = 0;
     const float fa = static_cast<float>(alpha), fb = static_cast<float>(beta);
-    for (int dy = -r; dy <= r; ++dy) {
-      for (int dx = -r; dx <= r; ++dx, ++k) {
-        Bilinear w;
-        if (!MakeBilinear(cur.intensity, cx + s * dx, cy + s * dy, &w)) return false;
-        const float e = Apply(ci, step, w) - fa * tmpl[k] - fb;
-        for (int p = 0; p < 5; ++p) g[p] += jac[k][p] * e;
+    for (int row = 0; row < side; ++row) {
+      const float wy = fy[size_t(row)], wy1 = 1 - wy;
+      const float* line = ci + row_offset[size_t(row)];
+      for (int col = 0; col < side; ++col, ++k) {
+        const float wx = fx[size_t(col)];
+        const float* q = line + col_offset[size_t(col)];
+        // The weights and the sum in the order of Apply().
+        const float v = (1 - wx) * wy1 * q[0] + wx * wy1 * q[1] + (1 - wx) * wy * q[step] + wx * wy * q[step + 1];
+        const float e = v - fa * patch.tmpl[size_t(k)] - fb;
+        const std::array<float, 5>& j = patch.jac[size_t(k)];
+        for (int p = 0; p < 5; ++p) g[p] += j[size_t(p)] * e;
         sse += e * e;
       }
     }
     rms = std::sqrt(sse / count);
     Eigen::Matrix<double, 5, 1> sv;
     sv << alpha, alpha, alpha, 1, 1;
-    const Eigen::Matrix<double, 5, 5> hm = sv.asDiagonal() * h0 * sv.asDiagonal();
+    const Eigen::Matrix<double, 5, 5> hm = sv.asDiagonal() * patch.h0 * sv.asDiagonal();
     Eigen::Matrix<double, 5, 1> gm;
     for (int p = 0; p < 5; ++p) gm(p) = sv(p) * g[p];
     // The template-side step: e(dp) = e + J dp with J of -alpha T(W(u; dp)) - beta, hence
@@ -117,6 +167,7 @@ bool RefineScaleContrast(const TrackingImage& ref, const TrackingImage& cur, con
     beta += d(4);
     if (std::abs(d(0)) < 0.02 && std::abs(d(1)) < 0.02 && std::abs(ds) < 1e-3) break;
   }
+  const double tstd = patch.tstd;
   if (!(alpha > 0.2 && alpha < 5)) return false;
   if (std::abs(s - 1) > o.max_scale_change) return false;
   if (rms / (alpha * tstd) > o.max_residual) return false;
@@ -181,9 +232,13 @@ TrackingImage PrepareTracking(const cv::Mat& image, const TrackOptions& options)
   return t;
 }
 
-std::vector<TrackedPoint> TrackCorners(const TrackingImage& ref, const TrackingImage& cur,
-                                       const std::vector<cv::Point2f>& points, const TrackOptions& options,
-                                       const std::vector<cv::Point2f>* predicted) {
+namespace {
+
+// `patches` (optional, one per point) are the reference patches made beforehand; without them each
+// corner's patch is made here once LK has tracked it.
+std::vector<TrackedPoint> Track(const TrackingImage& ref, const TrackingImage& cur, const std::vector<cv::Point2f>& points,
+                                const TrackOptions& options, const std::vector<cv::Point2f>* predicted,
+                                const std::vector<CornerPatch>* patches) {
   std::vector<TrackedPoint> out;
   if (points.empty() || ref.pyramid.empty() || cur.pyramid.empty() || ref.size != cur.size) return out;
   std::vector<cv::Point2f> next;
@@ -220,11 +275,44 @@ std::vector<TrackedPoint> TrackCorners(const TrackingImage& ref, const TrackingI
     TrackedPoint t;
     t.index = static_cast<int>(i);
     t.position = next[i];
-    if (RefineScaleContrast(ref, cur, points[i], options, &t)) {
-      out.push_back(t);
-    }
+    const bool refined = patches != nullptr
+                             ? RefineScaleContrast((*patches)[i], cur, options, &t)
+                             : RefineScaleContrast(MakeCornerPatch(ref, points[i], options.patch_radius_px), cur,
+                                                   options, &t);
+    if (refined) out.push_back(t);
   }
   return out;
+}
+
+}  // namespace
+
+std::vector<TrackedPoint> TrackCorners(const TrackingImage& ref, const TrackingImage& cur,
+                                       const std::vector<cv::Point2f>& points, const TrackOptions& options,
+                                       const std::vector<cv::Point2f>* predicted) {
+  return Track(ref, cur, points, options, predicted, nullptr);
+}
+
+ReferenceCorners PrepareReferenceCorners(const TrackingImage& reference, const std::vector<cv::Point2f>& points,
+                                         const TrackOptions& options) {
+  ReferenceCorners r;
+  r.image = reference;
+  r.points = points;
+  r.patch_radius_px = options.patch_radius_px;
+  auto patches = std::make_shared<ReferenceCorners::Patches>();
+  if (!reference.intensity.empty()) {
+    patches->corners.reserve(points.size());
+    for (const auto& p : points) patches->corners.push_back(MakeCornerPatch(reference, p, options.patch_radius_px));
+  }
+  r.patches = std::move(patches);
+  return r;
+}
+
+std::vector<TrackedPoint> TrackCorners(const ReferenceCorners& reference, const TrackingImage& current,
+                                       const TrackOptions& options, const std::vector<cv::Point2f>* predicted) {
+  const bool prepared = reference.patches != nullptr && reference.patch_radius_px == options.patch_radius_px &&
+                        reference.patches->corners.size() == reference.points.size();
+  return Track(reference.image, current, reference.points, options, predicted,
+               prepared ? &reference.patches->corners : nullptr);
 }
 
 // Why the photometric/scale model: in teach-and-repeat the reference is a key image taken up to a

@@ -5,6 +5,7 @@
 // All coordinates are pixels.
 #pragma once
 
+#include <memory>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -58,6 +59,26 @@ TrackingImage PrepareTracking(const cv::Mat& image, const TrackOptions& options 
 
 std::vector<TrackedPoint> TrackCorners(const TrackingImage& reference, const TrackingImage& current,
                                        const std::vector<cv::Point2f>& points, const TrackOptions& options = {},
+                                       const std::vector<cv::Point2f>* predicted = nullptr);
+
+// Corners of a reference image (a key image) prepared once for tracking into many frames: the
+// patches and normal matrices of the [DSRC11] refinement, which the TrackCorners above makes again
+// on every call. A value, cheap to copy: the patches are immutable and shared.
+struct ReferenceCorners {
+  TrackingImage image;
+  std::vector<cv::Point2f> points;
+  int patch_radius_px = 0;  // the TrackOptions::patch_radius_px the patches were made with
+  struct Patches;           // points.cc
+  std::shared_ptr<const Patches> patches;
+};
+ReferenceCorners PrepareReferenceCorners(const TrackingImage& reference, const std::vector<cv::Point2f>& points,
+                                         const TrackOptions& options = {});
+
+// The same tracks as TrackCorners(reference.image, current, reference.points, options, predicted),
+// faster. (With another patch radius than `reference` was prepared with, the patches are made
+// again.)
+std::vector<TrackedPoint> TrackCorners(const ReferenceCorners& reference, const TrackingImage& current,
+                                       const TrackOptions& options = {},
                                        const std::vector<cv::Point2f>* predicted = nullptr);
 
 // Tracks `points` of `reference` into `current` (same size, 8-bit). `predicted` (optional, same

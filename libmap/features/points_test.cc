@@ -93,6 +93,40 @@ TEST(PointsTest, ConsecutiveRealFramesTrackWithBothModels) {
   EXPECT_GT(tp.size(), 0.5 * corners.size());
 }
 
+// A key image prepared once (ReferenceCorners) gives the tracks TrackCorners gives, bit for bit,
+// through the frames after it; so does a mismatched patch radius (the patches are made again).
+TEST(PointsTest, PreparedReferenceCornersTrackExactlyLikeTrackCorners) {
+  VMAP_REQUIRE_FILE(OfficeFrame(100));
+  const TrackingImage key = PrepareTracking(LoadGray(OfficeFrame(100)));
+  const auto corners = DetectCorners(LoadGray(OfficeFrame(100)));
+  const ReferenceCorners prepared = PrepareReferenceCorners(key, corners);
+  TrackOptions wider;
+  wider.patch_radius_px = 7;
+  std::vector<cv::Point2f> predicted = corners;
+  size_t compared = 0;
+  for (int f = 101; f <= 112; ++f) {
+    const TrackingImage cur = PrepareTracking(LoadGray(OfficeFrame(f)));
+    for (const TrackOptions& o : {TrackOptions{}, wider}) {
+      const auto expected = TrackCorners(key, cur, corners, o, &predicted);
+      const auto got = TrackCorners(prepared, cur, o, &predicted);
+      ASSERT_EQ(got.size(), expected.size()) << f;
+      for (size_t i = 0; i < got.size(); ++i) {
+        EXPECT_EQ(got[i].index, expected[i].index);
+        EXPECT_EQ(got[i].position, expected[i].position);
+        EXPECT_EQ(got[i].scale, expected[i].scale);
+        EXPECT_EQ(got[i].gain, expected[i].gain);
+        EXPECT_EQ(got[i].bias, expected[i].bias);
+        EXPECT_EQ(got[i].residual, expected[i].residual);
+      }
+      compared += got.size();
+      if (o.patch_radius_px == TrackOptions{}.patch_radius_px) {
+        for (const auto& t : expected) predicted[size_t(t.index)] = t.position;
+      }
+    }
+  }
+  EXPECT_GT(compared, 2 * corners.size());  // the tracks compared (many are lost by frame 112)
+}
+
 Camera DeskCamera() {
   Camera c;
   c.width = 752;

@@ -153,8 +153,8 @@ class LinesPointsTracker : public KeyTracker {
   Status Reset(const PreparedFrame& key) override {
     if (!key.lines || !key.tracking) return Internal("lines+points tracker needs prepared lines and pyramids");
     chain_.Reset(*key.lines);
-    key_tracking_ = *key.tracking;
     corners_ = DetectCorners(key.gray);
+    key_corners_ = PrepareReferenceCorners(*key.tracking, corners_);  // patches once per key image
     predicted_ = corners_;
     return Status::Ok();
   }
@@ -164,7 +164,7 @@ class LinesPointsTracker : public KeyTracker {
     s.lines = chain_.Step(*frame.lines).first;
     // Corners of the key image tracked into the current frame (7.2.1), started from where they
     // were in the previous frame; 5-point RANSAC rejects the outliers.
-    const std::vector<TrackedPoint> tracked = TrackCorners(key_tracking_, *frame.tracking, corners_, {}, &predicted_);
+    const std::vector<TrackedPoint> tracked = TrackCorners(key_corners_, *frame.tracking, {}, &predicted_);
     std::vector<cv::Point2f> a, b;
     for (const auto& p : tracked) {
       a.push_back(corners_[size_t(p.index)]);
@@ -190,7 +190,7 @@ class LinesPointsTracker : public KeyTracker {
   SelectionThresholds t_;
   Camera camera_;
   LineChain chain_;
-  TrackingImage key_tracking_;
+  ReferenceCorners key_corners_;
   std::vector<cv::Point2f> corners_, predicted_;
 };
 
