@@ -1,0 +1,112 @@
+// The image-based visual servoing laws of the thesis (ch. 4, 5.2.3.2, 6.2.3.2, 7.2.2.2): only the
+// rotational velocity omega is servoed; the forward velocity is a constant, lowered when the
+// commanded omega says the robot is turning. All image coordinates are normalized (K^-1 x, lens
+// distortion removed). Sign convention: omega > 0 turns the robot left (counter-clockwise seen
+// from above), which moves image features to the right (x grows).
+//
+// Everything here is pure computation except VelocityShaper, which keeps the previous command.
+#pragma once
+
+#include <optional>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "libmap/core/status.h"
+
+namespace vmap {
+
+// A line in normalized image coordinates, (rho, theta) of x cos(theta) + y sin(theta) = rho
+// (6.4), built from a segment's two endpoints.
+struct PolarLine {
+  double rho = 0.0;
+  double theta = 0.0;
+  static PolarLine FromPoints(const Eigen::Vector2d& p, const Eigen::Vector2d& q);
+  // X = rho cos(theta): abscissa of the foot of the normal from the origin (Fig. 6.4).
+  double X() const;
+  // dX/domega for the robot's rotation (6.10 with delta neglected, (6.11)): cos^2(theta) +
+  // rho^2 cos(2 theta). The extracted text of (6.11) prints a minus; (6.10) and the
+  // finite-difference test (control_test.cc) give the plus.
+  double JOmega() const;
+};
+
+// One line seen in I_a, I_N and I_NN (three-view match).
+struct LineFeatureTriplet {
+  PolarLine a, n, nn;
+};
+// One point tracked from a key image into I_a: its x in the key image and in I_a.
+struct PointFeaturePair {
+  double x_key = 0.0;
+  double x_a = 0.0;
+};
+
+struct LawWeights {
+  double lambda = 1.0;  // gain
+  double h1 = 0.7;      // weight of the error to I_N (h1 for lines, g1 for points)
+  double h2 = 0.3;      // weight of the error to I_NN (feed-forward)
+  double epsilon = 0.01;  // guard on J_a (6.13): |J| is never below it
+  Status Validate() const;
+};
+
+// The output of one law: omega (rad/s) and its ingredients.
+struct LawTerm {
+  double omega = 0.0;
+  double error = 0.0;  // the weighted feature error e (normalized units)
+  double jacobian = 0.0;  // J_omega
+  int count = 0;       // features that entered the law
+};
+
+// (6.13): omega = -lambda / (J_a +- eps) (h1 (X_a - X_N) + h2 (X_a - X_NN)), X the centroid of
+// the foot-point abscissae. `to_n` / `to_nn`: lines of I_a matched in I_N / I_NN (the thesis uses
+// the three-view set for both; when only one side has matches its weight is 1). nullopt when no
+// line is given.
+std::optional<LawTerm> LinesLaw(const std::vector<std::pair<PolarLine, PolarLine>>& to_n,
+                                const std::vector<std::pair<PolarLine, PolarLine>>& to_nn, const LawWeights& w);
+// (7.6): omega = -lambda / J_wP (g1 (x_a - x_N) + g2 (x_a - x_NN)), J_wP = mean(1 + x_a^2).
+std::optional<LawTerm> PointsLaw(const std::vector<PointFeaturePair>& to_n, const std::vector<PointFeaturePair>& to_nn,
+                                 const LawWeights& w);
+// (7.7): (n omega_L + m omega_P) / (n + m); either may be missing.
+std::optional<LawTerm> WeightedLaw(const std::optional<LawTerm>& lines, const std::optional<LawTerm>& points);
+// (7.10): -lambda (J_L e_L + J_P e_P) / (J_L^2 + J_P^2), e the weighted errors of each family.
+std::optional<LawTerm> LeastSquaresLaw(const std::optional<LawTerm>& lines, const std::optional<LawTerm>& points,
+                                       const LawWeights& w);
+// (5.23): omega = -lambda (h1 L_N / H_N + h2 L_NN / H_NN), L and H the gradient and Hessian of MI
+// with respect to omega (MiRotationDerivatives). A term whose H is not negative (MI not locally
+// concave there) contributes a bounded gradient step instead. `nn` may be missing (end of route).
+struct MiTerm {
+  double gradient = 0.0;
+  double hessian = 0.0;
+};
+std::optional<LawTerm> MiLaw(const std::optional<MiTerm>& n, const std::optional<MiTerm>& nn, const LawWeights& w);
+
+enum class CombineLaw { kWeighted, kLeastSquares };
+const char* CombineLawName(CombineLaw law);  // "weighted", "least-squares"
+StatusOr<CombineLaw> ParseCombineLaw(std::string_view name);
+
+// Turns the law's omega into the command sent to the robot: v constant, lowered while turning;
+// omega clamped, rate-limited and optionally low-pass filtered (the thesis's future work, 8.2).
+struct VelocityOptions {
+  double v_cruise = 0.15;        // m/s (ch. 7)
+  double v_turn = 0.08;          // m/s while |omega| > turn_omega
+  double turn_omega = 0.12;      // rad/s
+  double max_omega = 0.6;        // rad/s
+  double max_omega_rate = 1.5;   // rad/s^2
+  double filter_tau = 0.0;       // s, first-order low-pass on omega; 0 = off
+  Status Validate() const;
+};
+class VelocityShaper {
+ public:
+  explicit VelocityShaper(const VelocityOptions& options) : o_(options) {}
+  // `omega` from the law, `dt` s since the previous command (<= 0: first command).
+  // Returns (v, omega) to command.
+  std::pair<double, double> Shape(double omega, double dt);
+  // The robot stopped (lost, paused): the next command ramps from zero.
+  void Reset() { last_omega_ = 0.0; filtered_ = 0.0; }
+
+ private:
+  VelocityOptions o_;
+  double last_omega_ = 0.0;
+  double filtered_ = 0.0;
+};
+
+}  // namespace vmap

@@ -1,0 +1,150 @@
+// The control laws: the line and point Jacobians against finite differences of a rotating
+// camera, and the signs and weights of (6.13), (7.6), (7.7), (7.10), (5.23).
+#include "libmap/navigation/control.h"
+
+#include <cmath>
+
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
+
+namespace vmap {
+namespace {
+
+// Normalized projection of a world point for a camera yawed by `yaw` (robot rotation, positive
+// to the left). Camera frame: x right, y down, z forward; a left turn rotates the scene to the
+// right in the image.
+Eigen::Vector2d Project(const Eigen::Vector3d& x_in_cam0, double yaw) {
+  // The robot turning left by yaw = the camera rotating about its -y axis by yaw.
+  const Eigen::Matrix3d cam_from_cam0 = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  const Eigen::Vector3d p = cam_from_cam0 * x_in_cam0;
+  return {p.x() / p.z(), p.y() / p.z()};
+}
+
+TEST(PolarLine, XAndJacobianMatchFiniteDifferences) {
+  const std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> lines = {
+      {{-1.0, -0.5, 3.0}, {-1.2, 0.8, 3.5}},  // near-vertical, left
+      {{0.7, -0.6, 2.5}, {1.4, 0.9, 4.0}},    // oblique, right
+      {{-1.0, 0.4, 3.0}, {1.5, 0.5, 3.2}},    // near-horizontal
+      {{0.2, -1.0, 5.0}, {0.25, 1.0, 5.0}},   // vertical, centre
+  };
+  for (const auto& [A, B] : lines) {
+    const double h = 1e-6;
+    auto x_at = [&](double yaw) { return PolarLine::FromPoints(Project(A, yaw), Project(B, yaw)).X(); };
+    const double numeric = (x_at(h) - x_at(-h)) / (2 * h);
+    const PolarLine l = PolarLine::FromPoints(Project(A, 0), Project(B, 0));
+    EXPECT_NEAR(l.JOmega(), numeric, 1e-5) << A.transpose() << " / " << B.transpose();
+  }
+}
+
+TEST(PolarLine, IndependentOfSegmentDirection) {
+  const Eigen::Vector2d p(0.3, -0.2), q(-0.1, 0.4);
+  const PolarLine a = PolarLine::FromPoints(p, q), b = PolarLine::FromPoints(q, p);
+  EXPECT_NEAR(a.X(), b.X(), 1e-12);
+  EXPECT_NEAR(a.JOmega(), b.JOmega(), 1e-12);
+  EXPECT_GE(a.rho, 0);
+}
+
+TEST(PointsJacobian, MatchesFiniteDifferences) {
+  // x_dot = (1 + x^2) omega for a point under a pure yaw (the J_wP of (7.4), per point).
+  for (const Eigen::Vector3d& X : {Eigen::Vector3d(-1, 0.2, 3), Eigen::Vector3d(0.5, -0.4, 2), Eigen::Vector3d(2, 1, 4)}) {
+    const double h = 1e-6;
+    const double numeric = (Project(X, h).x() - Project(X, -h).x()) / (2 * h);
+    const double x = Project(X, 0).x();
+    EXPECT_NEAR(1 + x * x, numeric, 1e-6);
+  }
+}
+
+// Lines of a scene seen from the key pose and from a pose yawed by `yaw`.
+std::vector<std::pair<PolarLine, PolarLine>> RotatedLines(double yaw) {
+  const std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> scene = {
+      {{-1.0, -0.5, 3.0}, {-1.2, 0.8, 3.5}}, {{0.7, -0.6, 2.5}, {1.4, 0.9, 4.0}}, {{0.2, -1.0, 5.0}, {0.25, 1.0, 5.0}}};
+  std::vector<std::pair<PolarLine, PolarLine>> out;
+  for (const auto& [A, B] : scene) {
+    out.emplace_back(PolarLine::FromPoints(Project(A, yaw), Project(B, yaw)), PolarLine::FromPoints(Project(A, 0), Project(B, 0)));
+  }
+  return out;
+}
+
+TEST(LinesLaw, TurnsBackTowardsTheKeyImage) {
+  const LawWeights w;
+  // The robot is yawed 0.05 rad left of the key image's heading: it must turn right (omega < 0)
+  // by about that much in one unit of time (lambda = 1).
+  auto left = LinesLaw(RotatedLines(0.05), RotatedLines(0.05), w);
+  ASSERT_TRUE(left);
+  EXPECT_LT(left->omega, 0);
+  EXPECT_NEAR(left->omega, -0.05, 0.01);
+  auto right = LinesLaw(RotatedLines(-0.05), {}, w);
+  ASSERT_TRUE(right);
+  EXPECT_NEAR(right->omega, 0.05, 0.01);
+  EXPECT_FALSE(LinesLaw({}, {}, w));
+}
+
+TEST(LinesLaw, FeedForwardWeights) {
+  LawWeights w;  // h1 = 0.7, h2 = 0.3
+  auto to_n = RotatedLines(0.02), to_nn = RotatedLines(0.10);
+  auto both = LinesLaw(to_n, to_nn, w);
+  auto n_only = LinesLaw(to_n, {}, w);
+  auto nn_only = LinesLaw({}, to_nn, w);
+  ASSERT_TRUE(both && n_only && nn_only);
+  EXPECT_NEAR(both->error, 0.7 * n_only->error + 0.3 * nn_only->error, 1e-12);
+}
+
+TEST(PointsLaw, SignAndMagnitude) {
+  const LawWeights w;
+  std::vector<PointFeaturePair> p;
+  for (const Eigen::Vector3d& X : {Eigen::Vector3d(-1, 0.2, 3), Eigen::Vector3d(0.5, -0.4, 2), Eigen::Vector3d(0.1, 0.3, 4)}) {
+    p.push_back({Project(X, 0).x(), Project(X, 0.04).x()});
+  }
+  auto t = PointsLaw(p, p, w);
+  ASSERT_TRUE(t);
+  EXPECT_NEAR(t->omega, -0.04, 0.004);
+}
+
+TEST(CombinedLaws, WeightedAndLeastSquares) {
+  LawTerm l{-0.2, 0.1, 2.0, 30}, p{-0.1, 0.1, 1.0, 10};
+  auto wa = WeightedLaw(l, p);
+  ASSERT_TRUE(wa);
+  EXPECT_NEAR(wa->omega, (30 * -0.2 + 10 * -0.1) / 40.0, 1e-12);  // (7.7)
+  auto ls = LeastSquaresLaw(l, p, LawWeights{});
+  ASSERT_TRUE(ls);
+  EXPECT_NEAR(ls->omega, -(2.0 * 0.1 + 1.0 * 0.1) / (4.0 + 1.0), 1e-12);  // (7.10)
+  // Either family alone.
+  EXPECT_NEAR(WeightedLaw(l, std::nullopt)->omega, -0.2, 1e-12);
+  EXPECT_NEAR(LeastSquaresLaw(std::nullopt, p, LawWeights{})->omega, -0.1, 1e-12);
+  EXPECT_FALSE(WeightedLaw(std::nullopt, std::nullopt));
+}
+
+TEST(MiLaw, NewtonStepPerKeyImage) {
+  const LawWeights w;
+  // MI concave in omega with its maximum at omega* = -g / h: the law moves there.
+  auto t = MiLaw(MiTerm{0.2, -4.0}, MiTerm{0.4, -4.0}, w);
+  ASSERT_TRUE(t);
+  EXPECT_NEAR(t->omega, -(0.7 * (0.2 / -4.0) + 0.3 * (0.4 / -4.0)), 1e-12);
+  EXPECT_GT(t->omega, 0);
+  // Not concave: still moves up the gradient.
+  auto g = MiLaw(MiTerm{0.2, 1.0}, std::nullopt, w);
+  ASSERT_TRUE(g);
+  EXPECT_GT(g->omega, 0);
+}
+
+TEST(VelocityShaper, TurnSpeedLimitsAndRate) {
+  VelocityOptions o;
+  VelocityShaper s(o);
+  auto [v0, w0] = s.Shape(0.01, 0);
+  EXPECT_DOUBLE_EQ(v0, o.v_cruise);
+  EXPECT_DOUBLE_EQ(w0, 0.01);
+  auto [v1, w1] = s.Shape(5.0, 0.1);  // clamped to max_omega, then rate-limited
+  EXPECT_NEAR(w1, 0.01 + o.max_omega_rate * 0.1, 1e-12);
+  EXPECT_DOUBLE_EQ(v1, o.v_turn);
+  for (int i = 0; i < 20; ++i) s.Shape(5.0, 0.1);
+  EXPECT_NEAR(s.Shape(5.0, 0.1).second, o.max_omega, 1e-12);
+  VelocityOptions f = o;
+  f.filter_tau = 0.5;
+  VelocityShaper lp(f);
+  lp.Shape(0, 0);
+  EXPECT_NEAR(lp.Shape(0.1, 0.1).second, 0.1 * 0.1 / 0.6, 1e-12);
+  EXPECT_FALSE(VelocityOptions{.max_omega = 0}.Validate().ok());
+}
+
+}  // namespace
+}  // namespace vmap

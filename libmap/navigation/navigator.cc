@@ -1,0 +1,685 @@
+#include "libmap/navigation/navigator.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <numeric>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "libmap/geometry/essential.h"
+#include "libmap/geometry/trifocal.h"
+#include "libmap/similarity/mutual_information.h"
+
+namespace vmap {
+
+const char* NavStateName(NavState s) {
+  switch (s) {
+    case NavState::kLocalized: return "localized";
+    case NavState::kLost: return "lost";
+    case NavState::kEnd: return "end";
+    case NavState::kFailed: return "failed";
+  }
+  return "?";
+}
+
+Status LocalizationOptions::Validate() const {
+  if (shortlist < 0) return InvalidArgument("shortlist must be >= 0");
+  if (min_initial_matches < 1) return InvalidArgument("min_initial_matches must be >= 1");
+  if (!(min_initial_mi_ratio > 0 && min_initial_mi_ratio < 1)) return InvalidArgument("min_initial_mi_ratio must be in (0, 1)");
+  if (switch_frames < 1) return InvalidArgument("switch_frames must be >= 1");
+  if (min_three_view < 0 || min_pose_points < 8) return InvalidArgument("min_three_view must be >= 0, min_pose_points >= 8");
+  if (!(mi_epsilon > 0 && mi_epsilon < 1)) return InvalidArgument("mi_epsilon must be in (0, 1)");
+  if (lost_max_shared < 0) return InvalidArgument("lost_max_shared must be >= 0");
+  if (!(lost_mi_ratio >= 0 && lost_mi_ratio < 1)) return InvalidArgument("lost_mi_ratio must be in [0, 1)");
+  if (!(lost_seconds > 0)) return InvalidArgument("lost_seconds must be > 0");
+  if (!(relocalize_seconds >= 0)) return InvalidArgument("relocalize_seconds must be >= 0");
+  return Status::Ok();
+}
+
+Status NavigatorOptions::Validate() const {
+  VMAP_RETURN_IF_ERROR(localization.Validate());
+  VMAP_RETURN_IF_ERROR(weights.Validate());
+  return velocity.Validate();
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double MsSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+// Joins matches of a key image's lines into two other views: (key line, other via `key_to_other`,
+// current via `key_to_a`). Both inputs are sorted by their `a` (MatchLines' order).
+struct Joined {
+  int key = -1, other = -1, a = -1;
+};
+std::vector<Joined> Join(const std::vector<LineMatch>& key_to_other, const std::vector<LineMatch>& key_to_a) {
+  std::vector<Joined> out;
+  size_t i = 0, j = 0;
+  while (i < key_to_other.size() && j < key_to_a.size()) {
+    if (key_to_other[i].a < key_to_a[j].a) {
+      ++i;
+    } else if (key_to_other[i].a > key_to_a[j].a) {
+      ++j;
+    } else {
+      out.push_back({key_to_other[i].a, key_to_other[i].b, key_to_a[j].b});
+      ++i;
+      ++j;
+    }
+  }
+  return out;
+}
+
+// Three-view lines verified by the trifocal tensor with RANSAC (6.2.1); below 13 triplets the
+// tensor cannot be estimated and the chained triplets count unverified (as in key selection).
+std::vector<Joined> Verify(const std::vector<Joined>& j, const DetectedLines& key, const DetectedLines& other,
+                           const DetectedLines& a) {
+  if (j.size() < 13) return j;
+  std::vector<LineTriplet> t;
+  t.reserve(j.size());
+  for (const auto& m : j) t.push_back({{a.segments[size_t(m.a)], key.segments[size_t(m.key)], other.segments[size_t(m.other)]}});
+  auto r = EstimateTrifocalRansac(t);
+  if (!r.ok()) return {};
+  std::vector<Joined> out;
+  for (int k : r->inliers) out.push_back(j[size_t(k)]);
+  return out;
+}
+
+}  // namespace
+
+struct Navigator::Impl {
+  const NavRoute& route;
+  NavigatorOptions o;
+  std::unique_ptr<LineDetector> detector;
+  VelocityShaper shaper;
+  // Lens-free normalization.
+  double fx, fy, cx, cy;
+  bool distorted;
+
+  NavState state = NavState::kLocalized;
+  bool started = false;
+  int prev = -1;  // route position of I_P; I_N = prev + 1
+  int switch_votes = 0;
+  std::optional<double> last_t;
+  std::optional<double> collapsed_since;
+  std::optional<double> lost_since;
+  std::string reason;
+  // End of route: odometry distance still to drive once I_N is the last key image.
+  double end_remaining = -1;
+  std::optional<Pose2> last_odometry;
+  bool end_segment_armed = false;
+  // KLT predictions per key image (route position): where its corners were last seen in I_a.
+  std::map<int, std::vector<cv::Point2f>> predicted;
+
+  Impl(const NavRoute& r, const NavigatorOptions& options)
+      : route(r), o(options), shaper(options.velocity), fx(r.camera.fx), fy(r.camera.fy), cx(r.camera.cx), cy(r.camera.cy),
+        distorted(!r.camera.distortion.empty() &&
+                  std::any_of(r.camera.distortion.begin(), r.camera.distortion.end(), [](double d) { return d != 0; })) {
+    if (r.family != KeyFamily::kMi) detector = std::make_unique<LineDetector>();
+  }
+
+  int n_keys() const { return int(route.keys.size()); }
+  bool family_is_mi() const { return route.family == KeyFamily::kMi; }
+
+  // The current image prepared once for every comparison.
+  struct Current {
+    cv::Mat gray, mi_image;
+    DetectedLines lines;
+    std::optional<TrackingImage> tracking;
+    double mi_self = 0;
+  };
+
+  StatusOr<Current> Prepare(const cv::Mat& image) {
+    if (image.empty() || image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3)) {
+      return InvalidArgument("navigation needs an 8-bit gray or BGR image");
+    }
+    if (image.cols != route.camera.width || image.rows != route.camera.height) {
+      return InvalidArgument("image is " + std::to_string(image.cols) + "x" + std::to_string(image.rows) + ", the route's camera " +
+                             std::to_string(route.camera.width) + "x" + std::to_string(route.camera.height));
+    }
+    Current c;
+    if (image.channels() == 3) {
+      cv::cvtColor(image, c.gray, cv::COLOR_BGR2GRAY);
+    } else {
+      c.gray = image;
+    }
+    if (route.family == KeyFamily::kMi) {
+      if (route.mi_downscale == 1) {
+        c.mi_image = c.gray;
+      } else {
+        cv::resize(c.gray, c.mi_image, cv::Size(), 1.0 / route.mi_downscale, 1.0 / route.mi_downscale, cv::INTER_AREA);
+      }
+      VMAP_ASSIGN_OR_RETURN(c.mi_self, MutualInformation(c.mi_image, c.mi_image));
+      return c;
+    }
+    VMAP_ASSIGN_OR_RETURN(c.lines, detector->Detect(c.gray));
+    if (route.family == KeyFamily::kLinesPoints) c.tracking = PrepareTracking(c.gray);
+    return c;
+  }
+
+  Eigen::Vector2d Normalize(const Eigen::Vector2d& px) const {
+    if (!distorted) return {(px.x() - cx) / fx, (px.y() - cy) / fy};
+    const auto n = NormalizePoints({cv::Point2f(float(px.x()), float(px.y()))}, route.camera);
+    return {n[0].x, n[0].y};
+  }
+  double NormalizeX(const cv::Point2f& px) const { return Normalize({px.x, px.y}).x(); }
+  PolarLine Polar(const LineSegment2& s) const { return PolarLine::FromPoints(Normalize(s.start), Normalize(s.end)); }
+
+  // ---- Initial localization (4.1-4.3, 5.2.3.1, 6.2.3.1, 7.2.2.1) ----
+
+  MiRegistrationOptions RegistrationOptions(bool coarse) const {
+    MiRegistrationOptions r;
+    r.levels = coarse ? 2 : 3;
+    r.max_iterations_per_level = coarse ? 4 : 10;
+    r.tolerance_px = 0.05;
+    return r;
+  }
+
+  // f(I_a, I_k): matched features (lines, lines+points) or normalized MI.
+  double Score(const Current& c, int k) {
+    const NavKey& key = route.keys[size_t(k)];
+    if (route.family == KeyFamily::kMi) {
+      auto r = RegisterMi(c.mi_image, key.mi_image, RegistrationOptions(false));
+      if (!r.ok() || c.mi_self <= 0) return 0;
+      return r->mi / c.mi_self;
+    }
+    double s = double(MatchLines(c.lines, key.lines).size());
+    if (route.family == KeyFamily::kLinesPoints) {
+      if (!current_orb_) current_orb_ = DetectOrb(c.gray);
+      const auto m = MatchDescribedPoints(*current_orb_, key.orb);
+      if (m.size() >= 5) {
+        std::vector<cv::Point2f> a, b;
+        for (const auto& p : m) {
+          a.push_back(current_orb_->points[size_t(p.a)]);
+          b.push_back(key.orb.points[size_t(p.b)]);
+        }
+        auto e = EstimateEssentialRansac(a, b, route.camera);
+        if (e.ok()) s += e->num_inliers;
+      }
+    }
+    return s;
+  }
+  std::optional<DescribedPoints> current_orb_;
+
+  InitialLocalization Localize(const Current& c) {
+    const auto t0 = Clock::now();
+    current_orb_.reset();
+    InitialLocalization r;
+    const int n = n_keys();
+    std::vector<int> candidates(static_cast<size_t>(n));
+    std::iota(candidates.begin(), candidates.end(), 0);
+    const int shortlist = o.localization.shortlist;
+    if (shortlist > 0 && shortlist < n) {
+      const cv::Mat d = ShortlistDescriptor(c.gray);
+      std::vector<double> corr(static_cast<size_t>(n));
+      for (int k = 0; k < n; ++k) corr[size_t(k)] = d.dot(route.keys[size_t(k)].thumbnail);
+      std::partial_sort(candidates.begin(), candidates.begin() + shortlist, candidates.end(),
+                        [&](int a, int b) { return corr[size_t(a)] > corr[size_t(b)]; });
+      candidates.resize(size_t(shortlist));
+    }
+    std::map<int, double> scores;
+    auto score = [&](int k) {
+      auto it = scores.find(k);
+      if (it != scores.end()) return it->second;
+      const double s = Score(c, k);
+      scores[k] = s;
+      return s;
+    };
+    int best = -1;
+    double best_score = -1;
+    for (int k : candidates) {
+      const double s = score(k);
+      if (s > best_score) {
+        best_score = s;
+        best = k;
+      }
+    }
+    // The better neighbour j of i; (I_P, I_N) = (I_j, I_i) if i > j, else (I_i, I_j).
+    int j;
+    if (best == 0) {
+      j = 1;
+    } else if (best == n - 1) {
+      j = n - 2;
+    } else {
+      j = score(best - 1) > score(best + 1) ? best - 1 : best + 1;
+    }
+    r.best = best;
+    r.best_score = best_score;
+    r.prev = std::min(best, j);
+    r.next = r.prev + 1;
+    r.candidates = int(scores.size());
+    r.ok = route.family == KeyFamily::kMi ? best_score >= o.localization.min_initial_mi_ratio
+                                          : best_score >= o.localization.min_initial_matches;
+    r.ms = MsSince(t0);
+    return r;
+  }
+
+  void EnterSegment(int p, bool by_switch) {
+    prev = p;
+    switch_votes = 0;
+    collapsed_since.reset();
+    end_segment_armed = false;
+    end_remaining = -1;
+    if (prev + 1 == n_keys() - 1) {
+      const double len = route.edges[size_t(prev)].length_m;
+      if (len >= 0) {
+        end_remaining = by_switch ? len : 0.5 * len;
+        end_segment_armed = true;
+      }
+    }
+    // Drop KLT predictions of key images that are no longer compared.
+    for (auto it = predicted.begin(); it != predicted.end();) {
+      if (it->first < prev || it->first > prev + 2) {
+        it = predicted.erase(it);
+      } else {
+        ++it;
+      }
+    }
+  }
+
+  // ---- Per-frame measurement against I_P, I_N, I_NN ----
+
+  struct Tracked {
+    std::vector<uint8_t> inlier;     // per corner of the key image
+    std::vector<cv::Point2f> where;  // its position in I_a (valid where inlier)
+    int count = 0;
+    bool pose_known = false;         // enough inliers to estimate the relative pose
+    bool ahead = false;              // the camera of I_a is ahead of the key image's (see Ahead)
+  };
+  Tracked Track(const Current& c, int k) {
+    const NavKey& key = route.keys[size_t(k)];
+    Tracked t;
+    t.inlier.assign(key.corners.size(), 0);
+    t.where.assign(key.corners.size(), cv::Point2f());
+    if (key.corners.empty()) return t;
+    auto pit = predicted.find(k);
+    if (pit == predicted.end()) pit = predicted.emplace(k, key.corners).first;
+    const std::vector<TrackedPoint> tr = TrackCorners(*key.tracking, *c.tracking, key.corners, {}, &pit->second);
+    std::vector<cv::Point2f> a, b;
+    for (const auto& p : tr) {
+      a.push_back(key.corners[size_t(p.index)]);
+      b.push_back(p.position);
+    }
+    if (a.size() < 5) return t;
+    auto e = EstimateEssentialRansac(a, b, route.camera);
+    if (!e.ok()) return t;
+    for (size_t i = 0; i < tr.size(); ++i) {
+      if (!e->inlier_mask[i]) continue;
+      const size_t idx = size_t(tr[i].index);
+      t.inlier[idx] = 1;
+      t.where[idx] = tr[i].position;
+      pit->second[idx] = tr[i].position;
+      ++t.count;
+    }
+    if (t.count >= o.localization.min_pose_points) {
+      const std::optional<bool> ahead = Ahead(a, b, e->inlier_mask);
+      t.pose_known = ahead.has_value();
+      t.ahead = ahead.value_or(false);
+    }
+    return t;
+  }
+
+  // Whether the camera of the second view (I_a) is ahead of the first's (a key image) along the
+  // first's optical axis: the essential matrix of the inlier correspondences decomposed with the
+  // cheirality check (cv::recoverPose) gives the direction of the second camera's centre in the
+  // first's frame; "ahead" needs it within 60 degrees of the optical axis so that sideways noise
+  // of a short baseline does not count.
+  std::optional<bool> Ahead(const std::vector<cv::Point2f>& key_px, const std::vector<cv::Point2f>& a_px,
+                            const std::vector<uint8_t>& mask) const {
+    std::vector<cv::Point2d> k, a;
+    const auto nk = NormalizePoints(key_px, route.camera), na = NormalizePoints(a_px, route.camera);
+    for (size_t i = 0; i < mask.size(); ++i) {
+      if (!mask[i]) continue;
+      k.push_back(nk[i]);
+      a.push_back(na[i]);
+    }
+    if (k.size() < 8) return std::nullopt;
+    cv::Mat inl;
+    const cv::Mat E = cv::findEssentialMat(k, a, 1.0, cv::Point2d(0, 0), cv::RANSAC, 0.999, 1.5 / route.camera.fx, inl);
+    if (E.rows != 3 || E.cols != 3) return std::nullopt;
+    cv::Mat R, t;
+    const int good = cv::recoverPose(E, k, a, R, t, 1.0, cv::Point2d(0, 0), inl);
+    if (good < o.localization.min_pose_points) return std::nullopt;
+    // x_a = R x_key + t: the centre of I_a's camera in the key's frame is -R^T t.
+    const cv::Mat c = -R.t() * t;
+    const double n = cv::norm(c);
+    return n > 0 && c.at<double>(2) / n > 0.5;
+  }
+
+  struct Measure {
+    // Switching quantities (6.2.3.1, 7.2.2.1).
+    int three_next = 0;   // n(I_a, I_N, I_NN)
+    int three_prev = 0;   // n(I_P, I_a, I_N)
+    int two_nn = 0;       // n(I_a, I_NN)
+    int two_n = 0;        // n(I_a, I_N)
+    int two_p = 0;        // n(I_P, I_a)
+    double mi_n = 0, mi_nn = 0, mi_p = 0;  // normalized MI
+    bool pose_known = false; // lines+points: the relative pose of I_a and I_N was estimated
+    bool passed_n = false;   // and puts I_a's camera centre ahead of I_N's
+    std::optional<LawTerm> law;
+    int law_lines = 0, law_points = 0;
+  };
+
+  Measure MeasureLines(const Current& c) {
+    Measure m;
+    const int p = prev, nx = prev + 1, nn = prev + 2;
+    const bool has_nn = nn < n_keys();
+    const NavKey& kp = route.keys[size_t(p)];
+    const NavKey& kn = route.keys[size_t(nx)];
+    const std::vector<LineMatch> n_a = MatchLines(kn.lines, c.lines);
+    const std::vector<LineMatch> p_a = MatchLines(kp.lines, c.lines);
+    m.two_n = int(n_a.size());
+    m.two_p = int(p_a.size());
+    // n(I_P, I_a, I_N): lines of I_N matched in I_P (precomputed) and in I_a.
+    m.three_prev = int(Verify(Join(route.edges[size_t(p)].lines_backward, n_a), kn.lines, kp.lines, c.lines).size());
+    std::vector<std::pair<PolarLine, PolarLine>> to_n, to_nn;
+    if (has_nn) {
+      const NavKey& knn = route.keys[size_t(nn)];
+      const std::vector<LineMatch> nn_a = MatchLines(knn.lines, c.lines);
+      m.two_nn = int(nn_a.size());
+      const std::vector<Joined> three = Verify(Join(route.edges[size_t(nx)].lines_forward, n_a), kn.lines, knn.lines, c.lines);
+      m.three_next = int(three.size());
+      if (three.size() >= 3) {
+        // (6.13) on the lines seen in I_a, I_N and I_NN.
+        for (const auto& j : three) {
+          const PolarLine a = Polar(c.lines.segments[size_t(j.a)]);
+          to_n.emplace_back(a, Polar(kn.lines.segments[size_t(j.key)]));
+          to_nn.emplace_back(a, Polar(knn.lines.segments[size_t(j.other)]));
+        }
+      } else {
+        for (const auto& x : nn_a) to_nn.emplace_back(Polar(c.lines.segments[size_t(x.b)]), Polar(knn.lines.segments[size_t(x.a)]));
+      }
+    }
+    if (to_n.empty()) {
+      for (const auto& x : n_a) to_n.emplace_back(Polar(c.lines.segments[size_t(x.b)]), Polar(kn.lines.segments[size_t(x.a)]));
+    }
+    std::optional<LawTerm> lines_law = LinesLaw(to_n, to_nn, o.weights);
+    m.law_lines = lines_law ? lines_law->count : 0;
+    if (route.family == KeyFamily::kLines) {
+      m.law = lines_law;
+      return m;
+    }
+    // Points (7.2.2): corners of I_P, I_N, I_NN tracked into I_a. They enter the two-view
+    // switching criterion and the law; the three-view criterion counts lines only (a vmap
+    // deviation from 7.2.2.1): its point part needs corners tracked between key images, which KLT
+    // loses over the key spacing (the scale changes by more than the tracker's model allows), and
+    // the few survivors made the two sides of the criterion equal up to noise.
+    const Tracked tn = Track(c, nx);
+    const Tracked tp = Track(c, p);
+    m.two_n += tn.count;
+    m.two_p += tp.count;
+    m.pose_known = tn.pose_known;
+    m.passed_n = tn.ahead;
+    std::vector<PointFeaturePair> pn, pnn;
+    for (size_t i = 0; i < tn.inlier.size(); ++i) {
+      if (tn.inlier[i]) pn.push_back({NormalizeX(kn.corners[i]), NormalizeX(tn.where[i])});
+    }
+    if (has_nn) {
+      const NavKey& knn = route.keys[size_t(nn)];
+      const Tracked tnn = Track(c, nn);
+      m.two_nn += tnn.count;
+      for (size_t i = 0; i < tnn.inlier.size(); ++i) {
+        if (tnn.inlier[i]) pnn.push_back({NormalizeX(knn.corners[i]), NormalizeX(tnn.where[i])});
+      }
+    }
+    std::optional<LawTerm> points_law = PointsLaw(pn, pnn, o.weights);
+    m.law_points = points_law ? points_law->count : 0;
+    m.law = o.law == CombineLaw::kWeighted ? WeightedLaw(lines_law, points_law)
+                                           : LeastSquaresLaw(lines_law, points_law, o.weights);
+    return m;
+  }
+
+  Camera MiCamera(int downscale) const {
+    Camera k = route.camera;
+    const double s = 1.0 / downscale;
+    k.width = int(std::lround(k.width * s));
+    k.height = int(std::lround(k.height * s));
+    k.fx *= s;
+    k.fy *= s;
+    k.cx = (k.cx + 0.5) * s - 0.5;
+    k.cy = (k.cy + 0.5) * s - 0.5;
+    k.distortion.clear();
+    return k;
+  }
+
+  Measure MeasureMi(const Current& c) {
+    Measure m;
+    const int nx = prev + 1, nn = prev + 2;
+    const Camera cam_control = MiCamera(2 * route.mi_downscale);
+    auto term = [&](int k, double* normalized) -> std::optional<MiTerm> {
+      const NavKey& key = route.keys[size_t(k)];
+      auto r = RegisterMi(c.mi_image, key.mi_image, RegistrationOptions(true));
+      if (r.ok() && c.mi_self > 0) *normalized = r->mi / c.mi_self;
+      // (5.23) iterated: Newton steps -L/H on the rotation, the current image re-warped by the
+      // rotation found so far, on a level reduced twice more than the MI images (its basin is wide
+      // enough for the heading errors of a run: at 1/4 of the width, 0.1 rad is 13 px). A single
+      // step from far away falls short by a factor of 3-5 (the MI is not quadratic there); the
+      // converged rotation p* is passed to the law as the quadratic model with its maximum at p*
+      // (L = p*, H = -1), so that the law's output is lambda (h1 p*_N + h2 p*_NN).
+      cv::Mat ca, ck;
+      cv::pyrDown(c.mi_image, ca);
+      cv::pyrDown(key.mi_image, ck);
+      auto p = IteratedMiRotation(ca, ck, cam_control);
+      if (!p) return std::nullopt;
+      return MiTerm{*p, -1.0};
+    };
+    std::optional<MiTerm> tn = term(nx, &m.mi_n);
+    std::optional<MiTerm> tnn;
+    if (nn < n_keys()) tnn = term(nn, &m.mi_nn);
+    m.law = MiLaw(tn, tnn, o.weights);
+    return m;
+  }
+
+  // The rotation p (the parameter of MiRotationDerivatives) maximizing MI(I_a warped by p, I_k).
+  std::optional<double> IteratedMiRotation(const cv::Mat& current, const cv::Mat& key, const Camera& cam) const {
+    double p = 0;
+    cv::Mat warped = current;
+    const cv::Matx33d K(cam.fx, 0, cam.cx, 0, cam.fy, cam.cy, 0, 0, 1);
+    bool any = false;
+    for (int it = 0; it < 6; ++it) {
+      if (it > 0) {
+        // Image motion of a parameter p: x' ~ x - p (1 + x^2) (L_x of (5.19)), i.e. the rotation
+        // R_y(-p) of the camera frame; dst(M x) = src(x).
+        const double a = -p;
+        const cv::Matx33d R(std::cos(a), 0, std::sin(a), 0, 1, 0, -std::sin(a), 0, std::cos(a));
+        const cv::Matx33d M = K * R * K.inv();
+        cv::warpPerspective(current, warped, cv::Mat(M), current.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+      }
+      auto d = MiRotationDerivatives(warped, key, cam);
+      if (!d.ok()) break;
+      any = true;
+      const double g = d->gradient(0), h = d->hessian(0, 0);
+      double step = h < -1e-12 ? -g / h : g / std::max(o.weights.epsilon, std::abs(h));
+      step = std::clamp(step, -0.15, 0.15);
+      p += step;
+      if (std::abs(step) < 2e-4) break;
+    }
+    if (!any) return std::nullopt;
+    return p;
+  }
+
+  bool SwitchCriterion(const Measure& m) const {
+    if (prev + 2 >= n_keys()) return false;
+    if (route.family == KeyFamily::kMi) {
+      const double eps = o.localization.mi_epsilon;
+      return m.mi_nn > m.mi_n || (m.mi_nn < eps && m.mi_n < eps);  // (5.2.3.1)
+    }
+    // (6.2.3.1), (7.2.2.1). The three-view criterion needs support: with key images far apart few
+    // lines survive either three-view match and the comparison of two small counts is noise.
+    const bool three = m.three_next > m.three_prev && m.three_next >= o.localization.min_three_view;
+    const bool two = m.two_nn > m.two_n && m.two_nn > m.two_p;
+    if (route.family == KeyFamily::kLinesPoints && m.pose_known) {
+      // vmap deviation (lines+points): when the relative pose of I_a and I_N is known (the
+      // essential matrix of I_N's corners tracked into I_a), it replaces the three-view rule:
+      // lines+points key images lie far apart (points keep n_L + n_P high over a metre), too far
+      // for lines to match between them, and the three-view counts on both sides are then a few
+      // lines that differ by noise. The two-view rule of 7.2.2.1 stays.
+      return m.passed_n || two;
+    }
+    return three || two;
+  }
+
+  bool Collapsed(const Measure& m) const {
+    if (route.family == KeyFamily::kMi) {
+      return m.mi_n < o.localization.lost_mi_ratio && (prev + 2 >= n_keys() || m.mi_nn < o.localization.lost_mi_ratio);
+    }
+    return std::max(m.two_n, m.two_nn) < o.localization.lost_max_shared;
+  }
+};
+
+Navigator::Navigator(std::shared_ptr<const NavRoute> route, const NavigatorOptions& options)
+    : route_(std::move(route)), options_(options), impl_(std::make_unique<Impl>(*route_, options)) {}
+
+Navigator::~Navigator() = default;
+
+StatusOr<std::unique_ptr<Navigator>> Navigator::Create(std::shared_ptr<const NavRoute> route, const NavigatorOptions& options) {
+  if (!route) return InvalidArgument("no route");
+  if (route->keys.size() < 2) return FailedPrecondition("route '" + route->name + "' has fewer than two key images");
+  VMAP_RETURN_IF_ERROR(options.Validate());
+  return std::unique_ptr<Navigator>(new Navigator(std::move(route), options));
+}
+
+StatusOr<InitialLocalization> Navigator::Localize(const cv::Mat& image) {
+  VMAP_ASSIGN_OR_RETURN(auto c, impl_->Prepare(image));
+  return impl_->Localize(c);
+}
+
+Status Navigator::StartAt(int prev) {
+  if (prev < 0 || prev + 1 >= int(route_->keys.size())) {
+    return InvalidArgument("start key " + std::to_string(prev) + " is not in 0.." + std::to_string(route_->keys.size() - 2));
+  }
+  impl_->started = true;
+  impl_->state = NavState::kLocalized;
+  impl_->EnterSegment(prev, false);
+  return Status::Ok();
+}
+
+StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::optional<Pose2>& odometry) {
+  Impl& s = *impl_;
+  NavStep out;
+  if (s.state == NavState::kEnd || s.state == NavState::kFailed) {
+    out.state = s.state;
+    out.prev = s.prev;
+    out.next = s.prev + 1;
+    out.reason = s.reason;
+    return out;
+  }
+  const auto t0 = Clock::now();
+  VMAP_ASSIGN_OR_RETURN(auto c, s.Prepare(image));
+  const double dt = s.last_t ? t - *s.last_t : 0.0;
+  s.last_t = t;
+  // Odometry travelled since the previous frame (end-of-route rule).
+  double travelled = 0;
+  if (odometry && s.last_odometry) travelled = std::hypot(odometry->x - s.last_odometry->x, odometry->y - s.last_odometry->y);
+  if (odometry) s.last_odometry = odometry;
+
+  auto finish = [&](NavState st, const std::string& why) {
+    s.state = st;
+    s.reason = why;
+    out.state = st;
+    out.reason = why;
+    out.v = out.omega = 0;
+    s.shaper.Reset();
+  };
+
+  // Not localized yet (first frame) or lost: initial localization.
+  if (!s.started || s.state == NavState::kLost) {
+    InitialLocalization loc = s.Localize(c);
+    if (!s.started) first_ = loc;
+    if (loc.ok) {
+      if (s.started) ++relocalizations_;
+      out.relocalized = true;
+      s.started = true;
+      s.state = NavState::kLocalized;
+      s.lost_since.reset();
+      s.EnterSegment(loc.prev, false);
+    } else if (!s.started) {
+      finish(NavState::kFailed, "initial localization failed: best key image " + std::to_string(loc.best) + " scored " +
+                                    std::to_string(loc.best_score));
+      out.ms = MsSince(t0);
+      return out;
+    } else {
+      out.state = NavState::kLost;
+      out.prev = s.prev;
+      out.next = s.prev + 1;
+      if (t - *s.lost_since > s.o.localization.relocalize_seconds) {
+        finish(NavState::kFailed, "lost, and relocalization failed for " + std::to_string(s.o.localization.relocalize_seconds) + " s");
+      }
+      out.ms = MsSince(t0);
+      return out;
+    }
+  }
+
+  Impl::Measure m = s.family_is_mi() ? s.MeasureMi(c) : s.MeasureLines(c);
+  // Successive localization: switch after `switch_frames` consecutive frames meet a criterion.
+  if (s.SwitchCriterion(m)) {
+    if (++s.switch_votes >= s.o.localization.switch_frames) {
+      ++switches_;
+      out.switched = true;
+      s.EnterSegment(s.prev + 1, true);
+      // The measurement of this frame stays valid for the law: it was made against the new I_P
+      // and I_N as well; the next frame measures against the new I_NN.
+    }
+  } else {
+    s.switch_votes = 0;
+  }
+  out.prev = s.prev;
+  out.next = s.prev + 1;
+  out.lines = m.law_lines;
+  out.points = m.law_points;
+  out.shared_n = m.two_n;
+  out.shared_nn = m.two_nn;
+  out.mi_n = m.mi_n;
+  out.mi_nn = m.mi_nn;
+
+  // Lost: the similarity to I_N and I_NN collapsed for lost_seconds.
+  if (s.Collapsed(m)) {
+    if (!s.collapsed_since) s.collapsed_since = t;
+    if (t - *s.collapsed_since >= s.o.localization.lost_seconds) {
+      s.state = NavState::kLost;
+      s.lost_since = t;
+      s.collapsed_since.reset();
+      s.shaper.Reset();
+      out.state = NavState::kLost;
+      out.v = out.omega = 0;
+      out.reason = "similarity to I_N and I_NN collapsed";
+      out.ms = MsSince(t0);
+      return out;
+    }
+  } else {
+    s.collapsed_since.reset();
+  }
+
+  // End of route: I_N is the last key image (no I_NN).
+  if (s.prev + 2 >= s.n_keys()) {
+    if (!s.end_segment_armed || !odometry) {
+      finish(NavState::kEnd, "end of route");
+      out.prev = s.prev;
+      out.next = s.prev + 1;
+      out.ms = MsSince(t0);
+      return out;
+    }
+    if (!out.switched) s.end_remaining -= travelled;
+    if (s.end_remaining <= 0) {
+      finish(NavState::kEnd, "end of route");
+      out.prev = s.prev;
+      out.next = s.prev + 1;
+      out.ms = MsSince(t0);
+      return out;
+    }
+  }
+
+  const double omega = m.law ? m.law->omega : 0.0;
+  out.omega_law = omega;
+  const auto [v, w] = s.shaper.Shape(omega, dt);
+  out.v = v;
+  out.omega = w;
+  out.state = NavState::kLocalized;
+  out.ms = MsSince(t0);
+  return out;
+}
+
+}  // namespace vmap

@@ -1,0 +1,140 @@
+// Navigation along a taught route (thesis 4, 5.2.3, 6.2.3, 7.2.2): initial localization of the
+// current image among the route's key images (I_P, I_N), successive localization (switching
+// I_P <- I_N, I_N <- I_NN with the thesis's criteria for each family), the visual servoing law
+// giving omega, and the lost / relocalize / fail logic. One Navigator is fed the camera frames of
+// one run, in order; it never talks to the robot: the caller sends the (v, omega) it returns (the
+// simulator loop in libmap/navsim, navd on the real robot, `navd replay` open-loop).
+//
+// Thread safety: a Navigator is used by one thread. The route it shares is immutable.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "libmap/core/status.h"
+#include "libmap/core/types.h"
+#include "libmap/navigation/control.h"
+#include "libmap/navigation/nav_route.h"
+
+namespace vmap {
+
+struct LocalizationOptions {
+  // Initial localization: the key images whose shortlist descriptor correlates best with the
+  // current image are scored fully (with their neighbours); 0 scores every key image (thesis).
+  int shortlist = 8;
+  // The best key image must share at least this many features (lines, lines+points: matched
+  // lines plus verified ORB points) or reach this normalized MI (MI: MI / MI(I_a, I_a)).
+  int min_initial_matches = 12;
+  double min_initial_mi_ratio = 0.2;
+  // Successive localization: a switch criterion must hold for this many consecutive frames.
+  int switch_frames = 2;
+  double mi_epsilon = 0.15;  // (5.2.3.1) normalized-MI switch rule
+  // The three-view criterion n(I_a, I_N, I_NN) > n(I_P, I_a, I_N) counts only when its left side
+  // has at least this many lines (below, two small counts differ by noise).
+  int min_three_view = 20;
+  // Lines+points, a vmap deviation: when the relative pose of I_a and I_N can be estimated from
+  // the essential matrix of at least this many of I_N's corners tracked into I_a, "the camera is
+  // ahead of I_N's place" replaces the three-view rule (lines+points key images lie too far apart
+  // for lines to match between them; see navigator.cc).
+  int min_pose_points = 25;
+  // Lost: the features shared with I_N and I_NN both fall under these for `lost_seconds`.
+  int lost_max_shared = 6;            // lines (+ points)
+  double lost_mi_ratio = 0.1;         // MI: normalized MI with both under this
+  double lost_seconds = 1.5;
+  // After a stop for lost, initial localization is retried on every frame for this long before
+  // the run fails.
+  double relocalize_seconds = 3.0;
+  // End of route: with I_N the last key image there is no I_NN to switch on; the robot drives on
+  // for the odometry length of the last edge from the moment it switched onto it (half of it
+  // when the run started in that segment), or stops at once when the map has no odometry.
+  Status Validate() const;
+};
+
+struct NavigatorOptions {
+  LocalizationOptions localization;
+  LawWeights weights;
+  CombineLaw law = CombineLaw::kWeighted;  // lines+points: (7.7) or (7.10)
+  VelocityOptions velocity;
+  Status Validate() const;
+};
+
+struct InitialLocalization {
+  bool ok = false;
+  int best = -1;            // route position of the best key image
+  int prev = -1, next = -1; // (I_P, I_N) route positions
+  double best_score = 0.0;  // matched features, or normalized MI
+  int candidates = 0;       // key images fully scored
+  double ms = 0.0;
+};
+
+enum class NavState {
+  kLocalized,  // servoing between I_P and I_N
+  kLost,       // stopped, relocalizing
+  kEnd,        // the route's end was reached: stopped (final)
+  kFailed,     // lost and relocalization failed, or initial localization failed: stopped (final)
+};
+const char* NavStateName(NavState s);  // "localized", "lost", "end", "failed"
+
+struct NavStep {
+  NavState state = NavState::kLocalized;
+  int prev = -1, next = -1;   // route positions of I_P and I_N (-1 when not localized)
+  double v = 0.0;             // m/s to command
+  double omega = 0.0;         // rad/s to command (after limits and filter)
+  double omega_law = 0.0;     // rad/s as the law gave it
+  bool switched = false;      // I_P, I_N moved forward on this frame
+  bool relocalized = false;   // initial localization ran (again) and succeeded on this frame
+  int lines = 0;              // lines used by the law (three-view set, or two-view)
+  int points = 0;             // points used by the law
+  int shared_n = 0;           // features shared with I_N (lines + points), MI: 0
+  int shared_nn = 0;          // with I_NN
+  double mi_n = 0.0;          // MI families: normalized MI with I_N / I_NN
+  double mi_nn = 0.0;
+  double ms = 0.0;            // processing time of this frame (measurement + localization + control)
+  std::string reason;         // why a final state was entered
+};
+
+class Navigator {
+ public:
+  static StatusOr<std::unique_ptr<Navigator>> Create(std::shared_ptr<const NavRoute> route,
+                                                     const NavigatorOptions& options = {});
+  ~Navigator();
+
+  const NavRoute& route() const { return *route_; }
+
+  // Initial localization of `image` (8-bit gray or BGR of the route camera's size) over the
+  // whole route; does not change the navigator's state.
+  StatusOr<InitialLocalization> Localize(const cv::Mat& image);
+  // Starts (or restarts) at a known pair (I_P, I_N) = (prev, prev + 1) instead of localizing.
+  Status StartAt(int prev);
+
+  // One frame: `t` s (monotonic, any origin), `odometry` when the robot reports it. The first
+  // frame runs initial localization (unless StartAt was called). After kEnd or kFailed every
+  // further step returns the same state with zero velocities. InvalidArgument for an image of
+  // the wrong size or type (the state is unchanged).
+  StatusOr<NavStep> Step(const cv::Mat& image, double t, const std::optional<Pose2>& odometry = std::nullopt);
+
+  int key_switches() const { return switches_; }
+  int relocalizations() const { return relocalizations_; }
+  const std::optional<InitialLocalization>& first_localization() const { return first_; }
+
+ private:
+  struct Impl;
+  Navigator(std::shared_ptr<const NavRoute> route, const NavigatorOptions& options);
+
+  std::shared_ptr<const NavRoute> route_;
+  NavigatorOptions options_;
+  std::unique_ptr<Impl> impl_;
+  int switches_ = 0;
+  int relocalizations_ = 0;
+  std::optional<InitialLocalization> first_;
+
+ public:
+  Navigator(const Navigator&) = delete;
+  Navigator& operator=(const Navigator&) = delete;
+};
+
+}  // namespace vmap

@@ -1,0 +1,178 @@
+// The Navigator on simulator teach runs: route loading, initial localization at and between key
+// images, the sign of every family's law on a yawed view, and key switching over the teach
+// frames in order (an open-loop replay of the teach run itself).
+#include "libmap/navigation/navigator.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "libmap/core/files.h"
+#include "libmap/core/image_io.h"
+#include "libmap/navigation/teach_fixture_test_util.h"
+#include "libmap/sim/renderer.h"
+#include "libmap/sim/world.h"
+
+namespace vmap {
+namespace {
+
+namespace fs = std::filesystem;
+
+testing::TeachSpec ShortRoom() {
+  testing::TeachSpec s;
+  s.world = "room";
+  s.max_seconds = 14;
+  return s;
+}
+
+std::shared_ptr<const NavRoute> Load(const fs::path& map, std::optional<KeyFamily> family = std::nullopt) {
+  auto store = MapStore::Open(map);
+  EXPECT_TRUE(store.ok()) << store.status().ToString();
+  if (!store.ok()) return nullptr;
+  NavRouteOptions o;
+  o.family = family;
+  auto r = LoadNavRoute(**store, "teach", o);
+  EXPECT_TRUE(r.ok()) << r.status().ToString();
+  return r.ok() ? *r : nullptr;
+}
+
+cv::Mat TeachFrame(const testing::TeachMap& t, int64_t index) {
+  auto files = ListFilesNatural(t.recording / "frames", {".png"});
+  EXPECT_TRUE(files.ok());
+  auto bytes = ReadFileBytes((*files)[size_t(index)]);
+  auto img = DecodeImage(*bytes);
+  EXPECT_TRUE(img.ok());
+  return img->pixels;
+}
+
+class NavigatorFamilies : public ::testing::TestWithParam<KeyFamily> {};
+
+TEST_P(NavigatorFamilies, LoadsTheRouteWithItsFeatures) {
+  const auto t = testing::MakeTeachMap(ShortRoom(), GetParam());
+  const auto route = Load(t.map);
+  ASSERT_TRUE(route);
+  EXPECT_EQ(route->family, GetParam());
+  ASSERT_GE(route->keys.size(), 3u);
+  ASSERT_EQ(route->edges.size(), route->keys.size() - 1);
+  for (size_t k = 0; k + 1 < route->keys.size(); ++k) {
+    EXPECT_GT(route->edges[k].length_m, 0.0);
+    EXPECT_GT(route->keys[k + 1].frame_index, route->keys[k].frame_index);
+    if (GetParam() == KeyFamily::kLines) {
+      EXPECT_GT(route->edges[k].lines_forward.size(), 10u);
+    }
+  }
+  if (GetParam() == KeyFamily::kLinesPoints) {
+    EXPECT_GT(route->keys[0].corners.size(), 50u);
+    EXPECT_GT(route->keys[0].orb.size(), 50);
+  }
+}
+
+TEST_P(NavigatorFamilies, InitialLocalizationFindsTheSegment) {
+  const auto t = testing::MakeTeachMap(ShortRoom(), GetParam());
+  const auto route = Load(t.map);
+  ASSERT_TRUE(route);
+  auto nav = Navigator::Create(route);
+  ASSERT_TRUE(nav.ok()) << nav.status().ToString();
+  // A frame between key images k and k + 1 of the teach run localizes to (k, k + 1), or to a
+  // neighbouring pair when it lies next to one of them.
+  int exact = 0, tried = 0;
+  for (size_t k = 0; k + 1 < route->keys.size(); k += 1) {
+    const int64_t mid = (route->keys[k].frame_index + route->keys[k + 1].frame_index) / 2;
+    auto loc = (*nav)->Localize(TeachFrame(t, mid));
+    ASSERT_TRUE(loc.ok()) << loc.status().ToString();
+    EXPECT_TRUE(loc->ok) << "frame " << mid << " score " << loc->best_score;
+    EXPECT_LE(std::abs(loc->prev - int(k)), 1) << "frame " << mid;
+    exact += loc->prev == int(k);
+    ++tried;
+  }
+  EXPECT_GE(exact, tried * 2 / 3);
+}
+
+TEST_P(NavigatorFamilies, LawTurnsTowardsTheTaughtHeading) {
+  const auto t = testing::MakeTeachMap(ShortRoom(), GetParam());
+  const auto route = Load(t.map);
+  ASSERT_TRUE(route);
+  auto world = sim::LoadWorld(t.world_file);
+  ASSERT_TRUE(world.ok());
+  sim::Renderer renderer(*world, sim::DefaultSimCamera());
+  // At the true pose of the teach frame a third of the way from key 1 to key 2, yawed left then
+  // right: the law must turn back (right, then left).
+  const int64_t f = route->keys[1].frame_index + (route->keys[2].frame_index - route->keys[1].frame_index) / 3;
+  const Pose2 truth = t.truth[size_t(f)].pose;
+  for (const double yaw : {0.08, -0.08}) {
+    auto nav = Navigator::Create(route);
+    ASSERT_TRUE(nav.ok());
+    ASSERT_TRUE((*nav)->StartAt(1).ok());
+    sim::FrameEffects fx;
+    fx.frame = 1;
+    const cv::Mat img = renderer.Render({truth.x, truth.y, truth.theta + yaw}, 0.0, fx);
+    auto step = (*nav)->Step(img, 0.0);
+    ASSERT_TRUE(step.ok()) << step.status().ToString();
+    EXPECT_EQ(step->state, NavState::kLocalized);
+    EXPECT_LT(step->omega_law * yaw, 0) << "yaw " << yaw << " omega " << step->omega_law;
+    EXPECT_GT(std::abs(step->omega_law), 0.3 * std::abs(yaw)) << "yaw " << yaw;
+  }
+}
+
+TEST_P(NavigatorFamilies, TeachFramesInOrderVisitEveryKeyImage) {
+  const auto t = testing::MakeTeachMap(ShortRoom(), GetParam());
+  const auto route = Load(t.map);
+  ASSERT_TRUE(route);
+  auto nav = Navigator::Create(route);
+  ASSERT_TRUE(nav.ok());
+  int last_prev = 0;
+  NavState last = NavState::kLocalized;
+  const int64_t frames = route->keys.back().frame_index + 1;
+  for (int64_t i = 0; i < frames; ++i) {
+    // Odometry of the teach run so that the end-of-route rule can measure the last edge.
+    auto step = (*nav)->Step(TeachFrame(t, i), double(i) / 15.0, t.truth[size_t(i)].pose);
+    ASSERT_TRUE(step.ok()) << step.status().ToString();
+    last = step->state;
+    if (last == NavState::kEnd) break;
+    ASSERT_EQ(step->state, NavState::kLocalized) << "frame " << i << ": " << step->reason;
+    EXPECT_GE(step->prev, last_prev) << "frame " << i;
+    EXPECT_LE(step->prev, last_prev + 1) << "frame " << i;
+    // I_P is never far ahead of the current frame: a few frames plus half the distance from
+    // the key image before it (the three-view rule may fire early between distant key images).
+    if (step->prev > 0) {
+      const int64_t spacing = route->keys[size_t(step->prev)].frame_index - route->keys[size_t(step->prev - 1)].frame_index;
+      EXPECT_LE(route->keys[size_t(step->prev)].frame_index, i + 5 + spacing / 2) << "frame " << i;
+    }
+    last_prev = step->prev;
+  }
+  // The teach frames end at the last key image. Switching onto the last segment happens when
+  // the robot passes the key image before it (lines: the three-view rule) or about halfway past
+  // it (MI: MI(I_a, I_NN) > MI(I_a, I_N)); the end rule then drives the last edge's odometry
+  // length, which the remaining teach frames may not cover.
+  EXPECT_EQ(last_prev, int(route->keys.size()) - 2);
+  if (GetParam() != KeyFamily::kMi) EXPECT_EQ(last, NavState::kEnd);
+  EXPECT_EQ((*nav)->key_switches(), int(route->keys.size()) - 2);
+}
+
+INSTANTIATE_TEST_SUITE_P(Families, NavigatorFamilies,
+                         ::testing::Values(KeyFamily::kLines, KeyFamily::kLinesPoints, KeyFamily::kMi),
+                         [](const ::testing::TestParamInfo<KeyFamily>& p) {
+                           std::string n = KeyFamilyName(p.param);
+                           return n == "lines+points" ? std::string("LinesPoints") : n == "lines" ? std::string("Lines") : std::string("Mi");
+                         });
+
+TEST(Navigator, RefusesAWrongSizedImageAndAMissingRoute) {
+  const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kLines);
+  auto store = MapStore::Open(t.map);
+  ASSERT_TRUE(store.ok());
+  auto missing = LoadNavRoute(**store, "nope");
+  ASSERT_FALSE(missing.ok());
+  EXPECT_NE(missing.status().message().find("teach"), std::string::npos) << missing.status().message();
+  const auto route = Load(t.map);
+  ASSERT_TRUE(route);
+  auto nav = Navigator::Create(route);
+  ASSERT_TRUE(nav.ok());
+  auto bad = (*nav)->Step(cv::Mat(100, 100, CV_8U, cv::Scalar(0)), 0.0);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("100x100"), std::string::npos);
+  // A navigator of another family on the same route (lines+points needs ORB: computed at load).
+  EXPECT_TRUE(Load(t.map, KeyFamily::kLinesPoints) != nullptr);
+}
+
+}  // namespace
+}  // namespace vmap
