@@ -3,7 +3,8 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
-#include <deque>
+#include <map>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <thread>
@@ -20,33 +21,43 @@ Status SelectKeysOptions::Validate() const {
   if (map_path.empty()) return InvalidArgument("no map file given");
   if (sequence.empty()) return InvalidArgument("--sequence must not be empty");
   if (max_orb_points < 0) return InvalidArgument("--max-orb-points must not be negative");
+  if (prepare_threads < 1 || prepare_threads > 16) return InvalidArgument("prepare_threads must be 1..16");
   return thresholds.Validate();
 }
 
 namespace {
 
-// Decodes and prepares frames on a second thread, ahead of the tracking (a bounded queue).
-// Owns the store while it runs: the caller must not use the store until Join().
+// Decodes and prepares frames on worker threads, ahead of the tracking, and hands them out in
+// sequence order. Each worker owns a FramePreparer (the line detector is not thread-safe) and takes
+// the next frame not yet taken, at most kAhead frames past the one the tracking waits for (that
+// bounds the memory). Owns the store while it runs (its reads are serialized): the caller must not
+// use the store until Join().
 class FramePipeline {
  public:
-  FramePipeline(MapStore& store, std::vector<FrameRecord> frames, KeyFamily family, const SelectionThresholds& t)
-      : store_(store), frames_(std::move(frames)), preparer_(family, t) {}
+  FramePipeline(MapStore& store, std::vector<FrameRecord> frames, KeyFamily family,
+                const SelectionThresholds& t, int workers)
+      : store_(store), frames_(std::move(frames)) {
+    for (int i = 0; i < std::max(1, workers); ++i) {
+      preparers_.push_back(std::make_unique<FramePreparer>(family, t));
+    }
+  }
   ~FramePipeline() { Join(); }
 
   void Start() {
-    thread_ = std::thread([this] { Run(); });
+    for (auto& p : preparers_) {
+      threads_.emplace_back([this, preparer = p.get()] { Run(*preparer); });
+    }
   }
-  // The next prepared frame, or the error that stopped the pipeline.
+  // The next prepared frame in sequence order, or the error that stopped the pipeline there.
   StatusOr<PreparedFrame> Next() {
     std::unique_lock lock(mu_);
-    cv_.wait(lock, [this] { return !queue_.empty() || !status_.ok(); });
-    if (!queue_.empty()) {
-      PreparedFrame f = std::move(queue_.front());
-      queue_.pop_front();
-      cv_.notify_all();
-      return f;
-    }
-    return status_;
+    cv_.wait(lock, [this] { return done_.count(next_out_) > 0; });
+    auto it = done_.find(next_out_);
+    StatusOr<PreparedFrame> f = std::move(it->second);
+    done_.erase(it);
+    if (f.ok()) ++next_out_;
+    cv_.notify_all();
+    return f;
   }
   void Join() {
     {
@@ -54,44 +65,59 @@ class FramePipeline {
       stop_ = true;
     }
     cv_.notify_all();
-    if (thread_.joinable()) thread_.join();
+    for (auto& t : threads_) {
+      if (t.joinable()) t.join();
+    }
   }
 
  private:
-  void Run() {
-    for (const FrameRecord& f : frames_) {
-      StatusOr<PreparedFrame> p = Load(f);
-      std::unique_lock lock(mu_);
-      if (!p.ok()) {
-        status_ = p.status();
-        cv_.notify_all();
-        return;
+  void Run(const FramePreparer& preparer) {
+    for (;;) {
+      size_t i = 0;
+      {
+        std::unique_lock lock(mu_);
+        cv_.wait(lock, [this] {
+          return stop_ || failed_ || next_take_ >= frames_.size() ||
+                 next_take_ < next_out_ + kAhead;
+        });
+        if (stop_ || failed_ || next_take_ >= frames_.size()) return;
+        i = next_take_++;
       }
-      cv_.wait(lock, [this] { return queue_.size() < kCapacity || stop_; });
-      if (stop_) return;
-      queue_.push_back(std::move(p).value());
+      StatusOr<PreparedFrame> p = Load(frames_[i], preparer);
+      {
+        std::lock_guard lock(mu_);
+        // The frames before a failed one were all taken already: Next() still gets them first.
+        if (!p.ok()) failed_ = true;
+        done_.emplace(i, std::move(p));
+      }
       cv_.notify_all();
     }
   }
-  StatusOr<PreparedFrame> Load(const FrameRecord& f) {
+  StatusOr<PreparedFrame> Load(const FrameRecord& f, const FramePreparer& preparer) {
     const std::string what = "frame " + std::to_string(f.index);
-    auto bytes = store_.ReadFrameImage(f);
+    StatusOr<std::string> bytes = [&] {
+      std::lock_guard lock(store_mu_);
+      return store_.ReadFrameImage(f);
+    }();
     if (!bytes.ok()) return bytes.status();
     auto decoded = DecodeImage(*bytes);
     if (!decoded.ok()) return decoded.status().WithContext(store_.path().string() + ": " + what);
-    return preparer_.Prepare(f.index, decoded->pixels);
+    return preparer.Prepare(f.index, decoded->pixels);
   }
 
-  static constexpr size_t kCapacity = 6;
+  static constexpr size_t kAhead = 6;
   MapStore& store_;
+  std::mutex store_mu_;  // MapStore is used by one thread at a time
   const std::vector<FrameRecord> frames_;
-  FramePreparer preparer_;
-  std::thread thread_;
+  std::vector<std::unique_ptr<FramePreparer>> preparers_;
+  std::vector<std::thread> threads_;
   std::mutex mu_;
   std::condition_variable cv_;
-  std::deque<PreparedFrame> queue_;  // guarded by mu_
-  Status status_;                    // guarded by mu_: not OK once the producer failed
-  bool stop_ = false;                // guarded by mu_
+  size_t next_take_ = 0;                            // guarded by mu_: the next frame a worker takes
+  size_t next_out_ = 0;                             // guarded by mu_: the next frame Next() returns
+  std::map<size_t, StatusOr<PreparedFrame>> done_;  // guarded by mu_: prepared, not yet returned
+  bool failed_ = false;                             // guarded by mu_: a frame failed, take no more
+  bool stop_ = false;                               // guarded by mu_
 };
 
 // A key image chosen by the selection, with what is stored for it.
@@ -192,7 +218,7 @@ StatusOr<SelectKeysResult> RunSelectKeys(const SelectKeysOptions& o, const Selec
   // Selection (the store belongs to the pipeline thread until Join).
   std::vector<ChosenKey> keys;
   {
-    FramePipeline pipeline(*store, frames, o.family, o.thresholds);
+    FramePipeline pipeline(*store, frames, o.family, o.thresholds, o.prepare_threads);
     pipeline.Start();
     auto tracker = MakeKeyTracker(o.family, o.thresholds, camera);
     const int64_t total = int64_t(frames.size());

@@ -25,6 +25,9 @@ struct SelectKeysOptions {
   std::string route;  // name of the route to write; empty = the sequence's name
   SelectionThresholds thresholds;
   int max_orb_points = 1000;  // wide-baseline descriptors per key image (lines+points)
+  // Threads decoding frames and detecting their features ahead of the tracking (which runs on the
+  // calling thread). The selection does not depend on it.
+  int prepare_threads = 2;
 
   Status Validate() const;
 };

@@ -273,6 +273,72 @@ TEST(SelectKeysCommand, ContactSheetAndRouteName) {
   EXPECT_TRUE(fs::exists(o.output));
 }
 
+// The frames are prepared on several threads and handed to the tracking in order: the selection
+// is the same with any number of them.
+TEST(SelectKeysCommand, PreparationThreadsDoNotChangeTheSelection) {
+  const Recording room = ShortRoom();
+  SelectKeysOptions o;
+  o.map_path = room.map;
+  o.sequence = "teach";
+  o.family = KeyFamily::kLinesPoints;
+  auto two = RunSelectKeys(o);
+  ASSERT_TRUE(two.ok()) << two.status().ToString();
+  for (int threads : {1, 3}) {
+    o.prepare_threads = threads;
+    auto r = RunSelectKeys(o);
+    ASSERT_TRUE(r.ok()) << r.status().ToString();
+    EXPECT_EQ(r->key_frames, two->key_frames) << threads;
+    EXPECT_EQ(r->shared, two->shared) << threads;
+    EXPECT_EQ(r->thresholds, two->thresholds) << threads;
+  }
+  o.prepare_threads = 0;
+  EXPECT_EQ(RunSelectKeys(o).status().code(), StatusCode::kInvalidArgument);
+}
+
+// A frame that cannot be read in the middle of the sequence (a referenced image deleted since the
+// import) stops the selection with an error that names it, while other threads were preparing the
+// frames after it; the previous selection stays.
+TEST(SelectKeysCommand, UnreadableFrameStopsTheSelection) {
+  const Recording room = ShortRoom();
+  const fs::path images = room.dir / "images";
+  fs::create_directories(images);
+  {
+    auto store = MapStore::Open(room.map);
+    ASSERT_TRUE(store.ok());
+    auto seq = (*store)->FindSequence("teach");
+    auto frames = (*store)->ListFrames((*seq)->id);
+    ASSERT_TRUE(frames.ok());
+    for (const auto& f : *frames) {
+      char name[32];
+      std::snprintf(name, sizeof name, "f%04lld.png", static_cast<long long>(f.index));
+      auto bytes = (*store)->ReadFrameImage(f);
+      ASSERT_TRUE(bytes.ok());
+      std::ofstream(images / name, std::ios::binary) << *bytes;
+    }
+  }
+  ImportOptions io;
+  io.map_path = room.dir / "referenced.db";
+  io.name = "teach";
+  io.images_dir = images;
+  io.reference = true;
+  ASSERT_TRUE(RunImport(io).ok());
+  const auto first = Select(io.map_path, KeyFamily::kLines);
+  ASSERT_GE(first.key_frames.size(), 2u);
+  fs::remove(images / "f0030.png");
+  SelectKeysOptions o;
+  o.map_path = io.map_path;
+  o.sequence = "teach";
+  o.family = KeyFamily::kLinesPoints;
+  auto r = RunSelectKeys(o);
+  EXPECT_EQ(r.status().code(), StatusCode::kNotFound);
+  EXPECT_NE(r.status().message().find("frame 30"), std::string::npos) << r.status().ToString();
+  auto store = MapStore::Open(io.map_path);
+  auto seq = (*store)->FindSequence("teach");
+  auto keys = (*store)->ListKeyImages((*seq)->id);
+  ASSERT_EQ(keys->size(), first.key_frames.size());
+  EXPECT_EQ(keys->front().family, "lines");
+}
+
 TEST(SelectKeys, ErrorsNameTheProblem) {
   SelectKeysOptions o;
   o.map_path = fs::path(::testing::TempDir()) / "vmap_no_such_map.db";
