@@ -35,7 +35,11 @@ StatusOr<ContactSheetResult> RunExportContactSheet(const ContactSheetOptions& o)
   const int cols = std::min<int>(o.columns, int(keys.size()));
   const int rows = int((keys.size() + size_t(cols) - 1) / size_t(cols));
   cv::Mat sheet(rows * (thumb_h + label_h), cols * o.thumb_width, CV_8UC3, cv::Scalar(40, 40, 40));
-  double along = 0.0;
+  // Each label gives the distance driven from the first key image: the odometry path length, as
+  // inspect and select-keys measure it.
+  VMAP_ASSIGN_OR_RETURN(const auto frames, store->ListFrames(seq->id));
+  const std::vector<double> along = CumulativeOdometryDistance(frames);
+  ContactSheetResult result;
   for (size_t i = 0; i < keys.size(); ++i) {
     const auto& k = keys[i];
     VMAP_ASSIGN_OR_RETURN(const std::string bytes, store->ReadKeyImage(k.id));
@@ -47,13 +51,13 @@ StatusOr<ContactSheetResult> RunExportContactSheet(const ContactSheetOptions& o)
     const int x = int(i % size_t(cols)) * o.thumb_width;
     const int y = int(i / size_t(cols)) * (thumb_h + label_h);
     thumb.copyTo(sheet(cv::Rect(x, y, o.thumb_width, thumb_h)));
-    if (i > 0 && k.odometry && keys[i - 1].odometry) {
-      along += std::hypot(k.odometry->x - keys[i - 1].odometry->x, k.odometry->y - keys[i - 1].odometry->y);
-    }
     char label[96];
-    if (k.odometry) {
-      std::snprintf(label, sizeof label, "#%zu  frame %lld  %.2f m", i, static_cast<long long>(k.frame_index), along);
+    if (k.odometry && size_t(k.frame_index) < along.size()) {
+      const double d = along[size_t(k.frame_index)] - along[size_t(keys.front().frame_index)];
+      result.distance_m.push_back(d);
+      std::snprintf(label, sizeof label, "#%zu  frame %lld  %.2f m", i, static_cast<long long>(k.frame_index), d);
     } else {
+      result.distance_m.push_back(NAN);
       std::snprintf(label, sizeof label, "#%zu  frame %lld", i, static_cast<long long>(k.frame_index));
     }
     cv::putText(sheet, label, cv::Point(x + 4, y + thumb_h + 16), cv::FONT_HERSHEY_SIMPLEX, 0.45,
@@ -61,7 +65,10 @@ StatusOr<ContactSheetResult> RunExportContactSheet(const ContactSheetOptions& o)
   }
   VMAP_ASSIGN_OR_RETURN(const std::string png, EncodePng(sheet));
   VMAP_RETURN_IF_ERROR(WriteFileAtomic(o.output, png));
-  return ContactSheetResult{int(keys.size()), sheet.cols, sheet.rows};
+  result.key_images = int(keys.size());
+  result.width = sheet.cols;
+  result.height = sheet.rows;
+  return result;
 }
 
 }  // namespace vmap

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "libmap/core/status.h"
 
@@ -21,6 +22,9 @@ struct ContactSheetOptions {
 struct ContactSheetResult {
   int key_images = 0;
   int width = 0, height = 0;  // of the sheet, pixels
+  // Per key image, the distance its label shows: odometry path length from the first key image,
+  // metres (CumulativeOdometryDistance); NaN for a key image without odometry.
+  std::vector<double> distance_m;
 };
 
 // FailedPrecondition when the sequence has no key images yet.

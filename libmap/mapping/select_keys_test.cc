@@ -271,6 +271,15 @@ TEST(SelectKeysCommand, ContactSheetAndRouteName) {
   EXPECT_EQ(s->key_images, int(r->key_frames.size()));
   EXPECT_EQ(s->width, 100 * std::min(5, int(r->key_frames.size())));
   EXPECT_TRUE(fs::exists(o.output));
+  // The labels give the odometry path length from the first key image, as select-keys measures
+  // the spacing (not the straight chords between key images).
+  ASSERT_EQ(s->distance_m.size(), r->key_frames.size());
+  ASSERT_EQ(r->spacing_m.size() + 1, r->key_frames.size());
+  double along = 0.0;
+  for (size_t i = 0; i < s->distance_m.size(); ++i) {
+    if (i > 0) along += r->spacing_m[i - 1];
+    EXPECT_NEAR(s->distance_m[i], along, 1e-9) << i;
+  }
 }
 
 // The frames are prepared on several threads and handed to the tracking in order: the selection
