@@ -29,6 +29,7 @@ constexpr double kWaitOffPath = 0.55;
 constexpr double kWaitWithin = 1.5;  // m between the robot and the crossing point
 constexpr double kCrossingHalfLength = 2.0;
 constexpr double kWallMargin = 0.35;  // m kept between a walker's turning point and a wall
+constexpr double kClearAhead = 1.5;     // m: no crossing closer than this ahead of the start
 constexpr double kSuccessRadius = 0.5;  // m, see SimRunSummary::success
 
 double Uniform(uint64_t seed, uint64_t stream) {
@@ -77,21 +78,21 @@ struct Crossing {
   bool waiting = false;
 };
 
-std::vector<Crossing> MakeCrossings(const sim::World& world, const std::vector<Pose2>& truth, uint64_t seed,
-                                    int count) {
+std::vector<Crossing> MakeCrossings(const sim::World& world, const std::vector<Pose2>& truth, double start_m,
+                                    uint64_t seed, int count) {
   std::vector<Crossing> out;
   if (truth.size() < 2 || count <= 0) return out;
   const std::vector<double> cum = Cumulative(truth);
-  const double length = cum.back();
-  if (length < 0.5) return out;
+  const double first = start_m + kClearAhead, last = cum.back() - 0.3;
+  if (last - first < 0.5) return out;
   int material = 0;
   for (size_t m = 0; m < world.material_names.size(); ++m) {
     if (world.material_names[m] == "person") material = int(m);
   }
+  const double spacing = (last - first) / double(count);
   for (int i = 0; i < count; ++i) {
     const uint64_t base = 16 * uint64_t(i);
-    const double jitter = (Uniform(seed, base + 1) - 0.5) * 0.5;
-    const double at = length * (double(i) + 0.5 + jitter) / double(count);
+    const double at = first + spacing * (double(i) + 0.5 + 0.6 * (Uniform(seed, base + 1) - 0.5));
     const Vector2d c = Xy(PoseAlong(truth, cum, at));
     const Vector2d t = TangentAlong(truth, cum, at);
     const Vector2d n(-t.y(), t.x());
@@ -109,11 +110,29 @@ std::vector<Crossing> MakeCrossings(const sim::World& world, const std::vector<P
     x.person.to = from_left ? right : left;
     x.speed = 0.4 + 0.3 * Uniform(seed, base + 3);
     x.person.speed = x.speed;
-    x.person.phase = 2.0 * (x.person.to - x.person.from).norm() * Uniform(seed, base + 4);
+    // On its way to the path, short of it: the robot's first view is not blocked.
+    const double off = (x.person.from - c).norm() - kWaitOffPath;
+    x.person.phase = std::max(0.0, off) * Uniform(seed, base + 4);
     x.person.material = material;
     out.push_back(x);
   }
   return out;
+}
+
+// Arc length of the point of the polyline closest to p.
+double ArcLengthOf(const std::vector<Pose2>& path, const std::vector<double>& cum, const Vector2d& p) {
+  double best = 1e300, at = 0.0;
+  for (size_t i = 1; i < path.size(); ++i) {
+    const Vector2d a = Xy(path[i - 1]), e = Xy(path[i]) - a;
+    const double l2 = e.squaredNorm();
+    const double u = l2 > 1e-18 ? std::clamp((p - a).dot(e) / l2, 0.0, 1.0) : 0.0;
+    const double d = (a + u * e - p).norm();
+    if (d < best) {
+      best = d;
+      at = cum[i - 1] + u * (cum[i] - cum[i - 1]);
+    }
+  }
+  return at;
 }
 
 // Walk position along the back-and-forth cycle, in [0, 2 len).
@@ -278,10 +297,10 @@ Stats ComputeStats(std::vector<double> values) {
   return s;
 }
 
-std::vector<sim::Person> CrossingPeople(const sim::World& world, const std::vector<Pose2>& truth, uint64_t seed,
-                                        int count) {
+std::vector<sim::Person> CrossingPeople(const sim::World& world, const std::vector<Pose2>& truth, double start_m,
+                                        uint64_t seed, int count) {
   std::vector<sim::Person> people;
-  for (const auto& x : MakeCrossings(world, truth, seed, count)) people.push_back(x.person);
+  for (const auto& x : MakeCrossings(world, truth, start_m, seed, count)) people.push_back(x.person);
   return people;
 }
 
@@ -324,7 +343,8 @@ StatusOr<SimRunSummary> RunNavSim(const SimRunOptions& o, const SimRunProgressFn
   std::vector<Crossing> crossings;
   size_t first_walker = world.people.size();
   if (o.occluders) {
-    crossings = MakeCrossings(world, truth.path, o.seed, 3);
+    const double start_m = o.start_at ? *o.start_at : o.start_pose ? ArcLengthOf(truth.path, cum, Xy(start)) : 0.0;
+    crossings = MakeCrossings(world, truth.path, start_m, o.seed, 3);
     for (const auto& x : crossings) world.people.push_back(x.person);
   }
 

@@ -89,11 +89,16 @@ StatusOr<SimRunSummary> RunNavSim(const SimRunOptions& options, const SimRunProg
 nlohmann::json ToJson(const SimRunSummary& summary, bool with_frames = true);
 
 // The people that `occluders` adds to a world: `count` walkers crossing the taught path (the
-// polyline of `truth`, world frame) at evenly spread places (jittered from `seed`), each walking
-// back and forth across it over up to 2 m on either side (less where a wall is closer), at
-// 0.4-0.7 m/s from a seed-drawn phase. Deterministic in (world, truth, seed, count).
-std::vector<sim::Person> CrossingPeople(const sim::World& world, const std::vector<Pose2>& truth, uint64_t seed,
-                                        int count = 3);
+// polyline of `truth`, world frame) at places spread over the part the robot will drive, from
+// 1.5 m beyond `start_m` (m along the path) to 0.3 m before its end, jittered from `seed`. Each
+// walks back and forth across the path over up to 2 m on either side (less where a wall is
+// closer) at 0.4-0.7 m/s, starting near the end of its walk (off the path) at a seed-drawn
+// distance. During a run they let the robot pass: a walker not yet within 0.55 m of the path
+// waits there while the robot is within 1.5 m of its crossing and has not passed it; one already
+// crossing walks on (it is then seen crossing in front of the robot). Deterministic in (world,
+// truth, start_m, seed, count); empty when the remaining path is too short.
+std::vector<sim::Person> CrossingPeople(const sim::World& world, const std::vector<Pose2>& truth, double start_m,
+                                        uint64_t seed, int count = 3);
 
 // Distance (m) from p to the polyline through `path` (a single point when it has one pose);
 // +infinity when `path` is empty.

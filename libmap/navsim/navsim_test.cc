@@ -67,17 +67,17 @@ TEST(Stats, MedianPercentileMax) {
   EXPECT_EQ(none.max, 0.0);
 }
 
-// The walkers cross the taught path at distinct places, from one side to the other, inside the
-// walls, and the same seed places them the same way.
-TEST(Occluders, PeopleCrossThePathInsideTheWalls) {
+// The walkers cross the taught path at distinct places ahead of the start, from one side to the
+// other, inside the walls, off the path when the run starts; the same seed places them the same way.
+TEST(Occluders, PeopleCrossThePathAheadInsideTheWalls) {
   auto world = sim::LoadWorld(WorldFile("corridor"));
   ASSERT_TRUE(world.ok()) << world.status().ToString();
   std::vector<Pose2> path;
   for (int i = 0; i <= 100; ++i) path.push_back({0.2 * i, 0.0, 0.0});  // the corridor's first 20 m
-  const auto people = CrossingPeople(*world, path, 3);
+  const auto people = CrossingPeople(*world, path, 0.0, 3);
   ASSERT_EQ(people.size(), 3u);
-  const auto again = CrossingPeople(*world, path, 3);
-  const auto other = CrossingPeople(*world, path, 4);
+  const auto again = CrossingPeople(*world, path, 0.0, 3);
+  const auto other = CrossingPeople(*world, path, 0.0, 4);
   double last_x = -1;
   for (size_t i = 0; i < people.size(); ++i) {
     const auto& p = people[i];
@@ -89,6 +89,7 @@ TEST(Occluders, PeopleCrossThePathInsideTheWalls) {
     EXPECT_LE(std::abs(p.from.y()), 0.7);
     EXPECT_LE(std::abs(p.to.y()), 0.7);
     EXPECT_GE(std::abs(p.from.y()), 0.6);
+    EXPECT_GE(std::abs(p.PositionAt(0).y()), 0.55) << "person " << i << " blocks the first view";
     EXPECT_NEAR(p.from.x(), p.to.x(), 1e-9);  // across the path
     EXPECT_GT(p.from.x(), last_x + 2.0);
     last_x = p.from.x();
@@ -97,7 +98,11 @@ TEST(Occluders, PeopleCrossThePathInsideTheWalls) {
     EXPECT_EQ(world->material_names[size_t(p.material)], "person");
   }
   EXPECT_GT(last_x, 13.0);
+  EXPECT_GE(people.front().from.x(), 1.5);
   EXPECT_LT(people.front().from.x(), 7.0);
+  // From 10 m on, they cross the rest of the path; with less than 2 m left, nobody.
+  for (const auto& p : CrossingPeople(*world, path, 10.0, 7)) EXPECT_GE(p.from.x(), 11.5);
+  EXPECT_TRUE(CrossingPeople(*world, path, 18.5, 7).empty());
 }
 
 TEST(RunNavSimOptions, BadOptionsAreRefused) {
