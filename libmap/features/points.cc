@@ -286,6 +286,19 @@ std::vector<TrackedPoint> Track(const TrackingImage& ref, const TrackingImage& c
 
 }  // namespace
 
+TrackingImage PrepareCurrentTracking(const cv::Mat& image, const TrackOptions& options) {
+  TrackingImage t;
+  if (image.empty()) return t;
+  const cv::Mat gray = ToGray(image);
+  t.size = gray.size();
+  // LK reads the derivatives of the reference pyramid only; the refinement samples the current
+  // image's intensity only.
+  cv::buildOpticalFlowPyramid(gray, t.pyramid, cv::Size(options.window_px, options.window_px),
+                              options.pyramid_levels - 1, /*withDerivatives=*/false);
+  gray.convertTo(t.intensity, CV_32F);
+  return t;
+}
+
 std::vector<TrackedPoint> TrackCorners(const TrackingImage& ref, const TrackingImage& cur,
                                        const std::vector<cv::Point2f>& points, const TrackOptions& options,
                                        const std::vector<cv::Point2f>* predicted) {

@@ -56,6 +56,10 @@ struct TrackingImage {
   cv::Size size;
 };
 TrackingImage PrepareTracking(const cv::Mat& image, const TrackOptions& options = {});
+// Only what the current image of TrackCorners needs: the pyramid without derivatives and the
+// intensity, no gradients. Cheaper, for frames that are tracked into and may never be a
+// reference; such an image cannot be one (the tracks against it are those of PrepareTracking).
+TrackingImage PrepareCurrentTracking(const cv::Mat& image, const TrackOptions& options = {});
 
 std::vector<TrackedPoint> TrackCorners(const TrackingImage& reference, const TrackingImage& current,
                                        const std::vector<cv::Point2f>& points, const TrackOptions& options = {},

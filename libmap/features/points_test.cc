@@ -94,7 +94,8 @@ TEST(PointsTest, ConsecutiveRealFramesTrackWithBothModels) {
 }
 
 // A key image prepared once (ReferenceCorners) gives the tracks TrackCorners gives, bit for bit,
-// through the frames after it; so does a mismatched patch radius (the patches are made again).
+// through the frames after it; so does a mismatched patch radius (the patches are made again), and
+// so do current frames prepared with PrepareCurrentTracking.
 TEST(PointsTest, PreparedReferenceCornersTrackExactlyLikeTrackCorners) {
   VMAP_REQUIRE_FILE(OfficeFrame(100));
   const TrackingImage key = PrepareTracking(LoadGray(OfficeFrame(100)));
@@ -106,19 +107,24 @@ TEST(PointsTest, PreparedReferenceCornersTrackExactlyLikeTrackCorners) {
   size_t compared = 0;
   for (int f = 101; f <= 112; ++f) {
     const TrackingImage cur = PrepareTracking(LoadGray(OfficeFrame(f)));
+    const TrackingImage lean = PrepareCurrentTracking(LoadGray(OfficeFrame(f)));
+    EXPECT_TRUE(lean.grad_x.empty());
+    EXPECT_LT(lean.pyramid.size(), cur.pyramid.size());  // no derivative levels
     for (const TrackOptions& o : {TrackOptions{}, wider}) {
       const auto expected = TrackCorners(key, cur, corners, o, &predicted);
-      const auto got = TrackCorners(prepared, cur, o, &predicted);
-      ASSERT_EQ(got.size(), expected.size()) << f;
-      for (size_t i = 0; i < got.size(); ++i) {
-        EXPECT_EQ(got[i].index, expected[i].index);
-        EXPECT_EQ(got[i].position, expected[i].position);
-        EXPECT_EQ(got[i].scale, expected[i].scale);
-        EXPECT_EQ(got[i].gain, expected[i].gain);
-        EXPECT_EQ(got[i].bias, expected[i].bias);
-        EXPECT_EQ(got[i].residual, expected[i].residual);
+      for (const auto& got : {TrackCorners(prepared, cur, o, &predicted),
+                              TrackCorners(prepared, lean, o, &predicted)}) {
+        ASSERT_EQ(got.size(), expected.size()) << f;
+        for (size_t i = 0; i < got.size(); ++i) {
+          EXPECT_EQ(got[i].index, expected[i].index);
+          EXPECT_EQ(got[i].position, expected[i].position);
+          EXPECT_EQ(got[i].scale, expected[i].scale);
+          EXPECT_EQ(got[i].gain, expected[i].gain);
+          EXPECT_EQ(got[i].bias, expected[i].bias);
+          EXPECT_EQ(got[i].residual, expected[i].residual);
+        }
+        compared += got.size();
       }
-      compared += got.size();
       if (o.patch_radius_px == TrackOptions{}.patch_radius_px) {
         for (const auto& t : expected) predicted[size_t(t.index)] = t.position;
       }

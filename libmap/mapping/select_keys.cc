@@ -38,7 +38,7 @@ class FramePipeline {
                 const SelectionThresholds& t, int workers)
       : store_(store), frames_(std::move(frames)) {
     for (int i = 0; i < std::max(1, workers); ++i) {
-      preparers_.push_back(std::make_unique<FramePreparer>(family, t));
+      preparers_.push_back(std::make_unique<FramePreparer>(family, t, /*current_only=*/true));
     }
   }
   ~FramePipeline() { Join(); }

@@ -40,8 +40,8 @@ Status SelectionThresholds::Validate() const {
   return Status::Ok();
 }
 
-FramePreparer::FramePreparer(KeyFamily family, const SelectionThresholds& thresholds)
-    : family_(family), thresholds_(thresholds) {
+FramePreparer::FramePreparer(KeyFamily family, const SelectionThresholds& thresholds, bool current_only)
+    : family_(family), thresholds_(thresholds), current_only_(current_only) {
   if (family_ != KeyFamily::kMi) detector_ = std::make_unique<LineDetector>();
 }
 
@@ -64,7 +64,9 @@ StatusOr<PreparedFrame> FramePreparer::Prepare(int64_t index, const cv::Mat& ima
     return p;
   }
   VMAP_ASSIGN_OR_RETURN(p.lines, detector_->Detect(p.gray));
-  if (family_ == KeyFamily::kLinesPoints) p.tracking = PrepareTracking(p.gray);
+  if (family_ == KeyFamily::kLinesPoints) {
+    p.tracking = current_only_ ? PrepareCurrentTracking(p.gray) : PrepareTracking(p.gray);
+  }
   return p;
 }
 
@@ -154,7 +156,9 @@ class LinesPointsTracker : public KeyTracker {
     if (!key.lines || !key.tracking) return Internal("lines+points tracker needs prepared lines and pyramids");
     chain_.Reset(*key.lines);
     corners_ = DetectCorners(key.gray);
-    key_corners_ = PrepareReferenceCorners(*key.tracking, corners_);  // patches once per key image
+    // Patches once per key image; a frame prepared as a current one only lacks the gradients.
+    key_corners_ = PrepareReferenceCorners(key.tracking->grad_x.empty() ? PrepareTracking(key.gray) : *key.tracking,
+                                           corners_);
     predicted_ = corners_;
     return Status::Ok();
   }

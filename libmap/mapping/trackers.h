@@ -61,12 +61,16 @@ struct PreparedFrame {
 // Detection state for one thread (owns the line detector).
 class FramePreparer {
  public:
-  FramePreparer(KeyFamily family, const SelectionThresholds& thresholds);
+  // `current_only` (lines+points): PreparedFrame::tracking holds only what a current frame needs
+  // (PrepareCurrentTracking); the lines+points tracker completes it for the frames that become
+  // key images, with the same result. Saves the gradients of every other frame.
+  FramePreparer(KeyFamily family, const SelectionThresholds& thresholds, bool current_only = false);
   StatusOr<PreparedFrame> Prepare(int64_t index, const cv::Mat& image) const;
 
  private:
   KeyFamily family_;
   SelectionThresholds thresholds_;
+  bool current_only_ = false;
   std::unique_ptr<LineDetector> detector_;
 };
 
@@ -83,7 +87,8 @@ struct TrackStep {
 class KeyTracker {
  public:
   virtual ~KeyTracker() = default;
-  // The new key image. Its corners (lines+points) are detected here.
+  // The new key image. Its corners (lines+points) are detected here, and its tracking image is
+  // completed when it was prepared as a current frame only.
   virtual Status Reset(const PreparedFrame& key) = 0;
   // The next frame after the key image (frames must come in order).
   virtual StatusOr<TrackStep> Step(const PreparedFrame& frame) = 0;
