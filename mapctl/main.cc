@@ -212,6 +212,10 @@ void AddSelectKeys(CLI::App& app, const GlobalFlags& global, std::function<int()
   cmd->add_option("--max-orb-points", o->max_orb_points,
                   "lines+points: ORB descriptors kept per key image for initial localization")
       ->capture_default_str();
+  cmd->add_option("--threads", o->prepare_threads,
+                  "Threads decoding frames and detecting features ahead of the tracking (the selection "
+                  "does not depend on it)")
+      ->capture_default_str();
   cmd->add_flag("--json", *json, "Print the result as one JSON object on stdout");
   cmd->footer("Re-running replaces the sequence's key images, edges and route in one transaction;\n"
               "an error or Ctrl-C leaves the previous selection intact.");

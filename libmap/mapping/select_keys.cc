@@ -21,7 +21,7 @@ Status SelectKeysOptions::Validate() const {
   if (map_path.empty()) return InvalidArgument("no map file given");
   if (sequence.empty()) return InvalidArgument("--sequence must not be empty");
   if (max_orb_points < 0) return InvalidArgument("--max-orb-points must not be negative");
-  if (prepare_threads < 1 || prepare_threads > 16) return InvalidArgument("prepare_threads must be 1..16");
+  if (prepare_threads < 1 || prepare_threads > 16) return InvalidArgument("--threads must be 1..16");
   return thresholds.Validate();
 }
 

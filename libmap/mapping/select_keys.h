@@ -26,7 +26,7 @@ struct SelectKeysOptions {
   SelectionThresholds thresholds;
   int max_orb_points = 1000;  // wide-baseline descriptors per key image (lines+points)
   // Threads decoding frames and detecting their features ahead of the tracking (which runs on the
-  // calling thread). The selection does not depend on it.
+  // calling thread). The selection does not depend on it. (--threads)
   int prepare_threads = 2;
 
   Status Validate() const;
