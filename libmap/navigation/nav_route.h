@@ -34,6 +34,7 @@ struct NavKey {
   DetectedLines lines;              // lines families
   std::vector<cv::Point2f> corners; // lines+points: FAST corners tracked at navigation time
   std::optional<TrackingImage> tracking;  // lines+points
+  std::optional<ReferenceCorners> reference;  // lines+points: `corners` prepared for tracking into frames
   DescribedPoints orb;              // lines+points: wide-baseline points for initial localization
 };
 

@@ -156,7 +156,7 @@ struct Navigator::Impl {
       return c;
     }
     VMAP_ASSIGN_OR_RETURN(c.lines, detector->Detect(c.gray));
-    if (route.family == KeyFamily::kLinesPoints) c.tracking = PrepareTracking(c.gray);
+    if (route.family == KeyFamily::kLinesPoints) c.tracking = PrepareCurrentTracking(c.gray);
     return c;
   }
 
@@ -297,7 +297,7 @@ struct Navigator::Impl {
     if (key.corners.empty()) return t;
     auto pit = predicted.find(k);
     if (pit == predicted.end()) pit = predicted.emplace(k, key.corners).first;
-    const std::vector<TrackedPoint> tr = TrackCorners(*key.tracking, *c.tracking, key.corners, {}, &pit->second);
+    const std::vector<TrackedPoint> tr = TrackCorners(*key.reference, *c.tracking, {}, &pit->second);
     std::vector<cv::Point2f> a, b;
     for (const auto& p : tr) {
       a.push_back(key.corners[size_t(p.index)]);

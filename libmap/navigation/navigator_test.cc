@@ -145,7 +145,9 @@ TEST_P(NavigatorFamilies, TeachFramesInOrderVisitEveryKeyImage) {
   // it (MI: MI(I_a, I_NN) > MI(I_a, I_N)); the end rule then drives the last edge's odometry
   // length, which the remaining teach frames may not cover.
   EXPECT_EQ(last_prev, int(route->keys.size()) - 2);
-  if (GetParam() != KeyFamily::kMi) EXPECT_EQ(last, NavState::kEnd);
+  if (GetParam() != KeyFamily::kMi) {
+    EXPECT_EQ(last, NavState::kEnd);
+  }
   EXPECT_EQ((*nav)->key_switches(), int(route->keys.size()) - 2);
 }
 
