@@ -195,6 +195,55 @@ TEST(RunNavSimReport, FailedAndCancelledRunsWriteTheReport) {
   EXPECT_EQ(c["summary"]["frames"], 5);
 }
 
+// The bench table on a small scale: one world, a 5 s teach run, one start and one condition: a
+// row per family and law, the columns `navd bench-sim` prints, the teach runs summarized.
+TEST(BenchSim, OneRowPerFamilyAndLaw) {
+  const fs::path dir = TestDir();
+  BenchSimOptions o;
+  o.work_dir = dir / "work";
+  o.worlds_dir = WorldFile("room").parent_path();
+  o.worlds = {"room"};
+  o.teach_fps = kTeachFps;
+  o.teach_max_seconds = 5;
+  o.fps = kTeachFps;
+  o.start_fractions = {0.0};
+  o.conditions = {{1.0, false}};
+  std::vector<std::string> lines;
+  auto r = RunBenchSim(o, [&](const std::string& line) { lines.push_back(line); });
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  const auto& rows = (*r)["rows"];
+  ASSERT_EQ(rows.size(), 4u);
+  EXPECT_EQ(lines.size(), 5u);  // the teach run, then one line per run
+  const std::vector<std::pair<std::string, std::string>> expected = {
+      {"lines", "-"}, {"lines+points", "weighted"}, {"lines+points", "least-squares"}, {"mi", "-"}};
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const auto& row = rows[i];
+    EXPECT_EQ(row["world"], "room");
+    EXPECT_EQ(row["family"], expected[i].first);
+    EXPECT_EQ(row["law"], expected[i].second);
+    EXPECT_EQ(row["start"], "start");
+    EXPECT_EQ(row["light"], 1.0);
+    EXPECT_EQ(row["occluders"], false);
+    EXPECT_GT(row["frames"].get<int64_t>(), 0);
+    for (const char* key : {"success", "reached_end", "failure", "lateral_p95_m", "lateral_max_m", "end_error_m",
+                            "key_switches", "relocalizations", "processing_ms_median", "start_m"}) {
+      EXPECT_TRUE(row.contains(key)) << key;
+    }
+    EXPECT_EQ(row["success"].get<bool>(), row["failure"].get<std::string>().empty());
+  }
+  const auto& teach = (*r)["teach"];
+  ASSERT_EQ(teach.size(), 1u);
+  EXPECT_GT(teach[0]["frames"].get<int64_t>(), 30);
+  EXPECT_GE(teach[0]["key_images"]["lines+points"].get<int64_t>(), 2);
+  const std::string text = (*r)["text"];
+  EXPECT_NE(text.find("lat_p95"), std::string::npos);
+  EXPECT_NE(text.find("of 4 runs succeeded"), std::string::npos) << text;
+  std::printf("%s", text.c_str());
+  // The maps are in the work folder, one per family, with the recording beside them.
+  EXPECT_TRUE(fs::exists(dir / "work" / "room" / "lines_points.db"));
+  EXPECT_TRUE(fs::exists(dir / "work" / "room" / "rec" / "groundtruth.csv"));
+}
+
 // ---------------------------------------------------------------------------------------------
 // Closed loop. Every (world, family, law) runs once in CI, each under another condition: the
 // full cross product is `navd bench-sim`.

@@ -18,15 +18,36 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// The test executable's name and modification time: any change of the code it links relinks
-// it, and the maps built by the old code are not reused.
-std::string ExecutableStamp() {
+// The test executable: its name and a hash of its path (one cache per build folder), and its
+// modification time (any change of the code it links relinks it, and maps built by the old code
+// are not reused).
+struct ExecutableStamp {
+  std::string prefix;  // "vmap_navsim_cache_<name>_<path hash>_"
+  std::string stamp;   // prefix + mtime
+};
+
+ExecutableStamp Stamp() {
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  if (ec) return "unknown";
+  ExecutableStamp s;
+  s.prefix = "vmap_navsim_cache_" + (ec ? std::string("unknown") : exe.filename().string()) + "_" +
+             Sha256Hex(exe.string()).substr(0, 8) + "_";
   const auto mtime = fs::last_write_time(exe, ec);
-  const long long ticks = ec ? 0 : static_cast<long long>(mtime.time_since_epoch().count());
-  return exe.filename().string() + "_" + std::to_string(ticks);
+  s.stamp = s.prefix + std::to_string(ec ? 0LL : static_cast<long long>(mtime.time_since_epoch().count()));
+  return s;
+}
+
+// Removes the caches of earlier builds of this executable (same path, older binary) that nobody
+// has touched for an hour: each holds about 50 MB per world.
+void RemoveStaleCaches(const fs::path& temp, const ExecutableStamp& s) {
+  std::error_code ec;
+  const auto now = fs::file_time_type::clock::now();
+  for (const auto& e : fs::directory_iterator(temp, ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind(s.prefix, 0) != 0 || name == s.stamp) continue;
+    const auto age = now - fs::last_write_time(e.path(), ec);
+    if (!ec && age > std::chrono::hours(1)) fs::remove_all(e.path(), ec);
+  }
 }
 
 // File lock held for the lifetime of the object.
@@ -62,8 +83,10 @@ TeachMaps CachedTeachMaps(const std::string& world, double fps, double max_secon
   char key[160];
   std::snprintf(key, sizeof key, "%s_%.2f_%.1f_%s", world.c_str(), fps, max_seconds,
                 Sha256Hex(*bytes).substr(0, 12).c_str());
-  const fs::path root = fs::path(::testing::TempDir()) / ("vmap_navsim_cache_" + ExecutableStamp());
+  const ExecutableStamp stamp = Stamp();
+  const fs::path root = fs::path(::testing::TempDir()) / stamp.stamp;
   const fs::path dir = root / key;
+  if (!fs::exists(root)) RemoveStaleCaches(::testing::TempDir(), stamp);
   fs::create_directories(root);
   FileLock lock(dir.string() + ".lock");
   const fs::path done = dir / "done";
