@@ -2,8 +2,10 @@
 // feature family, at 640x480 on one core: a route taught in `room` (15 frames/s, the first 20 s)
 // and a second drive along it (another seed, light gain 0.9) rendered by the simulator and fed
 // frame by frame. Target: median < 33 ms (a 30 Hz camera; the thesis ran at 5-6 Hz).
-//   ms_median, ms_p95: NavStep::ms; wall_ms_per_frame: Step's wall time; switches: key switches.
+//   ms_median, ms_p95: NavStep::ms; wall_ms_per_frame: Step's wall time; cpu_ms_per_frame: its
+//   CPU time (the same when the core is not shared); switches: key switches.
 #include <sched.h>
+#include <time.h>
 
 #include <benchmark/benchmark.h>
 
@@ -79,6 +81,12 @@ const Fixture& Data() {
   return fixture;
 }
 
+double ThreadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) * 1e3 + double(ts.tv_nsec) * 1e-6;
+}
+
 void PinToOneCore() {
   cv::setNumThreads(0);  // OpenCV runs every function sequentially
   cpu_set_t set;
@@ -113,7 +121,7 @@ void BM_NavigatorStep(benchmark::State& state) {
   NavigatorOptions options;
   options.law = law;
   std::vector<double> ms;
-  double wall = 0;
+  double wall = 0, cpu = 0;
   int switches = 0;
   int64_t steps = 0;
   for (auto _ : state) {
@@ -124,7 +132,9 @@ void BM_NavigatorStep(benchmark::State& state) {
     }
     for (size_t i = 0; i < f.frames.size(); ++i) {
       const auto t0 = std::chrono::steady_clock::now();
+      const double c0 = ThreadCpuMs();
       auto step = (*navigator)->Step(f.frames[i], double(i) / 15.0);
+      cpu += ThreadCpuMs() - c0;
       wall += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       if (!step.ok()) {
         state.SkipWithError(step.status().ToString().c_str());
@@ -141,6 +151,7 @@ void BM_NavigatorStep(benchmark::State& state) {
   state.counters["ms_median"] = s.median;
   state.counters["ms_p95"] = s.p95;
   state.counters["wall_ms_per_frame"] = steps ? wall / double(steps) : 0.0;
+  state.counters["cpu_ms_per_frame"] = steps ? cpu / double(steps) : 0.0;
   state.counters["frames"] = double(steps) / double(state.iterations());
   state.counters["switches"] = switches;
   state.counters["key_images"] = double(map->key_images);
