@@ -282,6 +282,25 @@ double DistanceToPolyline(const std::vector<Pose2>& path, const Vector2d& p) {
   return best;
 }
 
+double LateralError(const std::vector<Pose2>& path, const Vector2d& p) {
+  double best = DistanceToPolyline(path, p);
+  if (path.size() < 2) return best;
+  const std::vector<double> cum = Cumulative(path);
+  const double length = cum.back();
+  if (length < 1e-3) return best;
+  const double span = std::min(0.2, length);
+  // A ray from `from` along `dir` (unit): perpendicular distance where p projects onto it.
+  auto ray = [&](const Vector2d& from, const Vector2d& dir) {
+    const double u = (p - from).dot(dir);
+    if (u > 0) best = std::min(best, (from + u * dir - p).norm());
+  };
+  const Vector2d end = Xy(path.back()), before_end = Xy(PoseAlong(path, cum, length - span));
+  const Vector2d start = Xy(path.front()), after_start = Xy(PoseAlong(path, cum, span));
+  if ((end - before_end).norm() > 1e-6) ray(end, (end - before_end).normalized());
+  if ((after_start - start).norm() > 1e-6) ray(start, (start - after_start).normalized());
+  return best;
+}
+
 Stats ComputeStats(std::vector<double> values) {
   Stats s;
   if (values.empty()) return s;
@@ -366,6 +385,7 @@ StatusOr<SimRunSummary> RunNavSim(const SimRunOptions& o, const SimRunProgressFn
   const double max_seconds =
       o.max_seconds > 0 ? o.max_seconds : std::max(60.0, 3.0 * taught_length / o.navigator.velocity.v_turn);
   const uint64_t noise_seed = sim::HashMix(o.seed ^ 0x4E415653494Dull);  // not the teach run's noise
+  const double half_fov = std::atan2(0.5 * route->camera.width, route->camera.fx);
   std::vector<double> lateral, ms;
   double step_seconds = 0.0;
   bool cancelled = false;
@@ -403,13 +423,22 @@ StatusOr<SimRunSummary> RunNavSim(const SimRunOptions& o, const SimRunProgressFn
     f.step = step;
     if (step.prev >= 0 && size_t(step.prev) < route->keys.size()) f.prev_key = route->keys[size_t(step.prev)].id;
     if (step.next >= 0 && size_t(step.next) < route->keys.size()) f.next_key = route->keys[size_t(step.next)].id;
-    f.lateral_error = DistanceToPolyline(truth.path, Xy(f.truth));
+    f.lateral_error = LateralError(truth.path, Xy(f.truth));
     summary.distance_m += (Xy(f.truth) - Xy(previous)).norm();
     previous = f.truth;
     lateral.push_back(f.lateral_error);
     ms.push_back(step.ms);
     ++summary.frames;
     state = step.state;
+    bool occluded = false;
+    for (size_t i = 0; i < crossings.size(); ++i) {
+      const Vector2d d = world.people[first_walker + i].PositionAt(t) - Xy(f.truth);
+      summary.closest_walker_m = std::min(summary.closest_walker_m, d.norm());
+      const double c = std::cos(f.truth.theta), sn = std::sin(f.truth.theta);
+      const double ahead = c * d.x() + sn * d.y(), left = -sn * d.x() + c * d.y();
+      occluded = occluded || (ahead > 0.3 && d.norm() < 4.0 && std::abs(std::atan2(left, ahead)) < half_fov);
+    }
+    summary.occluded_frames += occluded;
     if (progress) progress(f);
     summary.log.push_back(std::move(f));
     if (state == NavState::kEnd || state == NavState::kFailed) {
@@ -471,7 +500,10 @@ nlohmann::json ToJson(const SimRunSummary& s, bool with_frames) {
                   {"frames", s.frames},
                   {"processing_ms", StatsJson(s.processing_ms, false)},
                   {"rate_hz", s.rate_hz},
-                  {"sim_seconds", s.sim_seconds}};
+                  {"sim_seconds", s.sim_seconds},
+                  {"occluded_frames", s.occluded_frames},
+                  {"closest_walker_m", std::isfinite(s.closest_walker_m) ? nlohmann::json(s.closest_walker_m)
+                                                                          : nlohmann::json(nullptr)}};
   if (with_frames) {
     nlohmann::json frames = nlohmann::json::array();
     for (const auto& f : s.log) {

@@ -8,6 +8,7 @@
 #include <atomic>
 #include <filesystem>
 #include <functional>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -53,7 +54,7 @@ struct SimRunFrame {
   Pose2 truth, odometry;
   NavStep step;
   KeyId prev_key{-1}, next_key{-1};
-  double lateral_error = 0.0;  // m, distance of the true pose to the taught ground-truth path
+  double lateral_error = 0.0;  // m, LateralError of the true pose to the taught ground-truth path
 };
 
 struct SimRunSummary {
@@ -70,6 +71,10 @@ struct SimRunSummary {
   Stats processing_ms;       // Stats::max unused in the JSON
   double rate_hz = 0.0;      // frames processed per second of wall time
   double sim_seconds = 0.0;
+  // Occluders: frames in which an added walker stood in the camera's field of view within 4 m,
+  // and the smallest distance (m) between the robot's centre and a walker's (infinity: none).
+  int64_t occluded_frames = 0;
+  double closest_walker_m = std::numeric_limits<double>::infinity();
   std::vector<SimRunFrame> log;
 };
 
@@ -83,7 +88,8 @@ StatusOr<SimRunSummary> RunNavSim(const SimRunOptions& options, const SimRunProg
 
 // {"summary": {success, reached_end, failure, world, route, features, law, distance_m,
 //   end_error_m, lateral_error_m: {median, p95, max}, key_switches, relocalizations, frames,
-//   processing_ms: {median, p95}, rate_hz, sim_seconds},
+//   processing_ms: {median, p95}, rate_hz, sim_seconds, occluded_frames, closest_walker_m (null
+//   without walkers)},
 //  "frames": [{t, truth: [x, y, theta], odometry: [x, y, theta], state, prev_key, next_key, v,
 //   omega, lines, points, mi_n, mi_nn, lateral_error_m, ms}, ...]}
 nlohmann::json ToJson(const SimRunSummary& summary, bool with_frames = true);
@@ -103,6 +109,12 @@ std::vector<sim::Person> CrossingPeople(const sim::World& world, const std::vect
 // Distance (m) from p to the polyline through `path` (a single point when it has one pose);
 // +infinity when `path` is empty.
 double DistanceToPolyline(const std::vector<Pose2>& path, const Eigen::Vector2d& p);
+
+// The lateral error of a run (m): the distance from p to the polyline through `path` extended at
+// both ends by straight rays along its direction over its first and last 0.2 m, so that driving
+// on past the end of the taught path (or starting before it) counts as longitudinal, not
+// lateral, error. Without extension (a path shorter than 1 mm) the distance to the polyline.
+double LateralError(const std::vector<Pose2>& path, const Eigen::Vector2d& p);
 
 // Median, 95th percentile (linear interpolation between order statistics) and maximum; zeros
 // when `values` is empty.

@@ -53,6 +53,17 @@ TEST(Polyline, DistanceToSegmentsAndEnds) {
   EXPECT_TRUE(std::isinf(DistanceToPolyline({}, {0, 0})));
 }
 
+// Beyond the ends of the taught path only the sideways part counts.
+TEST(Polyline, LateralErrorIgnoresOvershootPastTheEnds) {
+  const std::vector<Pose2> path = {{0, 0, 0}, {1, 0, 0}, {2, 0, 0}, {2, 1, M_PI / 2}, {2, 2, M_PI / 2}};
+  EXPECT_NEAR(LateralError(path, {1.5, 0.04}), 0.04, 1e-12);
+  EXPECT_NEAR(LateralError(path, {2.03, 2.5}), 0.03, 1e-12);   // 0.5 m past the end, 3 cm aside
+  EXPECT_NEAR(LateralError(path, {-0.5, -0.02}), 0.02, 1e-12);  // before the start
+  EXPECT_NEAR(DistanceToPolyline(path, {2.03, 2.5}), std::hypot(0.03, 0.5), 1e-12);
+  EXPECT_NEAR(LateralError(path, {3, 1.5}), 1.0, 1e-12);
+  EXPECT_NEAR(LateralError({{1, 1, 0}}, {1, 2}), 1.0, 1e-12);
+}
+
 TEST(Stats, MedianPercentileMax) {
   std::vector<double> v;
   for (int i = 100; i >= 0; --i) v.push_back(i);  // 0..100, unsorted
@@ -298,12 +309,17 @@ TEST_P(ClosedLoop, RepeatsTheTaughtPath) {
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   const double limit = c.family == KeyFamily::kMi ? 0.10 : 0.05;
   std::printf("[ result ] %s: success %d, lateral median %.3f p95 %.3f max %.3f m, end error %.3f m, %d key "
-              "switches of %lld key images, %d relocalizations, %lld frames, %.1f ms median per frame\n",
+              "switches of %lld key images, %d relocalizations, %lld frames (%lld with people in view, closest %.2f m), "
+              "%.1f ms median per frame\n",
               CaseName({c, 0}).c_str(), int(r->success), r->lateral_error_m.median, r->lateral_error_m.p95,
               r->lateral_error_m.max, r->end_error_m, r->key_switches, static_cast<long long>(map->key_images),
-              r->relocalizations, static_cast<long long>(r->frames), r->processing_ms.median);
+              r->relocalizations, static_cast<long long>(r->frames), static_cast<long long>(r->occluded_frames),
+              r->closest_walker_m, r->processing_ms.median);
   EXPECT_TRUE(r->success) << r->failure;
   EXPECT_TRUE(r->reached_end);
+  // People were seen, and let the robot by (robot radius 0.25 m, a walker's half depth 0.15 m).
+  EXPECT_GT(r->occluded_frames, 5);
+  EXPECT_GT(r->closest_walker_m, 0.45);
   EXPECT_LE(r->lateral_error_m.p95, limit);
   EXPECT_LE(r->end_error_m, 0.5);
   // From the start every key image is passed; from part-way, those after the start.
