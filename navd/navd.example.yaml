@@ -16,7 +16,28 @@ calibration: /etc/navd/camera.yaml
 
 # --- the map ----------------------------------------------------------------------------------
 db: /var/lib/navd/map.db
+# The route navd run drives; "" = none: navd waits for the operator (navd's socket: run ROUTE).
 route: ""
+
+# --- navigation (navd run) ----------------------------------------------------------------------
+# Feature family: mi, lines or lines+points ("" = the family the route was mapped with).
+features: ""
+# lines+points: weighted (7.7) or least-squares (7.10) combination of the two laws.
+law: weighted
+# Forward speed, and while turning, m/s; gain and fastest turn of the servoing law (rad/s).
+cruise-speed: 0.15
+turn-speed: 0.08
+servo-gain: 1
+servo-max-omega: 0.6
+# Lost after lost-seconds with too few features shared with the key images; then relocalize
+# for relocalize-seconds before the run fails (robot stopped).
+lost-seconds: 1.5
+relocalize-seconds: 3
+# A run ends when the camera delivers nothing for this long, ms (the robot stops after
+# camera-timeout-ms already).
+camera-lost-ms: 3000
+# After a run stay up, robot stopped, waiting for the operator's next `run ROUTE`.
+serve: true
 
 # --- operation --------------------------------------------------------------------------------
 # Operator socket (JSON lines; mode 0600): navd status / pause / resume / stop talk to it.
@@ -46,11 +67,13 @@ max-decel: 0.3
 # ARCOS: VEL2 (wheel speeds) instead of VEL + RVEL.
 vel2: false
 
+# Stop a run, or a teach recording, after this long, s (0 = no limit: a recording runs until the
+# operator presses q or Ctrl-C).
+max-seconds: 0
+
 # --- teach recording (navd record --robot) -----------------------------------------------------
 out: ""
 force: false
-# Stop recording after this long, s (0 = until the operator presses q or Ctrl-C).
-max-seconds: 0
 # Fastest forward speed and turn from the keyboard (5 steps each), m/s and rad/s.
 teach-speed: 0.3
 teach-turn-rate: 0.5

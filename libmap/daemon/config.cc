@@ -93,7 +93,54 @@ std::vector<ConfigKey> MakeKeys() {
                    "Camera calibration YAML (OpenCV or ROS); must match the map's camera",
                    &NavdConfig::calibration));
   k.push_back(Text("db", "Map database", &NavdConfig::db));
-  k.push_back(Text("route", "Route to repeat", &NavdConfig::route));
+  k.push_back(Text("route",
+                   "Route to repeat (navd run; empty = wait for the operator's `run ROUTE`)",
+                   &NavdConfig::route));
+  k.push_back({"features",
+               "navd run: feature family mi, lines or lines+points (empty = the route's own)",
+               false,
+               [](NavdConfig& c, const std::string& v) -> Status {
+                 if (v.empty()) {
+                   c.features.reset();
+                   return Status::Ok();
+                 }
+                 auto f = ParseKeyFamily(v);
+                 if (!f.ok()) return InvalidArgument("expected mi, lines or lines+points, got '" + v + "'");
+                 c.features = *f;
+                 return Status::Ok();
+               },
+               [](const NavdConfig& c) {
+                 return c.features ? std::string(KeyFamilyName(*c.features)) : std::string();
+               }});
+  k.push_back({"law",
+               "navd run, lines+points: control law weighted (7.7) or least-squares (7.10)", false,
+               [](NavdConfig& c, const std::string& v) -> Status {
+                 auto law = ParseCombineLaw(v);
+                 if (!law.ok()) return InvalidArgument("expected weighted or least-squares, got '" + v + "'");
+                 c.navigator.law = *law;
+                 return Status::Ok();
+               },
+               [](const NavdConfig& c) { return std::string(CombineLawName(c.navigator.law)); }});
+  k.push_back(Number("cruise-speed", "navd run: forward speed, m/s",
+                     [](NavdConfig& c) -> double& { return c.navigator.velocity.v_cruise; }));
+  k.push_back(Number("turn-speed", "navd run: forward speed while turning, m/s",
+                     [](NavdConfig& c) -> double& { return c.navigator.velocity.v_turn; }));
+  k.push_back(Number("servo-gain", "navd run: gain lambda of the visual servoing law",
+                     [](NavdConfig& c) -> double& { return c.navigator.weights.lambda; }));
+  k.push_back(Number("servo-max-omega", "navd run: fastest turn the servoing commands, rad/s",
+                     [](NavdConfig& c) -> double& { return c.navigator.velocity.max_omega; }));
+  k.push_back(Number("lost-seconds",
+                     "navd run: localization is lost after this long with too few shared features, s",
+                     [](NavdConfig& c) -> double& { return c.navigator.localization.lost_seconds; }));
+  k.push_back(Number(
+      "relocalize-seconds", "navd run: after a loss, try to relocalize this long before failing, s",
+      [](NavdConfig& c) -> double& { return c.navigator.localization.relocalize_seconds; }));
+  k.push_back(Number(
+      "camera-lost-ms", "navd run: end the run when the camera delivers nothing for this long, ms",
+      [](NavdConfig& c) -> double& { return c.camera_lost_s; }, 1e-3));
+  k.push_back(Bool(
+      "serve", "navd run: after a run stay up, robot stopped, for the operator's `run ROUTE`",
+      [](NavdConfig& c) -> bool& { return c.serve; }, true));
   k.push_back(Text("socket", "Operator socket path (mode 0600)", &NavdConfig::socket));
   k.push_back({"log-level", "Log level: debug, info, warn or error", false,
                [](NavdConfig& c, const std::string& v) -> Status {
@@ -160,7 +207,7 @@ std::vector<ConfigKey> MakeKeys() {
       "force", "Teach recording: replace an earlier recording in the output folder",
       [](NavdConfig& c) -> bool& { return c.force; }, true));
   k.push_back(Number("max-seconds",
-                     "Teach recording: stop after this long, s (0 = until the operator ends it)",
+                     "Stop a teach recording or a run after this long, s (0 = no limit)",
                      [](NavdConfig& c) -> double& { return c.max_seconds; }));
   k.push_back(Number("teach-speed", "Teach recording: fastest forward speed from the keyboard, m/s",
                      [](NavdConfig& c) -> double& { return c.teach_speed; }));
@@ -214,6 +261,14 @@ Status NavdConfig::Validate() const {
   if (!(limits.max_accel > 0) || !(limits.max_decel > 0))
     return bad("max-accel", "accelerations must be positive");
   if (max_seconds < 0) return bad("max-seconds", "must not be negative");
+  if (const Status s = navigator.Validate(); !s.ok()) return bad("navigation", s.message());
+  if (!(navigator.velocity.v_cruise > 0)) return bad("cruise-speed", "must be positive");
+  if (navigator.velocity.v_cruise > limits.max_v) return bad("cruise-speed", "must not exceed max-v");
+  if (navigator.velocity.max_omega > limits.max_omega)
+    return bad("servo-max-omega", "must not exceed max-omega");
+  if (!(camera_lost_s >= safety.camera_timeout_s && camera_lost_s <= 600)) {
+    return bad("camera-lost-ms", "must be at least camera-timeout-ms and at most 600000");
+  }
   if (!(teach_speed > 0 && teach_speed <= limits.max_v))
     return bad("teach-speed", "must be in (0, max-v]");
   if (!(teach_turn_rate > 0 && teach_turn_rate <= limits.max_omega)) {

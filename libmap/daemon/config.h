@@ -9,6 +9,7 @@
 
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -16,6 +17,8 @@
 #include "libmap/core/status.h"
 #include "libmap/daemon/log.h"
 #include "libmap/daemon/safety.h"
+#include "libmap/mapping/trackers.h"
+#include "libmap/navigation/navigator.h"
 #include "libmap/robot/robot.h"
 
 namespace vmap {
@@ -30,7 +33,16 @@ struct NavdConfig {
   std::string calibration;     // camera calibration YAML (OpenCV or ROS)
   // The map and the route (navd run).
   std::string db;
-  std::string route;
+  std::string route;  // empty: navd run waits for the operator's `run ROUTE`
+  // Navigation (navd run): the family to navigate with (nullopt = the one the route was mapped
+  // with) and the Navigator's localization, control-law and velocity options.
+  std::optional<KeyFamily> features;
+  NavigatorOptions navigator;
+  // A run ends (failed) when the camera has delivered nothing for this long; the robot is held
+  // still from safety.camera_timeout_s on.
+  double camera_lost_s = 3.0;
+  // navd run stays up after a run, robot stopped, for the operator's next `run ROUTE`.
+  bool serve = false;
   // Operation.
   std::string socket = kDefaultSocketPath;  // operator socket
   LogLevel log_level = LogLevel::kInfo;
@@ -40,7 +52,7 @@ struct NavdConfig {
   // Teach recording with a robot (navd record --robot).
   std::string out;               // output folder
   bool force = false;            // replace an earlier recording there
-  double max_seconds = 0.0;      // stop recording after this long; 0 = until the operator ends it
+  double max_seconds = 0.0;      // stop recording (or a run) after this long; 0 = no limit
   double teach_speed = 0.3;      // m/s: fastest forward speed from the keyboard (5 steps)
   double teach_turn_rate = 0.5;  // rad/s: fastest turn from the keyboard (5 steps)
   std::string joystick = "/dev/input/js0";  // used when present; "" = never

@@ -20,6 +20,16 @@ camera-fps: 12.5
 calibration: /etc/navd/pike.yaml
 db: /var/lib/navd/map.db
 route: corridor
+features: lines
+law: least-squares
+cruise-speed: 0.2
+turn-speed: 0.1
+servo-gain: 0.8
+servo-max-omega: 0.5
+lost-seconds: 2
+relocalize_seconds: 4
+camera-lost-ms: 2500
+serve: yes
 socket: /tmp/navd-test.sock
 log-level: debug
 camera-timeout-ms: 350
@@ -62,6 +72,16 @@ TEST(ConfigTest, EveryKeyIsParsed) {
   EXPECT_EQ(c.calibration, "/etc/navd/pike.yaml");
   EXPECT_EQ(c.db, "/var/lib/navd/map.db");
   EXPECT_EQ(c.route, "corridor");
+  EXPECT_EQ(c.features, KeyFamily::kLines);
+  EXPECT_EQ(c.navigator.law, CombineLaw::kLeastSquares);
+  EXPECT_DOUBLE_EQ(c.navigator.velocity.v_cruise, 0.2);
+  EXPECT_DOUBLE_EQ(c.navigator.velocity.v_turn, 0.1);
+  EXPECT_DOUBLE_EQ(c.navigator.weights.lambda, 0.8);
+  EXPECT_DOUBLE_EQ(c.navigator.velocity.max_omega, 0.5);
+  EXPECT_DOUBLE_EQ(c.navigator.localization.lost_seconds, 2.0);
+  EXPECT_DOUBLE_EQ(c.navigator.localization.relocalize_seconds, 4.0);
+  EXPECT_DOUBLE_EQ(c.camera_lost_s, 2.5);
+  EXPECT_TRUE(c.serve);
   EXPECT_EQ(c.socket, "/tmp/navd-test.sock");
   EXPECT_EQ(c.log_level, LogLevel::kDebug);
   EXPECT_DOUBLE_EQ(c.safety.camera_timeout_s, 0.35);
@@ -134,6 +154,23 @@ TEST(ConfigTest, ErrorsNameFileAndLine) {
       << s.message();
   s = ApplyConfigText(c, "vel2: maybe\n", "navd.yaml");
   EXPECT_NE(s.message().find("navd.yaml:1: vel2: expected true or false"), std::string::npos);
+  s = ApplyConfigText(c, "route: r\nfeatures: sift\n", "navd.yaml");
+  EXPECT_NE(s.message().find("navd.yaml:2: features: expected mi, lines or lines+points, got 'sift'"),
+            std::string::npos)
+      << s.message();
+  s = ApplyConfigText(c, "law: fast\n", "navd.yaml");
+  EXPECT_NE(s.message().find("navd.yaml:1: law: expected weighted or least-squares"),
+            std::string::npos)
+      << s.message();
+  // Navigation values out of range are named by Validate.
+  auto bad = ResolveNavdConfig({}, {{"cruise-speed", "0.9"}});
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("cruise-speed"), std::string::npos)
+      << bad.status().message();
+  bad = ResolveNavdConfig({}, {{"camera-lost-ms", "50"}});
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("camera-lost-ms"), std::string::npos)
+      << bad.status().message();
   EXPECT_TRUE(ApplyConfigText(c, "", "empty.yaml").ok());
   EXPECT_TRUE(ApplyConfigText(c, "# only a comment\n", "empty.yaml").ok());
 }

@@ -86,6 +86,7 @@ DriveStep DriveGuard::Step(double now, double v, double omega) {
                                                                      : LogLevel::kWarn,
         e.ToString());
     if (StopEndsRun(e.reason) && end_reason_ == StopReason::kNone) end_reason_ = e.reason;
+    step.stops.push_back(e);
   }
   if (end_reason_ != StopReason::kNone) cmd = {0.0, 0.0};
   if (const Status s = robot_.SetVelocity(cmd.v, cmd.omega); !s.ok()) {
@@ -93,6 +94,7 @@ DriveStep DriveGuard::Step(double now, double v, double omega) {
     for (const StopEvent& e : supervisor_.TakeEvents()) {
       Log(log_, LogLevel::kError, e.ToString());
       if (end_reason_ == StopReason::kNone) end_reason_ = e.reason;
+      step.stops.push_back(e);
     }
     cmd = {0.0, 0.0};
   }

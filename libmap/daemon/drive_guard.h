@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "libmap/daemon/log.h"
 #include "libmap/daemon/operator_socket.h"
@@ -33,6 +34,7 @@ struct DriveStep {
   bool end = false;      // the run is over: call Finish
   StopReason end_reason = StopReason::kNone;
   std::optional<std::string> run_route;  // the operator asked to run this route
+  std::vector<StopEvent> stops;          // stops the supervisor made in this cycle (logged)
 };
 
 class DriveGuard {
@@ -46,6 +48,13 @@ class DriveGuard {
   void OnFrame(double now) { supervisor_.OnFrame(now); }
   void OnLocalizationFailed(double now, const std::string& detail);
   void OnEndOfRoute(double now) { supervisor_.OnEndOfRoute(now); }
+  // The loop cannot go on (a broken camera, a log that cannot be written): ends the run.
+  void OnError(double now, const std::string& error) { supervisor_.OnError(now, error); }
+  // Ends the run for `reason` although that stop alone only holds the robot (the camera stayed
+  // silent for much longer than its timeout): the next Step ends with it.
+  void EndFor(StopReason reason) {
+    if (end_reason_ == StopReason::kNone) end_reason_ = reason;
+  }
   // I_P and I_N for the status.
   void SetKeys(std::optional<int64_t> prev_key, std::optional<int64_t> next_key);
 

@@ -110,6 +110,7 @@ class SafetySupervisor {
   };
   Command Filter(double now, double v, double omega);
 
+  const SafetyOptions& options() const { return options_; }
   bool stopped() const { return !latched_.empty() || obstacle_hold_; }
   // The most recent stop (the "last stop reason" of `navd status`); nullopt before any.
   const std::optional<StopEvent>& last_stop() const { return last_stop_; }
