@@ -3,14 +3,21 @@ target_link_libraries(navd PRIVATE vmap_sim vmap_io CLI11::CLI11 nlohmann_json::
 # Robot-side commands (issue 7): record --robot, status/pause/resume/stop.
 target_sources(navd PRIVATE daemon_cli.cc)
 target_link_libraries(navd PRIVATE vmap_daemon vmap_daemon_spdlog)
+# Navigation commands (issue 6): run (--sim and --robot), replay, bench-sim.
+target_link_libraries(navd PRIVATE vmap_navigation vmap_navsim)
+target_compile_definitions(navd PRIVATE VMAP_WORLDS_DIR="${PROJECT_SOURCE_DIR}/data/worlds")
 target_compile_definitions(navd PRIVATE VMAP_VERSION="${PROJECT_VERSION}")
 install(TARGETS navd RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # navd's robot commands end to end: record --robot against the fake ARCOS robot on loopback TCP,
 # status/stop against an operator socket served by the test.
+# navd run --robot repeats a simulator teach run's route (vmap_teach_fixture) with the fake robot;
+# mapctl inspect lists the run.
 vmap_add_test(navd_robot_test SOURCES navd_robot_test.cc
-  LIBS vmap_daemon vmap_arcos_fake vmap_ops vmap_io opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json)
+  LIBS vmap_daemon vmap_arcos_fake vmap_ops vmap_io vmap_teach_fixture opencv_imgcodecs opencv_imgproc
+       nlohmann_json::nlohmann_json)
 if(TARGET navd_robot_test)
-  add_dependencies(navd_robot_test navd)
-  target_compile_definitions(navd_robot_test PRIVATE NAVD_PATH="$<TARGET_FILE:navd>")
+  add_dependencies(navd_robot_test navd mapctl)
+  target_compile_definitions(navd_robot_test PRIVATE NAVD_PATH="$<TARGET_FILE:navd>"
+                             MAPCTL_PATH="$<TARGET_FILE:mapctl>")
 endif()

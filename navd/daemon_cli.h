@@ -4,17 +4,55 @@
 //              [every navd.yaml key as --KEY VALUE]     teach run driven from the keyboard
 //   navd status | pause | resume | stop [--socket PATH] [--config navd.yaml] [--json]
 //                                                        clients of the operator socket
+//   navd run --sim WORLD.yaml --db MAP.db --route NAME [...]   a repeat run in the simulator
+//   navd run --robot URL --camera URL --db MAP.db [--route NAME] [--calibration CAM.yaml]
+//            [--config navd.yaml] [every navd.yaml key]       a repeat run with a robot
+//   navd replay --db MAP.db --route NAME --images DIR [--odometry CSV] [--json]
+//   navd bench-sim [--work DIR] [--max-seconds S] [--json]
 // `record` shares --camera, --out, --force, --fps, --speed and --max-seconds with `record --sim`:
 // with --sim they keep their simulator meaning, with --robot --camera is the camera URL, --fps
 // the camera-fps key and --speed the teach-speed key.
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
 
 namespace navd {
+
+// The options of `navd run` that are not navd.yaml keys (the simulator's, and the output's).
+struct RunCli {
+  std::string world;               // --sim
+  std::optional<double> start_at;  // --start-at, m
+  std::string start_pose;          // --start-pose x,y,theta
+  uint64_t seed = 0;
+  std::string light;               // --light GAIN (or a LightSpec text)
+  std::string occluders = "off";   // on | off
+  std::optional<double> fps;       // --fps: the simulated camera's rate, or camera-fps
+  std::string teach_truth;         // --teach-truth CSV
+  std::string report;              // --report RUN.json
+  bool json = false;
+  bool quiet = false;
+};
+
+struct ReplayCli {
+  std::string images, odometry;
+  double fps = 15.0;
+  bool json = false;
+  bool quiet = false;
+};
+
+struct BenchCli {
+  std::string work = "bench-sim";
+  std::string worlds_dir;
+  std::vector<std::string> worlds;
+  double max_seconds = 0.0;
+  double fps = 15.0;
+  bool json = false;
+  bool quiet = false;
+};
 
 struct DaemonCli {
   std::string config_file;                                     // --config
@@ -24,7 +62,13 @@ struct DaemonCli {
   CLI::App* pause = nullptr;
   CLI::App* resume = nullptr;
   CLI::App* stop = nullptr;
+  CLI::App* run = nullptr;
+  CLI::App* replay = nullptr;
+  CLI::App* bench_sim = nullptr;
   bool json = false;  // client commands: print the reply as JSON
+  RunCli run_cli;
+  ReplayCli replay_cli;
+  BenchCli bench_cli;
 };
 
 // Adds --robot, --config, --calibration and every other configuration key to `record`.
@@ -35,6 +79,12 @@ void AddDaemonCommands(CLI::App& app, DaemonCli& cli);
 // True when `record` was asked for a real robot (no --sim).
 bool RecordWantsRobot(const DaemonCli& cli);
 int RunRecordRobotCommand(DaemonCli& cli);
+
+// Adds `run`, `replay` and `bench-sim`.
+void AddNavigationCommands(CLI::App& app, DaemonCli& cli);
+// True when one of them was parsed; runs it and returns the exit code.
+bool NavigationCommandParsed(const DaemonCli& cli);
+int RunNavigationCommand(DaemonCli& cli);
 
 // True when one of the client commands was parsed.
 bool DaemonCommandParsed(const DaemonCli& cli);

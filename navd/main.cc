@@ -1,5 +1,6 @@
-// navd: the daemon on the robot. It records teach runs (for now in the simulator: `navd record
-// --sim WORLD.yaml`) and will load a route, localize and drive the Pioneer by visual servoing.
+// navd: the daemon on the robot. It records teach runs (`navd record --sim WORLD.yaml` in the
+// simulator, `navd record --robot URL` with the Pioneer) and repeats a route by visual servoing
+// (`navd run`, in the simulator or with the robot; `navd replay` open loop over recorded images).
 // This file only parses options and reports; the work is done by typed library functions.
 #include <unistd.h>
 
@@ -66,7 +67,6 @@ int main(int argc, char** argv) {
   CLI::App app{
       "navd: vmap navigation daemon (records teach runs and repeats routes by visual servoing)"};
   app.set_version_flag("--version", std::string("navd (vmap) ") + VMAP_VERSION);
-  app.footer("Repeating a route (navd run, navd replay) arrives with the navigation core.");
 
   vmap::sim::RecordSimOptions rec;
   bool json = false, quiet = false;
@@ -108,11 +108,13 @@ int main(int argc, char** argv) {
   navd::DaemonCli daemon_cli;  // record --robot and the operator-socket clients (daemon_cli.h)
   navd::AddRecordRobotOptions(record, daemon_cli);
   navd::AddDaemonCommands(app, daemon_cli);
+  navd::AddNavigationCommands(app, daemon_cli);
 
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help and --version exit 0; every bad command line exits 2 (CLI11 has a code per error).
+    return app.exit(e) == 0 ? 0 : 2;
   }
   if (record->parsed()) {
     if (navd::RecordWantsRobot(daemon_cli)) return navd::RunRecordRobotCommand(daemon_cli);
@@ -134,6 +136,7 @@ int main(int argc, char** argv) {
     }
   }
   if (navd::DaemonCommandParsed(daemon_cli)) return navd::RunDaemonCommand(daemon_cli);
+  if (navd::NavigationCommandParsed(daemon_cli)) return navd::RunNavigationCommand(daemon_cli);
   std::fputs(app.help().c_str(), stdout);
   return 0;
 }

@@ -1,6 +1,8 @@
 // The navd binary's robot-side commands end to end: `navd record --robot arcos-tcp:...` against
-// the fake ARCOS robot on loopback TCP with a dir: camera and keys through a pipe on stdin, and
-// `navd status` / `navd stop` against an operator socket served by the test.
+// the fake ARCOS robot on loopback TCP with a dir: camera and keys through a pipe on stdin,
+// `navd status` / `navd stop` against an operator socket served by the test, and `navd run
+// --robot` repeating a simulator teach run's route with the fake robot and the teach frames as
+// the camera, then `mapctl inspect` listing the run.
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -12,15 +14,20 @@
 #include <fstream>
 #include <functional>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <thread>
 
+#include "libmap/core/files.h"
 #include "libmap/daemon/operator_socket.h"
 #include "libmap/io/calibration.h"
+#include "libmap/navigation/teach_fixture_test_util.h"
 #include "libmap/ops/import.h"
+#include "libmap/ops/inspect.h"
 #include "libmap/robot/arcos_fake_robot_test_util.h"
+#include "libmap/store/map_store.h"
 
 namespace vmap {
 namespace {
@@ -36,16 +43,16 @@ struct NavdRun {
   std::string out, err;
 };
 
-// Runs navd with `args`; `feed` gets the write end of its stdin and the pid (and must not close
-// the pipe: Run does). Kills it after 20 s.
+// Runs navd (or `exe`) with `args`; `feed` gets the write end of its stdin and the pid (and must
+// not close the pipe: Run does). Kills it after `timeout_s`.
 NavdRun RunNavd(const std::vector<std::string>& args, const fs::path& dir,
-                const std::function<void(int stdin_fd, pid_t pid)>& feed = {}) {
+                const std::function<void(int stdin_fd, pid_t pid)>& feed = {}, int timeout_s = 20,
+                std::string exe = NAVD_PATH) {
   int in[2];
   EXPECT_EQ(::pipe(in), 0);
   const fs::path out = dir / "navd.out", err = dir / "navd.err";
   // Everything the child needs is prepared before fork: the fake robot's thread may hold the
   // allocator's lock at that moment.
-  std::string exe = NAVD_PATH;
   std::vector<std::string> copy = args;
   std::vector<char*> argv;
   argv.push_back(exe.data());
@@ -68,12 +75,12 @@ NavdRun RunNavd(const std::vector<std::string>& args, const fs::path& dir,
   if (feed) feed(in[1], pid);
   NavdRun run;
   int status = 0;
-  const auto deadline = Clock::now() + std::chrono::seconds(20);
+  const auto deadline = Clock::now() + std::chrono::seconds(timeout_s);
   while (::waitpid(pid, &status, WNOHANG) == 0) {
     if (Clock::now() > deadline) {
       ::kill(pid, SIGKILL);
       ::waitpid(pid, &status, 0);
-      ADD_FAILURE() << "navd did not finish within 20 s";
+      ADD_FAILURE() << exe << " did not finish within " << timeout_s << " s";
       break;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -244,6 +251,192 @@ TEST_F(NavdRobotTest, StatusAndStopTalkToTheOperatorSocket) {
   run = RunNavd({"pause", "--socket", socket.string()}, dir_);
   EXPECT_EQ(run.exit_code, 1);
   EXPECT_NE(run.err.find("is navd running?"), std::string::npos) << run.err;
+}
+
+// The teach run the navigation tests share (libmap/navigation/navigator_test.cc): the first 14 s
+// of the room loop at 7.5 frames/s, 0.3 m/s, mapped with lines + points (route "teach").
+testing::TeachSpec ShortRoom() {
+  testing::TeachSpec s;
+  s.world = "room";
+  s.max_seconds = 14;
+  return s;
+}
+
+TEST_F(NavdRobotTest, RunDrivesTheRouteToItsEndWithTheFakeRobot) {
+  const testing::TeachMap teach = testing::MakeTeachMap(ShortRoom(), KeyFamily::kLinesPoints);
+  ASSERT_TRUE(fs::exists(teach.map));
+  int64_t key_images = 0;
+  {
+    auto store = MapStore::Open(teach.map);
+    ASSERT_TRUE(store.ok());
+    auto route = (*store)->FindRoute("teach");
+    ASSERT_TRUE(route.ok() && route->has_value());
+    key_images = int64_t((*route)->keys.size());
+  }
+  ASSERT_GE(key_images, 3);
+  FakeRobot fake(FakeRobot::Link::kTcp, FakeConfig{});
+  ASSERT_TRUE(fake.ok()) << fake.setup_error();
+  const fs::path socket = fs::path("/tmp") / ("navd_run_" + std::to_string(::getpid()) + ".sock");
+  // The camera replays every other teach frame (0.04 m apart: the teach ran at 0.3 m/s and 15
+  // frames/s) at 10 frames/s while the robot drives at 0.5 m/s, then holds the last view for a
+  // second, as a robot standing at the end would see it: the odometry keeps ahead of the images,
+  // so the end-of-route rule (the last edge's length by odometry) is met before the frames run
+  // out (the teach run was cut, so its last edge is short).
+  const fs::path camera_dir = dir_ / "run_frames";
+  fs::create_directories(camera_dir);
+  auto teach_frames = ListFilesNatural(teach.recording / "frames", {".png"});
+  ASSERT_TRUE(teach_frames.ok());
+  const size_t n = teach_frames->size();
+  for (size_t i = 0; i < n + 20; i += 2) {
+    char name[32];
+    std::snprintf(name, sizeof name, "%06zu.png", i);
+    fs::create_symlink((*teach_frames)[std::min(i, n - 1)], camera_dir / name);
+  }
+  std::optional<NavdStatus> running;
+  const NavdRun run = RunNavd(
+      {"run", "--robot", fake.url(), "--camera", "dir:" + camera_dir.string() + "@10", "--calibration",
+       (teach.recording / "camera.yaml").string(), "--db", teach.map.string(), "--route", "teach",
+       "--socket", socket.string(), "--cruise-speed", "0.5", "--turn-speed", "0.5", "--json"},
+      dir_,
+      [&](int, pid_t) {
+        // `navd status` while it drives: state, route and I_P / I_N.
+        const auto deadline = Clock::now() + std::chrono::seconds(30);
+        while (Clock::now() < deadline) {
+          auto reply = OperatorCall(socket, {OperatorRequest::Command::kStatus, ""}, 500);
+          if (reply.ok()) {
+            auto st = NavdStatus::FromJson(reply->value("status", nlohmann::json::object()));
+            if (st.ok() && st->state == "running" && st->prev_key && st->v > 0) {
+              running = *st;
+              return;
+            }
+          }
+          std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        }
+      },
+      90);
+  ASSERT_EQ(run.exit_code, 0) << run.err << run.out;
+  const auto j = nlohmann::json::parse(run.out);
+  ASSERT_EQ(j["runs"].size(), 1u) << run.out;
+  const auto& r = j["runs"][0];
+  EXPECT_EQ(r["result"], "success") << run.out;
+  EXPECT_EQ(r["reason"], "end_of_route");
+  EXPECT_EQ(r["route"], "teach");
+  EXPECT_EQ(r["key_switches"].get<int64_t>(), key_images - 2) << run.out;
+  const int64_t frames = r["frames"].get<int64_t>();
+  EXPECT_GT(frames, 20);
+  EXPECT_GT(r["distance_m"].get<double>(), 1.0);
+
+  ASSERT_TRUE(running.has_value()) << "navd status never showed the run";
+  EXPECT_EQ(running->route, "teach");
+  EXPECT_TRUE(running->next_key.has_value());
+  EXPECT_GT(running->battery_volts, 0.0);
+
+  // Velocity packets at >= 2 Hz while it drove, then VEL 0, RVEL 0, ENABLE 0 and CLOSE (the
+  // fake reads on its own thread: give it a moment for the last bytes navd wrote).
+  for (int i = 0; i < 100; ++i) {
+    const auto got = fake.received();
+    if (!got.empty() && IsInt(got.back().packet, Command::kClose, 1)) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  std::vector<Clock::time_point> vel;
+  Clock::time_point first_moving{}, last_moving{};
+  for (const auto& x : fake.received()) {
+    if (x.packet.id != static_cast<uint8_t>(Command::kVel)) continue;
+    vel.push_back(x.when);
+    if (Arg(x.packet) != 0) {
+      if (first_moving == Clock::time_point{}) first_moving = x.when;
+      last_moving = x.when;
+    }
+  }
+  ASSERT_NE(first_moving, Clock::time_point{});
+  int64_t during = 0;
+  double longest_gap = 0.0;
+  std::optional<Clock::time_point> previous;
+  for (const auto& t : vel) {
+    if (t < first_moving || t > last_moving) continue;
+    ++during;
+    if (previous) longest_gap = std::max(longest_gap, std::chrono::duration<double>(t - *previous).count());
+    previous = t;
+  }
+  const double seconds = std::chrono::duration<double>(last_moving - first_moving).count();
+  ASSERT_GT(seconds, 1.0);
+  const double rate = double(during - 1) / seconds;
+  std::printf("navd run: %lld VEL packets in %.1f s of driving (%.1f Hz, longest gap %.3f s), "
+              "%.1f commands/s from the loop\n",
+              (long long)during, seconds, rate, longest_gap, r["command_rate_hz"].get<double>());
+  EXPECT_GE(rate, 2.0);
+  EXPECT_LT(longest_gap, 0.5);
+  ExpectStoppedAtTheEnd(fake);
+
+  // The run record beside the map: one frame line per frame, I_P moving through the key images.
+  auto runs = ListRuns(teach.map);
+  ASSERT_TRUE(runs.ok()) << runs.status().ToString();
+  ASSERT_EQ(runs->size(), 1u);
+  EXPECT_EQ((*runs)[0].result, "success");
+  EXPECT_EQ((*runs)[0].reason, "end_of_route");
+  EXPECT_EQ((*runs)[0].frames, frames);
+  std::ifstream record((*runs)[0].path);
+  std::set<int64_t> prev_keys;
+  for (std::string line; std::getline(record, line);) {
+    const auto x = nlohmann::json::parse(line);
+    if (x["type"] == "frame" && !x["prev_key"].is_null()) prev_keys.insert(x["prev_key"].get<int64_t>());
+  }
+  EXPECT_EQ(int64_t(prev_keys.size()), key_images - 1);
+
+  // mapctl inspect shows it.
+  const NavdRun inspect = RunNavd({"inspect", teach.map.string(), "--json"}, dir_, {}, 20, MAPCTL_PATH);
+  ASSERT_EQ(inspect.exit_code, 0) << inspect.err;
+  const auto ij = nlohmann::json::parse(inspect.out);
+  ASSERT_EQ(ij["runs"].size(), 1u);
+  EXPECT_EQ(ij["runs"][0]["route"], "teach");
+  EXPECT_EQ(ij["runs"][0]["result"], "success");
+  EXPECT_EQ(ij["runs"][0]["frames"], frames);
+  EXPECT_TRUE(fs::exists(ij["runs"][0]["file"].get<std::string>()));
+  EXPECT_FALSE(ij["runs"][0]["end"].is_null());
+  const NavdRun text = RunNavd({"inspect", teach.map.string()}, dir_, {}, 20, MAPCTL_PATH);
+  EXPECT_NE(text.out.find("'teach': success (end_of_route)"), std::string::npos) << text.out;
+}
+
+TEST_F(NavdRobotTest, RunRefusesAWrongMapRouteOrCalibrationBeforeTouchingTheRobot) {
+  const testing::TeachMap teach = testing::MakeTeachMap(ShortRoom(), KeyFamily::kLinesPoints);
+  ASSERT_TRUE(fs::exists(teach.map));
+  FakeRobot fake(FakeRobot::Link::kTcp, FakeConfig{});
+  ASSERT_TRUE(fake.ok());
+  const std::string camera = "dir:" + (teach.recording / "frames").string();
+  const std::string socket = "/tmp/navd_refuse_" + std::to_string(::getpid()) + ".sock";
+  NavdRun run = RunNavd({"run", "--db", teach.map.string(), "--route", "teach"}, dir_);
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("give --sim WORLD.yaml"), std::string::npos) << run.err;
+  run = RunNavd({"run", "--robot", fake.url(), "--camera", camera, "--db", teach.map.string(),
+                 "--route", "teach", "--start-at", "2"},
+                dir_);
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_NE(run.err.find("--start-at needs --sim"), std::string::npos) << run.err;
+  run = RunNavd({"run", "--robot", fake.url(), "--camera", camera, "--db",
+                 (dir_ / "missing.db").string(), "--route", "teach", "--socket", socket},
+                dir_);
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.err.find("missing.db"), std::string::npos) << run.err;
+  run = RunNavd({"run", "--robot", fake.url(), "--camera", camera, "--db", teach.map.string(),
+                 "--route", "nowhere", "--socket", socket},
+                dir_);
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.err.find("nowhere"), std::string::npos) << run.err;
+  // cam.yaml (SetUp) is a 64 x 48 camera: not the map's.
+  run = RunNavd({"run", "--robot", fake.url(), "--camera", camera, "--db", teach.map.string(),
+                 "--route", "teach", "--calibration", (dir_ / "cam.yaml").string(), "--socket",
+                 socket},
+                dir_);
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.err.find("does not match the camera of route 'teach'"), std::string::npos)
+      << run.err;
+  // Without a calibration the frames must still be the map camera's size.
+  run = RunNavd({"run", "--robot", fake.url(), "--camera", "dir:" + (dir_ / "camera").string(),
+                 "--db", teach.map.string(), "--route", "teach", "--socket", socket},
+                dir_);
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.err.find("route 'teach'"), std::string::npos) << run.err;
+  EXPECT_EQ(fake.sessions(), 0);
 }
 
 }  // namespace

@@ -279,3 +279,118 @@ TEST_F(CliTest, CtrlCRollsBackAndSaysSo) {
 
 }  // namespace
 }  // namespace vmap
+
+namespace vmap {
+namespace {
+
+// navd's navigation commands through the binaries: a short teach run recorded in the simulator,
+// imported and mapped with mapctl, then repeated in the simulator (`navd run --sim`) and replayed
+// open loop over its own frames (`navd replay`).
+TEST_F(CliTest, NavdRunSimAndReplay) {
+  const std::string world = std::string(VMAP_SOURCE_DIR) + "/data/worlds/room.yaml";
+  const fs::path teach = dir_ / "teach";
+  auto r = RunCommand(dir_, {NAVD_PATH, "record", "--sim", world, "--out", teach.string(), "--fps", "7.5",
+                             "--max-seconds", "6", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const int64_t frames = nlohmann::json::parse(r.out)["frames"].get<int64_t>();
+  ASSERT_GT(frames, 30);
+  r = Mapctl({"-q", "import", map_, "--name", "teach", "--images", (teach / "frames").string(), "--odometry",
+              (teach / "odometry.csv").string(), "--camera", (teach / "camera.yaml").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = Mapctl({"-q", "select-keys", map_, "--sequence", "teach", "--features", "lines+points", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const int64_t keys = int64_t(nlohmann::json::parse(r.out)["key_frames"].size());
+  ASSERT_GE(keys, 2);
+
+  // The repeat run in the simulator: JSON summary, the report with every frame, progress lines.
+  const fs::path report = dir_ / "run.json";
+  r = RunCommand(dir_, {NAVD_PATH, "run", "--sim", world, "--db", map_, "--route", "teach", "--fps", "7.5",
+                        "--cruise-speed", "0.3", "--report", report.string(), "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
+  auto j = nlohmann::json::parse(r.out);
+  const auto& s = j["summary"];
+  EXPECT_EQ(s["success"], true) << r.out;
+  EXPECT_EQ(s["reached_end"], true);
+  EXPECT_EQ(s["route"], "teach");
+  EXPECT_EQ(s["world"], "room");
+  EXPECT_EQ(s["features"], "lines+points");
+  EXPECT_EQ(s["key_switches"].get<int64_t>(), keys - 2);
+  for (const char* k : {"median", "p95", "max"}) EXPECT_TRUE(s["lateral_error_m"].contains(k)) << k;
+  EXPECT_LT(s["lateral_error_m"]["max"].get<double>(), 0.5);
+  EXPECT_FALSE(j.contains("frames"));  // the frames go to the report
+  EXPECT_NE(r.err.find("run: "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("lateral error"), std::string::npos) << r.err;
+  const auto rep = nlohmann::json::parse(Slurp(report));
+  EXPECT_EQ(int64_t(rep["frames"].size()), s["frames"].get<int64_t>());
+  // A route that is not in the map fails with its name; a run without a map is a usage error.
+  r = RunCommand(dir_, {NAVD_PATH, "run", "--sim", world, "--db", map_, "--route", "nowhere", "-q"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("nowhere"), std::string::npos) << r.err;
+  r = RunCommand(dir_, {NAVD_PATH, "run", "--sim", world});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--db MAP.db"), std::string::npos) << r.err;
+
+  // Open-loop replay of the teach frames with their odometry: the JSON shape.
+  r = RunCommand(dir_, {NAVD_PATH, "replay", "--db", map_, "--route", "teach", "--images", (teach / "frames").string(),
+                        "--odometry", (teach / "odometry.csv").string(), "--fps", "7.5", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(int64_t(j["frames"].size()), frames);
+  for (const char* k : {"frame", "name", "state", "prev_key", "next_key", "prev_key_frame", "next_key_frame", "omega", "v"})
+    EXPECT_TRUE(j["frames"][0].contains(k)) << k;
+  EXPECT_EQ(j["frames"][0]["state"], "localized");
+  EXPECT_EQ(j["frames"][0]["prev_key_frame"], 0);
+  for (const char* k : {"frames", "localized_frames", "lost_frames", "key_switches", "relocalizations", "reached_end",
+                        "failed", "final_state", "processing_ms"})
+    EXPECT_TRUE(j["summary"].contains(k)) << k;
+  EXPECT_EQ(j["summary"]["frames"], frames);
+  EXPECT_EQ(j["summary"]["final_state"], "localized");
+  EXPECT_EQ(j["summary"]["key_switches"].get<int64_t>(), keys - 2);
+  // The teach frames end at the last key image, before the end-of-route rule (the last edge's
+  // length driven after switching onto it) can be met: the replay ends in the last segment.
+  EXPECT_EQ(j["frames"].back()["next_key_frame"].get<int64_t>(), frames - 1);
+  // The text timeline, on the first frames only.
+  const fs::path few = dir_ / "few";
+  fs::create_directories(few);
+  for (int i = 0; i < 4; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "%06d.png", i);
+    fs::copy_file(teach / "frames" / name, few / name);
+  }
+  r = RunCommand(dir_, {NAVD_PATH, "replay", "--db", map_, "--route", "teach", "--images", few.string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("I_P (frame)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("000003.png"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("4 frames: 4 localized"), std::string::npos) << r.out;
+  r = RunCommand(dir_, {NAVD_PATH, "replay", "--db", map_, "--route", "teach", "--images", (dir_ / "none").string()});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find((dir_ / "none").string()), std::string::npos) << r.err;
+}
+
+TEST_F(CliTest, NavdNavigationCommandsDescribeTheirOptions) {
+  auto r = RunCommand(dir_, {NAVD_PATH, "--help"});
+  for (const char* s : {"run", "replay", "bench-sim", "record", "status"}) EXPECT_NE(r.out.find(s), std::string::npos) << s;
+  r = RunCommand(dir_, {NAVD_PATH, "run", "--help"});
+  EXPECT_EQ(r.exit_code, 0);
+  for (const char* s : {"--sim", "--robot", "--camera", "--calibration", "--db", "--route", "--features", "--law",
+                        "--start-at", "--start-pose", "--seed", "--light", "--occluders", "--fps", "--report", "--json",
+                        "--config", "--socket", "--serve", "--camera-timeout-ms", "--cruise-speed"})
+    EXPECT_NE(r.out.find(s), std::string::npos) << s;
+  EXPECT_EQ(r.out.find("--teach-speed"), std::string::npos);  // a recording's key, not a run's
+  r = RunCommand(dir_, {NAVD_PATH, "replay", "--help"});
+  EXPECT_EQ(r.exit_code, 0);
+  for (const char* s : {"--db", "--route", "--images", "--odometry", "--fps", "--json"})
+    EXPECT_NE(r.out.find(s), std::string::npos) << s;
+  r = RunCommand(dir_, {NAVD_PATH, "bench-sim", "--help"});
+  EXPECT_EQ(r.exit_code, 0);
+  for (const char* s : {"--work", "--max-seconds", "--json"}) EXPECT_NE(r.out.find(s), std::string::npos) << s;
+  r = RunCommand(dir_, {NAVD_PATH, "record", "--help"});
+  EXPECT_EQ(r.out.find("--cruise-speed"), std::string::npos);  // a run's key, not a recording's
+  r = RunCommand(dir_, {NAVD_PATH, "run", "--sim", "w.yaml", "--robot", "none"});
+  EXPECT_EQ(r.exit_code, 2);
+  r = RunCommand(dir_, {NAVD_PATH, "run", "--sim", "w.yaml", "--start-at", "1", "--start-pose", "0,0,0"});
+  EXPECT_EQ(r.exit_code, 2);
+}
+
+}  // namespace
+}  // namespace vmap
