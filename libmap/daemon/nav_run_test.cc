@@ -5,8 +5,10 @@
 #include "libmap/daemon/nav_run.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <chrono>
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <mutex>
@@ -15,6 +17,7 @@
 #include <thread>
 
 #include "libmap/core/files.h"
+#include "libmap/daemon/operator_socket.h"
 #include "libmap/navigation/teach_fixture_test_util.h"
 #include "libmap/ops/inspect.h"
 #include "libmap/robot/arcos_fake_robot_test_util.h"
@@ -317,6 +320,81 @@ TEST_F(NavRunTest, ACameraOfAnotherSizeIsRefusedBeforeAnythingMoves) {
     }
   }
   EXPECT_FALSE(fs::exists(RunsDirFor(teach_.map)));
+}
+
+// RunNavCommand in serve mode: a run, then the operator's `run ROUTE` over the socket (an
+// unknown route is logged and skipped), the status between runs, and SIGTERM ending the daemon
+// with the robot stopped and disconnected.
+TEST_F(NavRunTest, ServeModeRunsWhatTheOperatorAsksForUntilASignal) {
+  FakeRobot fake(FakeRobot::Link::kTcp, FakeConfig{});
+  ASSERT_TRUE(fake.ok()) << fake.setup_error();
+  const fs::path dir = teach_.map.parent_path() / "few";
+  fs::create_directories(dir);
+  for (int i = 0; i < 5; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "%06d.png", i);
+    fs::copy_file(teach_.recording / "frames" / name, dir / name, fs::copy_options::overwrite_existing);
+  }
+  NavdConfig config;
+  config.robot = fake.url();
+  config.camera = "dir:" + dir.string() + "@10";
+  config.db = teach_.map.string();
+  config.route = "teach";
+  config.serve = true;
+  config.socket = "/tmp/navd_serve_" + std::to_string(::getpid()) + ".sock";
+  LogLines log;
+  std::atomic<int> signal{0};
+  StatusOr<NavCommandResult> result = Internal("not run");
+  std::thread daemon([&] { result = RunNavCommand(config, {}, {}, &signal, log.fn()); });
+  auto status = [&]() -> std::optional<NavdStatus> {
+    auto reply = OperatorCall(config.socket, {OperatorRequest::Command::kStatus, ""}, 500);
+    if (!reply.ok()) return std::nullopt;
+    auto st = NavdStatus::FromJson(reply->value("status", nlohmann::json::object()));
+    return st.ok() ? std::optional<NavdStatus>(*st) : std::nullopt;
+  };
+  auto wait_for = [&](const std::function<bool()>& done) {
+    const auto deadline = Clock::now() + std::chrono::seconds(20);
+    while (Clock::now() < deadline && !done()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    return done();
+  };
+  // The first run ends when the five frames are used up; navd stays up, robot stopped.
+  EXPECT_TRUE(wait_for([&] { return log.First("run of route 'teach'").has_value(); }));
+  EXPECT_TRUE(wait_for([&] {
+    auto st = status();
+    return st && st->state == "stopped" && st->v == 0.0;
+  }));
+  EXPECT_TRUE(OperatorCall(config.socket, {OperatorRequest::Command::kRun, "nowhere"}).ok());
+  EXPECT_TRUE(wait_for([&] { return log.First("run nowhere:").has_value(); }));
+  EXPECT_TRUE(OperatorCall(config.socket, {OperatorRequest::Command::kRun, "teach"}).ok());
+  EXPECT_TRUE(wait_for([&] {
+    std::lock_guard lock(log.mutex);
+    int runs = 0;
+    for (const auto& [t, m] : log.lines) runs += m.find("run of route 'teach'") != std::string::npos;
+    return runs == 2;
+  }));
+  signal = SIGTERM;
+  daemon.join();
+  ASSERT_TRUE(result.ok()) << result.status().ToString();
+  EXPECT_TRUE(result->signalled);
+  ASSERT_EQ(result->runs.size(), 2u);
+  for (const auto& run : result->runs) {
+    EXPECT_EQ(run.route, "teach");
+    EXPECT_EQ(run.frames, 5);
+    EXPECT_EQ(run.result, "failed");
+    EXPECT_NE(run.detail.find("ended after 5 frames"), std::string::npos) << run.detail;
+  }
+  EXPECT_FALSE(fs::exists(config.socket));
+  auto runs = ListRuns(teach_.map);
+  ASSERT_TRUE(runs.ok());
+  EXPECT_EQ(runs->size(), 2u);
+  // Disconnected: the last packet is CLOSE.
+  for (int i = 0; i < 100; ++i) {
+    const auto got = fake.received();
+    if (!got.empty() && IsCommand(got.back().packet, Command::kClose)) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_FALSE(fake.received().empty());
+  EXPECT_TRUE(IsCommand(fake.received().back().packet, Command::kClose));
 }
 
 }  // namespace
