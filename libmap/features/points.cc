@@ -6,6 +6,9 @@
 #include <memory>
 
 #include <Eigen/Dense>
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
@@ -51,8 +54,8 @@ struct CornerPatch {
   bool valid = false;  // false: the patch leaves the image or is flat; the corner is never tracked
   double tstd = 0;     // standard deviation of the patch
   Eigen::Matrix<double, 5, 5> h0;
-  std::vector<float> tmpl;                 // (2 r + 1)^2 intensities, row-major
-  std::vector<std::array<float, 5>> jac;   // per pixel: (Tx, Ty, Tx dx + Ty dy, T, 1)
+  std::vector<float> tmpl;                // (2 r + 1)^2 intensities, row-major, then 8 zeros
+  std::vector<std::array<float, 8>> jac;  // per pixel: (Tx, Ty, Tx dx + Ty dy, T, 1, 0, 0, 0)
 };
 
 struct ReferenceCorners::Patches {
@@ -64,7 +67,7 @@ namespace {
 CornerPatch MakeCornerPatch(const TrackingImage& ref, const cv::Point2f& ref_pt, int r) {
   CornerPatch p;
   const int count = (2 * r + 1) * (2 * r + 1);
-  p.tmpl.resize(size_t(count));
+  p.tmpl.assign(size_t(count) + 8, 0.0f);  // the padding lets AVX2 read 8 from any pixel
   p.jac.resize(size_t(count));
   const int rstep = static_cast<int>(ref.intensity.step1());
   double mean = 0, var = 0;
@@ -77,7 +80,7 @@ CornerPatch MakeCornerPatch(const TrackingImage& ref, const cv::Point2f& ref_pt,
       const float tv = Apply(ref.intensity.ptr<float>(), rstep, w);
       const float tx = Apply(ref.grad_x.ptr<float>(), rstep, w), ty = Apply(ref.grad_y.ptr<float>(), rstep, w);
       p.tmpl[size_t(k)] = tv;
-      p.jac[size_t(k)] = {tx, ty, tx * dx + ty * dy, tv, 1.0f};
+      p.jac[size_t(k)] = {tx, ty, tx * dx + ty * dy, tv, 1.0f, 0.0f, 0.0f, 0.0f};
       mean += tv;
     }
   }
@@ -85,7 +88,7 @@ CornerPatch MakeCornerPatch(const TrackingImage& ref, const cv::Point2f& ref_pt,
   for (int i = 0; i < count; ++i) {
     var += (p.tmpl[size_t(i)] - mean) * (p.tmpl[size_t(i)] - mean);
     // The outer product is symmetric (float products commute): its upper triangle suffices.
-    const std::array<float, 5>& j = p.jac[size_t(i)];
+    const std::array<float, 8>& j = p.jac[size_t(i)];
     for (int a = 0; a < 5; ++a) {
       for (int b = a; b < 5; ++b) p.h0(a, b) += static_cast<double>(j[size_t(a)] * j[size_t(b)]);
     }
@@ -97,6 +100,87 @@ CornerPatch MakeCornerPatch(const TrackingImage& ref, const cv::Point2f& ref_pt,
   p.valid = p.tstd >= 1.0;  // a flat patch cannot be refined
   return p;
 }
+
+constexpr int kMaxPatchSide = 41;
+
+// One Gauss-Newton iteration's samples of the current image: per column and per row the bilinear
+// offset and weight of the grid c + s u (arrays padded by 8), the photometric parameters.
+struct PatchSamples {
+  const CornerPatch& patch;
+  const float* image;
+  int step, side;
+  const std::array<int, kMaxPatchSide + 8>* col_offset;
+  const std::array<int, kMaxPatchSide + 8>* row_offset;
+  const std::array<float, kMaxPatchSide + 8>* fx;
+  const std::array<float, kMaxPatchSide + 8>* fy;
+  float alpha, beta;
+};
+
+// g = J^T e and sse = e^T e with e = I(W(u; p)) - alpha T(u) - beta, pixel after pixel.
+void ResidualSums(const PatchSamples& in, float g[5], float* sse) {
+  const int step = in.step;
+  int k = 0;
+  for (int row = 0; row < in.side; ++row) {
+    const float wy = (*in.fy)[size_t(row)], wy1 = 1 - wy;
+    const float* line = in.image + (*in.row_offset)[size_t(row)];
+    for (int col = 0; col < in.side; ++col, ++k) {
+      const float wx = (*in.fx)[size_t(col)];
+      const float* q = line + (*in.col_offset)[size_t(col)];
+      // The weights and the sum in the order of Apply().
+      const float v =
+          (1 - wx) * wy1 * q[0] + wx * wy1 * q[1] + (1 - wx) * wy * q[step] + wx * wy * q[step + 1];
+      const float e = v - in.alpha * in.patch.tmpl[size_t(k)] - in.beta;
+      const std::array<float, 8>& j = in.patch.jac[size_t(k)];
+      for (int p = 0; p < 5; ++p) g[p] += j[size_t(p)] * e;
+      *sse += e * e;
+    }
+  }
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#define VMAP_POINTS_AVX2 1
+// ResidualSums with the same float operations: the residuals of 8 columns at once (each lane the
+// scalar expression), then the sums pixel after pixel with the five components of J^T e in the
+// lanes of one register (avx2 only, no FMA: nothing is contracted).
+__attribute__((target("avx2"))) void ResidualSumsAvx2(const PatchSamples& in, float g[5],
+                                                      float* sse) {
+  const __m256 one = _mm256_set1_ps(1.0f), alpha = _mm256_set1_ps(in.alpha),
+               beta = _mm256_set1_ps(in.beta);
+  alignas(32) float e[kMaxPatchSide + 8];
+  __m256 acc = _mm256_setzero_ps();
+  float sum_sq = *sse;
+  int k = 0;
+  for (int row = 0; row < in.side; ++row) {
+    const __m256 wy = _mm256_set1_ps((*in.fy)[size_t(row)]);
+    const __m256 wy1 = _mm256_sub_ps(one, wy);
+    const float* line = in.image + (*in.row_offset)[size_t(row)];
+    for (int col = 0; col < in.side; col += 8) {
+      const __m256 wx = _mm256_loadu_ps(&(*in.fx)[size_t(col)]);
+      const __m256 wx1 = _mm256_sub_ps(one, wx);
+      const __m256i x =
+          _mm256_loadu_si256(reinterpret_cast<const __m256i*>(&(*in.col_offset)[size_t(col)]));
+      const __m256 q00 = _mm256_i32gather_ps(line, x, 4), q01 = _mm256_i32gather_ps(line + 1, x, 4);
+      const __m256 q10 = _mm256_i32gather_ps(line + in.step, x, 4);
+      const __m256 q11 = _mm256_i32gather_ps(line + in.step + 1, x, 4);
+      __m256 v = _mm256_mul_ps(_mm256_mul_ps(wx1, wy1), q00);
+      v = _mm256_add_ps(v, _mm256_mul_ps(_mm256_mul_ps(wx, wy1), q01));
+      v = _mm256_add_ps(v, _mm256_mul_ps(_mm256_mul_ps(wx1, wy), q10));
+      v = _mm256_add_ps(v, _mm256_mul_ps(_mm256_mul_ps(wx, wy), q11));
+      const __m256 t = _mm256_loadu_ps(&in.patch.tmpl[size_t(k + col)]);
+      _mm256_store_ps(&e[col], _mm256_sub_ps(_mm256_sub_ps(v, _mm256_mul_ps(alpha, t)), beta));
+    }
+    for (int col = 0; col < in.side; ++col, ++k) {
+      acc = _mm256_add_ps(acc, _mm256_mul_ps(_mm256_loadu_ps(in.patch.jac[size_t(k)].data()),
+                                             _mm256_set1_ps(e[col])));
+      sum_sq += e[col] * e[col];
+    }
+  }
+  alignas(32) float lanes[8];
+  _mm256_store_ps(lanes, acc);
+  for (int p = 0; p < 5; ++p) g[p] += lanes[p];
+  *sse = sum_sq;
+}
+#endif
 
 // The [DSRC11] model T(u) ~ a I(c + s u) + b, solved in inverse-compositional form [Baker and
 // Matthews 2004] so that the 5x5 normal matrix comes from the key image's patch, once per feature:
@@ -110,14 +194,13 @@ bool RefineScaleContrast(const CornerPatch& patch, const TrackingImage& cur, con
   if (!patch.valid) return false;
   const int r = o.patch_radius_px;
   const int side = 2 * r + 1, count = side * side;
-  constexpr int kMaxSide = 41;
-  if (side > kMaxSide) return false;
+  if (side > kMaxPatchSide) return false;
   const int step = static_cast<int>(cur.intensity.step1());
   const float* ci = cur.intensity.ptr<float>();
   const double max_x = cur.intensity.cols - 1, max_y = cur.intensity.rows - 1;
   // The sample grid c + s u is separable: bilinear offsets and weights per column and per row.
-  std::array<int, kMaxSide> col_offset, row_offset;
-  std::array<float, kMaxSide> fx, fy;
+  std::array<int, kMaxPatchSide + 8> col_offset, row_offset;
+  std::array<float, kMaxPatchSide + 8> fx, fy;
   double cx = t->position.x, cy = t->position.y, s = 1, alpha = 1, beta = 0, rms = 0;
   for (int it = 0; it < 8; ++it) {
     for (int i = 0; i < side; ++i) {
@@ -129,24 +212,23 @@ bool RefineScaleContrast(const CornerPatch& patch, const TrackingImage& cur, con
       row_offset[size_t(i)] = y0 * step;
       fy[size_t(i)] = static_cast<float>(y - y0);
     }
+    for (int i = side; i < side + 8; ++i) {  // padding for 8-wide reads: a valid column
+      col_offset[size_t(i)] = col_offset[size_t(side - 1)];
+      fx[size_t(i)] = fx[size_t(side - 1)];
+    }
     float g[5] = {0, 0, 0, 0, 0};
     float sse = 0;
-    int k = 0;
-    const float fa = static_cast<float>(alpha), fb = static_cast<float>(beta);
-    for (int row = 0; row < side; ++row) {
-      const float wy = fy[size_t(row)], wy1 = 1 - wy;
-      const float* line = ci + row_offset[size_t(row)];
-      for (int col = 0; col < side; ++col, ++k) {
-        const float wx = fx[size_t(col)];
-        const float* q = line + col_offset[size_t(col)];
-        // The weights and the sum in the order of Apply().
-        const float v = (1 - wx) * wy1 * q[0] + wx * wy1 * q[1] + (1 - wx) * wy * q[step] + wx * wy * q[step + 1];
-        const float e = v - fa * patch.tmpl[size_t(k)] - fb;
-        const std::array<float, 5>& j = patch.jac[size_t(k)];
-        for (int p = 0; p < 5; ++p) g[p] += j[size_t(p)] * e;
-        sse += e * e;
-      }
+    const PatchSamples samples{patch, ci, step, side, &col_offset, &row_offset, &fx, &fy,
+                               static_cast<float>(alpha), static_cast<float>(beta)};
+#ifdef VMAP_POINTS_AVX2
+    if (o.simd && __builtin_cpu_supports("avx2")) {
+      ResidualSumsAvx2(samples, g, &sse);
+    } else {
+      ResidualSums(samples, g, &sse);
     }
+#else
+    ResidualSums(samples, g, &sse);
+#endif
     rms = std::sqrt(sse / count);
     Eigen::Matrix<double, 5, 1> sv;
     sv << alpha, alpha, alpha, 1, 1;

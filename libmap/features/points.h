@@ -37,6 +37,9 @@ struct TrackOptions {
   double max_scale_change = 0.35;    // |s - 1| above this: lost
   double max_residual = 0.5;         // RMS residual / std of the patch above this: lost
   double max_forward_backward_px = 1.0;  // LK back-tracking check (plain model only)
+  // The refinement with AVX2 when the CPU has it; the tracks are the same either way (bit for
+  // bit); false is for tests of the portable path.
+  bool simd = true;
 };
 
 struct TrackedPoint {

@@ -95,7 +95,8 @@ TEST(PointsTest, ConsecutiveRealFramesTrackWithBothModels) {
 
 // A key image prepared once (ReferenceCorners) gives the tracks TrackCorners gives, bit for bit,
 // through the frames after it; so does a mismatched patch radius (the patches are made again), and
-// so do current frames prepared with PrepareCurrentTracking.
+// so do current frames prepared with PrepareCurrentTracking, and the AVX2 refinement against the
+// portable one.
 TEST(PointsTest, PreparedReferenceCornersTrackExactlyLikeTrackCorners) {
   VMAP_REQUIRE_FILE(OfficeFrame(100));
   const TrackingImage key = PrepareTracking(LoadGray(OfficeFrame(100)));
@@ -111,9 +112,13 @@ TEST(PointsTest, PreparedReferenceCornersTrackExactlyLikeTrackCorners) {
     EXPECT_TRUE(lean.grad_x.empty());
     EXPECT_LT(lean.pyramid.size(), cur.pyramid.size());  // no derivative levels
     for (const TrackOptions& o : {TrackOptions{}, wider}) {
-      const auto expected = TrackCorners(key, cur, corners, o, &predicted);
-      for (const auto& got : {TrackCorners(prepared, cur, o, &predicted),
-                              TrackCorners(prepared, lean, o, &predicted)}) {
+      TrackOptions portable = o;
+      portable.simd = false;
+      const auto expected = TrackCorners(key, cur, corners, portable, &predicted);
+      for (const auto& got :
+           {TrackCorners(key, cur, corners, o, &predicted),
+            TrackCorners(prepared, cur, o, &predicted), TrackCorners(prepared, lean, o, &predicted),
+            TrackCorners(prepared, lean, portable, &predicted)}) {
         ASSERT_EQ(got.size(), expected.size()) << f;
         for (size_t i = 0; i < got.size(); ++i) {
           EXPECT_EQ(got[i].index, expected[i].index);
