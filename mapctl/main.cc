@@ -209,6 +209,9 @@ void AddSelectKeys(CLI::App& app, const GlobalFlags& global, std::function<int()
                   "lines, lines+points: thresholds are at most this fraction of the key image's own features "
                   "(low-texture views)")
       ->capture_default_str();
+  cmd->add_option("--max-spacing", th.max_spacing_m,
+                  "all families: consecutive key images at most this many metres apart along the odometry (0 = no cap)")
+      ->capture_default_str();
   cmd->add_option("--max-orb-points", o->max_orb_points,
                   "lines+points: ORB descriptors kept per key image for initial localization")
       ->capture_default_str();

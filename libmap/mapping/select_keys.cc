@@ -215,6 +215,11 @@ StatusOr<SelectKeysResult> RunSelectKeys(const SelectKeysOptions& o, const Selec
     result.camera_assumed = true;
   }
 
+  // Odometry distance along the sequence, for the spacing cap and the edge costs.
+  bool odometry = false;
+  const std::vector<double> along = CumulativeOdometryDistance(frames, &odometry);
+  const double max_spacing = o.thresholds.max_spacing_m;
+
   // Selection (the store belongs to the pipeline thread until Join).
   std::vector<ChosenKey> keys;
   {
@@ -246,7 +251,11 @@ StatusOr<SelectKeysResult> RunSelectKeys(const SelectKeysOptions& o, const Selec
       }
       VMAP_ASSIGN_OR_RETURN(PreparedFrame current, pipeline.Next());
       VMAP_ASSIGN_OR_RETURN(TrackStep step, tracker->Step(current));
-      if (!step.similar) {
+      // The spacing cap (a vmap rule, SelectionThresholds::max_spacing_m): I_c lies too far past
+      // the key image along the odometry, so I_c-1 becomes one, as when the features run out.
+      const bool too_far = max_spacing > 0 && odometry &&
+                           along[size_t(current.index)] - along[size_t(keys.back().frame_index)] > max_spacing;
+      if (!step.similar || too_far) {
         // I_c-1 becomes the new key image (6.2.2) and I_c is measured against it. When I_c-1 is
         // the key image already, or does not represent I_c either, the view changed too much
         // between two frames and I_c is a key image too ("forced": the rule cannot hold there).
@@ -274,9 +283,6 @@ StatusOr<SelectKeysResult> RunSelectKeys(const SelectKeysOptions& o, const Selec
   }
   result.frames_read = int64_t(frames.size());
 
-  // Odometry distance along the sequence, for the edge costs.
-  bool odometry = false;
-  const std::vector<double> along = CumulativeOdometryDistance(frames, &odometry);
 
   // Everything is written in one transaction, replacing the previous selection.
   VMAP_ASSIGN_OR_RETURN(auto txn, store->BeginWrite());

@@ -45,6 +45,13 @@ struct SelectionThresholds {
   // itself has (never below 3). Below 13 three-view lines the trifocal check cannot run and the
   // chained lines count unverified.
   double max_threshold_fraction = 0.5;
+  // A vmap rule for every family: consecutive key images at most this far apart along the
+  // odometry (m; 0 = no cap; no effect without odometry). Lines + points keep n_L + n_P above
+  // epsilon for over a metre on a straight (the corners stay in view), but navigation compares
+  // the current image with I_N ahead: beyond about half a metre KLT loses I_N's corners (their
+  // scale changes more than the tracker's model allows) and lines no longer match between the key
+  // images. 0.5 m is the sparse end of the thesis's Table 7.1.
+  double max_spacing_m = 0.5;
 
   Status Validate() const;
 };

@@ -88,10 +88,14 @@ StatusOr<CombineLaw> ParseCombineLaw(std::string_view name);
 struct VelocityOptions {
   double v_cruise = 0.15;        // m/s (ch. 7)
   double v_turn = 0.08;          // m/s while |omega| > turn_omega
-  double turn_omega = 0.12;      // rad/s
+  double turn_omega = 0.05;      // rad/s
   double max_omega = 0.6;        // rad/s
   double max_omega_rate = 1.5;   // rad/s^2
-  double filter_tau = 0.0;       // s, first-order low-pass on omega; 0 = off
+  // s, first-order low-pass on omega; 0 = off (the thesis fed the raw law). On by default: with
+  // few matched features (a corner facing a wall) the law's omega jumps by +-0.4 rad/s from frame
+  // to frame, and the simulator runs failed in such corners without it (room, lines: lost at the
+  // second turn unfiltered; 9 cm lateral p95 with 0.3 s).
+  double filter_tau = 0.3;
   Status Validate() const;
 };
 class VelocityShaper {

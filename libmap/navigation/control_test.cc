@@ -129,6 +129,7 @@ TEST(MiLaw, NewtonStepPerKeyImage) {
 
 TEST(VelocityShaper, TurnSpeedLimitsAndRate) {
   VelocityOptions o;
+  o.filter_tau = 0;
   VelocityShaper s(o);
   auto [v0, w0] = s.Shape(0.01, 0);
   EXPECT_DOUBLE_EQ(v0, o.v_cruise);

@@ -103,6 +103,8 @@ struct Navigator::Impl {
   bool started = false;
   int prev = -1;  // route position of I_P; I_N = prev + 1
   int switch_votes = 0;
+  double last_v = 0;  // the forward speed last commanded
+  bool last_switch_by_low_mi = false;  // MI: the last switch was by the "both below epsilon" rule
   std::optional<double> last_t;
   std::optional<double> collapsed_since;
   std::optional<double> lost_since;
@@ -259,6 +261,7 @@ struct Navigator::Impl {
 
   void EnterSegment(int p, bool by_switch) {
     prev = p;
+    if (!by_switch) last_switch_by_low_mi = false;
     switch_votes = 0;
     collapsed_since.reset();
     end_segment_armed = false;
@@ -493,7 +496,11 @@ struct Navigator::Impl {
       any = true;
       const double g = d->gradient(0), h = d->hessian(0, 0);
       double step = h < -1e-12 ? -g / h : g / std::max(o.weights.epsilon, std::abs(h));
-      step = std::clamp(step, -0.15, 0.15);
+      step = std::clamp(step, -0.1, 0.1);
+      // Every warp blurs the image a little (interpolation), which lowers MI by more than a
+      // small step raises it: the values of successive iterates are not comparable, so the
+      // steps are not line-searched; they are bounded instead (0.1 rad each, 0.3 in all).
+      step = std::clamp(p + step, -0.3, 0.3) - p;
       p += step;
       if (std::abs(step) < 2e-4) break;
     }
@@ -505,7 +512,11 @@ struct Navigator::Impl {
     if (prev + 2 >= n_keys()) return false;
     if (route.family == KeyFamily::kMi) {
       const double eps = o.localization.mi_epsilon;
-      return m.mi_nn > m.mi_n || (m.mi_nn < eps && m.mi_n < eps);  // (5.2.3.1)
+      // (5.2.3.1). The second rule ("both below epsilon") moves on past a key image that no longer
+      // registers; fired again right after, it would race along the route while the view matches
+      // nothing: then the robot is lost (Collapsed) rather than further along.
+      if (m.mi_nn > m.mi_n) return true;
+      return m.mi_nn < eps && m.mi_n < eps && !last_switch_by_low_mi;
     }
     // (6.2.3.1), (7.2.2.1). The three-view criterion needs support: with key images far apart few
     // lines survive either three-view match and the comparison of two small counts is noise.
@@ -531,7 +542,7 @@ struct Navigator::Impl {
 };
 
 Navigator::Navigator(std::shared_ptr<const NavRoute> route, const NavigatorOptions& options)
-    : route_(std::move(route)), options_(options), impl_(std::make_unique<Impl>(*route_, options)) {}
+    : route_(std::move(route)), options_(options), impl_(std::make_unique<Impl>(*route_, options_)) {}
 
 Navigator::~Navigator() = default;
 
@@ -618,6 +629,7 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   if (s.SwitchCriterion(m)) {
     if (++s.switch_votes >= s.o.localization.switch_frames) {
       ++switches_;
+      s.last_switch_by_low_mi = s.family_is_mi() && !(m.mi_nn > m.mi_n);
       out.switched = true;
       s.EnterSegment(s.prev + 1, true);
       // The measurement of this frame stays valid for the law: it was made against the new I_P
@@ -674,7 +686,22 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
 
   const double omega = m.law ? m.law->omega : 0.0;
   out.omega_law = omega;
-  const auto [v, w] = s.shaper.Shape(omega, dt);
+  // vmap extension: the taught path's curvature between I_P and I_N (the heading change of the
+  // key images' odometry over the edge's length) times the forward speed, so that the law corrects
+  // around the turn the path makes instead of lagging behind it (a proportional law on a turning
+  // reference lags by omega / lambda). In the simulator's room, lines: lateral p95 9 -> 4 cm.
+  double feedforward = 0;
+  if (s.o.curvature_feedforward) {
+    const NavKey& kp = s.route.keys[size_t(s.prev)];
+    const NavKey& kn = s.route.keys[size_t(s.prev + 1)];
+    const double len = s.route.edges[size_t(s.prev)].length_m;
+    if (kp.odometry && kn.odometry && len > 0.02) {
+      feedforward = s.last_v * std::remainder(kn.odometry->theta - kp.odometry->theta, 2 * M_PI) / len;
+    }
+  }
+  out.omega_feedforward = feedforward;
+  const auto [v, w] = s.shaper.Shape(omega + feedforward, dt);
+  s.last_v = v;
   out.v = v;
   out.omega = w;
   out.state = NavState::kLocalized;

@@ -59,6 +59,9 @@ struct NavigatorOptions {
   LawWeights weights;
   CombineLaw law = CombineLaw::kWeighted;  // lines+points: (7.7) or (7.10)
   VelocityOptions velocity;
+  // vmap extension: add the taught path's curvature between I_P and I_N (from the key images'
+  // odometry) times v to the law's omega. Without odometry in the map it has no effect.
+  bool curvature_feedforward = true;
   Status Validate() const;
 };
 
@@ -85,6 +88,7 @@ struct NavStep {
   double v = 0.0;             // m/s to command
   double omega = 0.0;         // rad/s to command (after limits and filter)
   double omega_law = 0.0;     // rad/s as the law gave it
+  double omega_feedforward = 0.0;  // rad/s of the path-curvature feed-forward (NavigatorOptions)
   bool switched = false;      // I_P, I_N moved forward on this frame
   bool relocalized = false;   // initial localization ran (again) and succeeded on this frame
   int lines = 0;              // lines used by the law (three-view set, or two-view)

@@ -142,10 +142,11 @@ TEST_P(NavigatorFamilies, TeachFramesInOrderVisitEveryKeyImage) {
   }
   // The teach frames end at the last key image. Switching onto the last segment happens when
   // the robot passes the key image before it (lines: the three-view rule) or about halfway past
-  // it (MI: MI(I_a, I_NN) > MI(I_a, I_N)); the end rule then drives the last edge's odometry
-  // length, which the remaining teach frames may not cover.
+  // it (MI: MI(I_a, I_NN) > MI(I_a, I_N); lines+points: the relative pose or the two-view rule);
+  // the end rule then drives the last edge's odometry length, which the remaining teach frames
+  // may not cover. The closed-loop runs (libmap/navsim) check the stop at the end.
   EXPECT_EQ(last_prev, int(route->keys.size()) - 2);
-  if (GetParam() != KeyFamily::kMi) {
+  if (GetParam() == KeyFamily::kLines) {
     EXPECT_EQ(last, NavState::kEnd);
   }
   EXPECT_EQ((*nav)->key_switches(), int(route->keys.size()) - 2);
