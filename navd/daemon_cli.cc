@@ -60,9 +60,18 @@ void AddConfigOptions(CLI::App* app, DaemonCli& cli, const std::set<std::string>
 
 // The keys only `navd run` uses.
 std::set<std::string> RunOnlyKeys() {
-  return {"db",          "route",        "features",           "law",
-          "cruise-speed", "turn-speed",  "servo-gain",         "servo-max-omega",
-          "lost-seconds", "relocalize-seconds", "camera-lost-ms", "serve"};
+  return {"db",
+          "route",
+          "features",
+          "law",
+          "cruise-speed",
+          "turn-speed",
+          "servo-gain",
+          "servo-max-omega",
+          "lost-seconds",
+          "relocalize-seconds",
+          "camera-lost-ms",
+          "serve"};
 }
 // ... and the keys only `navd record --robot` uses.
 std::set<std::string> RecordOnlyKeys() {
@@ -202,7 +211,6 @@ int RunRecordRobotCommand(DaemonCli& cli) {
   }
 }
 
-
 // ---- navd run, navd replay, navd bench-sim ----
 
 namespace {
@@ -215,7 +223,7 @@ bool ReplayKey(const std::string& key) {
 }
 
 // Options of `run` that only mean something in the simulator.
-const char* const kSimOnlyRunOptions[] = {"--start-at", "--start-pose", "--seed", "--light",
+const char* const kSimOnlyRunOptions[] = {"--start-at",  "--start-pose",  "--seed",  "--light",
                                           "--occluders", "--teach-truth", "--report"};
 
 std::optional<double> ParseDouble(const std::string& text) {
@@ -322,7 +330,8 @@ int RunSim(DaemonCli& cli) {
   if (!r.start_pose.empty()) {
     so.start_pose = ParsePose(r.start_pose);
     if (!so.start_pose)
-      return Usage("run", "--start-pose: expected x,y,theta (m, m, rad), got '" + r.start_pose + "'");
+      return Usage("run",
+                   "--start-pose: expected x,y,theta (m, m, rad), got '" + r.start_pose + "'");
   }
   so.seed = r.seed;
   if (!r.light.empty()) {
@@ -397,7 +406,8 @@ int RunRobot(DaemonCli& cli) {
                  "give --sim WORLD.yaml (the simulator) or --robot URL --camera URL (a robot)");
   }
   for (const char* option : kSimOnlyRunOptions) {
-    if (FlagGiven(run, option)) return Usage("run", std::string(option) + " needs --sim WORLD.yaml");
+    if (FlagGiven(run, option))
+      return Usage("run", std::string(option) + " needs --sim WORLD.yaml");
   }
   if (r.fps) cli.overrides.emplace_back("camera-fps", std::to_string(*r.fps));
   auto config = Resolve(cli);
@@ -456,9 +466,7 @@ int RunRobot(DaemonCli& cli) {
   return 0;
 }
 
-int Run(DaemonCli& cli) {
-  return FlagGiven(*cli.run, "--sim") ? RunSim(cli) : RunRobot(cli);
-}
+int Run(DaemonCli& cli) { return FlagGiven(*cli.run, "--sim") ? RunSim(cli) : RunRobot(cli); }
 
 int Replay(DaemonCli& cli) {
   ReplayCli& r = cli.replay_cli;
@@ -496,8 +504,8 @@ int Replay(DaemonCli& cli) {
     std::printf("%s\n", vmap::ToJson(*result).dump(2).c_str());
     return 0;
   }
-  std::printf("%6s  %-16s  %-9s  %-14s  %-14s  %7s  %8s\n", "frame", "name", "state",
-              "I_P (frame)", "I_N (frame)", "v m/s", "omega");
+  std::printf("%6s  %-16s  %-9s  %-14s  %-14s  %7s  %8s\n", "frame", "name", "state", "I_P (frame)",
+              "I_N (frame)", "v m/s", "omega");
   for (const auto& f : result->frames) {
     auto key = [](vmap::KeyId id, int64_t frame) {
       return id.value < 0 ? std::string("-")
@@ -505,8 +513,9 @@ int Replay(DaemonCli& cli) {
     };
     std::printf("%6lld  %-16s  %-9s  %-14s  %-14s  %7.3f  %8.4f%s\n", (long long)f.frame,
                 f.name.c_str(), vmap::NavStateName(f.step.state),
-                key(f.prev_key, f.prev_key_frame).c_str(), key(f.next_key, f.next_key_frame).c_str(),
-                f.step.v, f.step.omega, f.step.switched ? "  switch" : "");
+                key(f.prev_key, f.prev_key_frame).c_str(),
+                key(f.next_key, f.next_key_frame).c_str(), f.step.v, f.step.omega,
+                f.step.switched ? "  switch" : "");
   }
   const auto& m = result->summary;
   std::printf(
@@ -533,7 +542,8 @@ int BenchSim(DaemonCli& cli) {
   for (const std::string& w : o.worlds) {
     const auto file = o.worlds_dir / (w + ".yaml");
     if (!std::filesystem::exists(file))
-      return Fail("bench-sim", vmap::NotFound(file.string() + ": no such world file (--worlds-dir)"));
+      return Fail("bench-sim",
+                  vmap::NotFound(file.string() + ": no such world file (--worlds-dir)"));
   }
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
@@ -573,8 +583,8 @@ void AddNavigationCommands(CLI::App& app, DaemonCli& cli) {
   CLI::Option* at = run->add_option("--start-at", r.start_at,
                                     "--sim: start this far along the taught path, m (default: "
                                     "its start)");
-  CLI::Option* pose = run->add_option(
-      "--start-pose", r.start_pose, "--sim: start at this world pose x,y,theta (m, m, rad)");
+  CLI::Option* pose = run->add_option("--start-pose", r.start_pose,
+                                      "--sim: start at this world pose x,y,theta (m, m, rad)");
   at->excludes(pose);
   run->add_option("--seed", r.seed, "--sim: seed of the odometry and image noise and the occluders")
       ->capture_default_str();
@@ -634,8 +644,9 @@ void AddNavigationCommands(CLI::App& app, DaemonCli& cli) {
   cli.bench_sim = bench;
   bench->add_option("--work", b.work, "Folder for the teach recordings and maps (created)")
       ->capture_default_str();
-  bench->add_option("--max-seconds", b.max_seconds,
-                    "Cut each teach run to this many seconds (0 = the whole path)")
+  bench
+      ->add_option("--max-seconds", b.max_seconds,
+                   "Cut each teach run to this many seconds (0 = the whole path)")
       ->capture_default_str();
   bench->add_option("--worlds-dir", b.worlds_dir,
                     "Folder of the world files (default: ./data/worlds, else the source tree's)");

@@ -28,11 +28,11 @@ struct RunCli {
   std::optional<double> start_at;  // --start-at, m
   std::string start_pose;          // --start-pose x,y,theta
   uint64_t seed = 0;
-  std::string light;               // --light GAIN (or a LightSpec text)
-  std::string occluders = "off";   // on | off
-  std::optional<double> fps;       // --fps: the simulated camera's rate, or camera-fps
-  std::string teach_truth;         // --teach-truth CSV
-  std::string report;              // --report RUN.json
+  std::string light;              // --light GAIN (or a LightSpec text)
+  std::string occluders = "off";  // on | off
+  std::optional<double> fps;      // --fps: the simulated camera's rate, or camera-fps
+  std::string teach_truth;        // --teach-truth CSV
+  std::string report;             // --report RUN.json
   bool json = false;
   bool quiet = false;
 };

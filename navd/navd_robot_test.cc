@@ -14,9 +14,9 @@
 #include <fstream>
 #include <functional>
 #include <nlohmann/json.hpp>
-#include <set>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -294,9 +294,10 @@ TEST_F(NavdRobotTest, RunDrivesTheRouteToItsEndWithTheFakeRobot) {
   }
   std::optional<NavdStatus> running;
   const NavdRun run = RunNavd(
-      {"run", "--robot", fake.url(), "--camera", "dir:" + camera_dir.string() + "@10", "--calibration",
-       (teach.recording / "camera.yaml").string(), "--db", teach.map.string(), "--route", "teach",
-       "--socket", socket.string(), "--cruise-speed", "0.5", "--turn-speed", "0.5", "--json"},
+      {"run", "--robot", fake.url(), "--camera", "dir:" + camera_dir.string() + "@10",
+       "--calibration", (teach.recording / "camera.yaml").string(), "--db", teach.map.string(),
+       "--route", "teach", "--socket", socket.string(), "--cruise-speed", "0.5", "--turn-speed",
+       "0.5", "--json"},
       dir_,
       [&](int, pid_t) {
         // `navd status` while it drives: state, route and I_P / I_N.
@@ -355,15 +356,17 @@ TEST_F(NavdRobotTest, RunDrivesTheRouteToItsEndWithTheFakeRobot) {
   for (const auto& t : vel) {
     if (t < first_moving || t > last_moving) continue;
     ++during;
-    if (previous) longest_gap = std::max(longest_gap, std::chrono::duration<double>(t - *previous).count());
+    if (previous)
+      longest_gap = std::max(longest_gap, std::chrono::duration<double>(t - *previous).count());
     previous = t;
   }
   const double seconds = std::chrono::duration<double>(last_moving - first_moving).count();
   ASSERT_GT(seconds, 1.0);
   const double rate = double(during - 1) / seconds;
-  std::printf("navd run: %lld VEL packets in %.1f s of driving (%.1f Hz, longest gap %.3f s), "
-              "%.1f commands/s from the loop\n",
-              (long long)during, seconds, rate, longest_gap, r["command_rate_hz"].get<double>());
+  std::printf(
+      "navd run: %lld VEL packets in %.1f s of driving (%.1f Hz, longest gap %.3f s), "
+      "%.1f commands/s from the loop\n",
+      (long long)during, seconds, rate, longest_gap, r["command_rate_hz"].get<double>());
   EXPECT_GE(rate, 2.0);
   EXPECT_LT(longest_gap, 0.5);
   ExpectStoppedAtTheEnd(fake);
@@ -379,12 +382,14 @@ TEST_F(NavdRobotTest, RunDrivesTheRouteToItsEndWithTheFakeRobot) {
   std::set<int64_t> prev_keys;
   for (std::string line; std::getline(record, line);) {
     const auto x = nlohmann::json::parse(line);
-    if (x["type"] == "frame" && !x["prev_key"].is_null()) prev_keys.insert(x["prev_key"].get<int64_t>());
+    if (x["type"] == "frame" && !x["prev_key"].is_null())
+      prev_keys.insert(x["prev_key"].get<int64_t>());
   }
   EXPECT_EQ(int64_t(prev_keys.size()), key_images - 1);
 
   // mapctl inspect shows it.
-  const NavdRun inspect = RunNavd({"inspect", teach.map.string(), "--json"}, dir_, {}, 20, MAPCTL_PATH);
+  const NavdRun inspect =
+      RunNavd({"inspect", teach.map.string(), "--json"}, dir_, {}, 20, MAPCTL_PATH);
   ASSERT_EQ(inspect.exit_code, 0) << inspect.err;
   const auto ij = nlohmann::json::parse(inspect.out);
   ASSERT_EQ(ij["runs"].size(), 1u);
@@ -423,10 +428,10 @@ TEST_F(NavdRobotTest, RunRefusesAWrongMapRouteOrCalibrationBeforeTouchingTheRobo
   EXPECT_EQ(run.exit_code, 1);
   EXPECT_NE(run.err.find("nowhere"), std::string::npos) << run.err;
   // cam.yaml (SetUp) is a 64 x 48 camera: not the map's.
-  run = RunNavd({"run", "--robot", fake.url(), "--camera", camera, "--db", teach.map.string(),
-                 "--route", "teach", "--calibration", (dir_ / "cam.yaml").string(), "--socket",
-                 socket},
-                dir_);
+  run = RunNavd(
+      {"run", "--robot", fake.url(), "--camera", camera, "--db", teach.map.string(), "--route",
+       "teach", "--calibration", (dir_ / "cam.yaml").string(), "--socket", socket},
+      dir_);
   EXPECT_EQ(run.exit_code, 1);
   EXPECT_NE(run.err.find("does not match the camera of route 'teach'"), std::string::npos)
       << run.err;

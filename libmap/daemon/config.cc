@@ -105,18 +105,20 @@ std::vector<ConfigKey> MakeKeys() {
                    return Status::Ok();
                  }
                  auto f = ParseKeyFamily(v);
-                 if (!f.ok()) return InvalidArgument("expected mi, lines or lines+points, got '" + v + "'");
+                 if (!f.ok())
+                   return InvalidArgument("expected mi, lines or lines+points, got '" + v + "'");
                  c.features = *f;
                  return Status::Ok();
                },
                [](const NavdConfig& c) {
                  return c.features ? std::string(KeyFamilyName(*c.features)) : std::string();
                }});
-  k.push_back({"law",
-               "navd run, lines+points: control law weighted (7.7) or least-squares (7.10)", false,
+  k.push_back({"law", "navd run, lines+points: control law weighted (7.7) or least-squares (7.10)",
+               false,
                [](NavdConfig& c, const std::string& v) -> Status {
                  auto law = ParseCombineLaw(v);
-                 if (!law.ok()) return InvalidArgument("expected weighted or least-squares, got '" + v + "'");
+                 if (!law.ok())
+                   return InvalidArgument("expected weighted or least-squares, got '" + v + "'");
                  c.navigator.law = *law;
                  return Status::Ok();
                },
@@ -129,9 +131,10 @@ std::vector<ConfigKey> MakeKeys() {
                      [](NavdConfig& c) -> double& { return c.navigator.weights.lambda; }));
   k.push_back(Number("servo-max-omega", "navd run: fastest turn the servoing commands, rad/s",
                      [](NavdConfig& c) -> double& { return c.navigator.velocity.max_omega; }));
-  k.push_back(Number("lost-seconds",
-                     "navd run: localization is lost after this long with too few shared features, s",
-                     [](NavdConfig& c) -> double& { return c.navigator.localization.lost_seconds; }));
+  k.push_back(
+      Number("lost-seconds",
+             "navd run: localization is lost after this long with too few shared features, s",
+             [](NavdConfig& c) -> double& { return c.navigator.localization.lost_seconds; }));
   k.push_back(Number(
       "relocalize-seconds", "navd run: after a loss, try to relocalize this long before failing, s",
       [](NavdConfig& c) -> double& { return c.navigator.localization.relocalize_seconds; }));
@@ -263,7 +266,8 @@ Status NavdConfig::Validate() const {
   if (max_seconds < 0) return bad("max-seconds", "must not be negative");
   if (const Status s = navigator.Validate(); !s.ok()) return bad("navigation", s.message());
   if (!(navigator.velocity.v_cruise > 0)) return bad("cruise-speed", "must be positive");
-  if (navigator.velocity.v_cruise > limits.max_v) return bad("cruise-speed", "must not exceed max-v");
+  if (navigator.velocity.v_cruise > limits.max_v)
+    return bad("cruise-speed", "must not exceed max-v");
   if (navigator.velocity.max_omega > limits.max_omega)
     return bad("servo-max-omega", "must not exceed max-omega");
   if (!(camera_lost_s >= safety.camera_timeout_s && camera_lost_s <= 600)) {

@@ -72,10 +72,9 @@ Status NavRunOptions::Validate() const {
   return Status::Ok();
 }
 
-StatusOr<NavRunResult> RunNavigation(const NavRunOptions& o,
-                                     std::shared_ptr<const NavRoute> route, Robot& robot,
-                                     FrameSource& camera, DriveGuard& guard, const LogFn& log,
-                                     const NavRunProgressFn& progress) {
+StatusOr<NavRunResult> RunNavigation(const NavRunOptions& o, std::shared_ptr<const NavRoute> route,
+                                     Robot& robot, FrameSource& camera, DriveGuard& guard,
+                                     const LogFn& log, const NavRunProgressFn& progress) {
   VMAP_RETURN_IF_ERROR(o.Validate());
   if (!route) return InvalidArgument("navd run: no route");
   VMAP_RETURN_IF_ERROR(CheckCameraSize(*route, o.map_path.string(), camera));
@@ -106,8 +105,8 @@ StatusOr<NavRunResult> RunNavigation(const NavRunOptions& o,
 
   std::unique_ptr<RunLogWriter> writer;
   if (o.write_log) {
-    VMAP_ASSIGN_OR_RETURN(writer,
-                          RunLogWriter::Create({o.map_path, route->name, robot.Name(), camera.Name()}));
+    VMAP_ASSIGN_OR_RETURN(
+        writer, RunLogWriter::Create({o.map_path, route->name, robot.Name(), camera.Name()}));
     result.log_path = writer->path();
     Log(log, LogLevel::kInfo, "run record " + writer->path().string());
   }
@@ -199,7 +198,8 @@ StatusOr<NavRunResult> RunNavigation(const NavRunOptions& o,
 
     now = now_s();
     const bool stop_now = own_reason == "max_seconds";
-    const DriveStep drive = guard.Step(now, stop_now ? 0.0 : wanted_v, stop_now ? 0.0 : wanted_omega);
+    const DriveStep drive =
+        guard.Step(now, stop_now ? 0.0 : wanted_v, stop_now ? 0.0 : wanted_omega);
     ++result.commands;
     for (const StopEvent& e : drive.stops) {
       if (writer) logged(writer->Stop(e));
@@ -339,8 +339,7 @@ StatusOr<NavCommandResult> RunNavCommand(const NavdConfig& config,
     auto started = OperatorServer::Start(
         {config.socket}, [&mailbox](const OperatorRequest& r) { return mailbox.Handle(r); }, log);
     if (started.ok()) {
-      server = std::move(*started);
-      Log(log, LogLevel::kInfo, "operator socket " + config.socket);
+      server = std::move(*started);  // it logs where it listens
     } else if (serve) {
       return started.status().WithContext("navd run: operator socket");
     } else {
@@ -362,8 +361,8 @@ StatusOr<NavCommandResult> RunNavCommand(const NavdConfig& config,
   auto signalled = [&] { return signal != nullptr && signal->load() != 0; };
   NavdStatus idle_status;  // published while no run is going on
   idle_status.state = "idle";
-  std::optional<std::string> next = config.route.empty() ? std::nullopt
-                                                         : std::optional<std::string>(config.route);
+  std::optional<std::string> next =
+      config.route.empty() ? std::nullopt : std::optional<std::string>(config.route);
   if (!next) Log(log, LogLevel::kInfo, "no route: waiting for the operator's `run ROUTE`");
   Status failure;
   for (;;) {
@@ -421,7 +420,8 @@ StatusOr<NavCommandResult> RunNavCommand(const NavdConfig& config,
     if (!serve) break;
     // Idle: the robot is stopped; wait for the operator (or a signal). The queue wait wakes at
     // once for a command; the 100 ms bound is for the signal flag.
-    idle_status.state = out.runs.empty() || out.runs.back().result == "success" ? "idle" : "stopped";
+    idle_status.state =
+        out.runs.empty() || out.runs.back().result == "success" ? "idle" : "stopped";
     idle_status.v = idle_status.omega = 0.0;
     if (auto state = robot->Read(); state.ok()) idle_status.battery_volts = state->battery_volts;
     mailbox.Publish(idle_status);

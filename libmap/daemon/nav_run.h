@@ -48,20 +48,20 @@ namespace vmap {
 struct NavRunOptions {
   std::filesystem::path map_path;  // the run record goes to MAP.db.runs/
   NavigatorOptions navigator;
-  double camera_lost_s = 3.0;       // no frame for this long ends the run (failed)
-  double max_seconds = 0.0;         // 0 = no limit
+  double camera_lost_s = 3.0;          // no frame for this long ends the run (failed)
+  double max_seconds = 0.0;            // 0 = no limit
   double first_frame_timeout_s = 5.0;  // the camera must deliver its first frame within this
-  bool write_log = true;            // false: no run record (tests of the loop alone)
+  bool write_log = true;               // false: no run record (tests of the loop alone)
 
   Status Validate() const;
 };
 
 // What the loop did with one camera frame, for a progress display.
 struct NavRunFrame {
-  double t = 0.0;       // s since the run started
-  int64_t frame = 0;    // 0, 1, 2 ... frames of this run
-  NavStep step;         // the Navigator's answer
-  DriveStep drive;      // what was sent
+  double t = 0.0;                             // s since the run started
+  int64_t frame = 0;                          // 0, 1, 2 ... frames of this run
+  NavStep step;                               // the Navigator's answer
+  DriveStep drive;                            // what was sent
   std::optional<int64_t> prev_key, next_key;  // key image ids of I_P, I_N
   Pose2 odometry;
 };
@@ -84,7 +84,7 @@ struct NavRunResult {
   double command_rate_hz = 0.0;  // commands per second of run time
   double processing_ms_median = 0.0;
   double processing_ms_p95 = 0.0;
-  std::vector<StopEvent> stops;  // every stop the supervisor made, in order
+  std::vector<StopEvent> stops;    // every stop the supervisor made, in order
   std::filesystem::path log_path;  // the run record (empty without one)
   bool robot_stopped = true;       // false when stopping the robot at the end failed
 };

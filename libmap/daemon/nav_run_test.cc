@@ -188,12 +188,14 @@ TEST_F(NavRunTest, ASilentCameraStopsTheRobotAndEndsTheRun) {
   EXPECT_EQ(result->stops.front().reason, StopReason::kCameraTimeout);
   const auto stop_logged = log.First("stop: camera_timeout");
   ASSERT_TRUE(stop_logged.has_value());
-  const double report_s = std::chrono::duration<double>(*stop_logged - camera.last_delivery()).count();
+  const double report_s =
+      std::chrono::duration<double>(*stop_logged - camera.last_delivery()).count();
   const auto zero = FirstZeroVelAfter(fake, camera.last_delivery());
   ASSERT_TRUE(zero.has_value()) << "the robot was never stopped";
   const double stop_s = std::chrono::duration<double>(*zero - camera.last_delivery()).count();
-  std::printf("silent camera: stop reported %.3f s and VEL 0 on the wire %.3f s after the last frame\n",
-              report_s, stop_s);
+  std::printf(
+      "silent camera: stop reported %.3f s and VEL 0 on the wire %.3f s after the last frame\n",
+      report_s, stop_s);
   EXPECT_LT(report_s, 1.0);
   EXPECT_LT(stop_s, 1.0);
   EXPECT_EQ(mailbox.status().last_stop_reason, "camera_timeout");
@@ -231,7 +233,8 @@ TEST_F(NavRunTest, ASilentRobotEndsTheRunWithinASecond) {
   const auto stop_logged = log.First("stop: robot_fault");
   ASSERT_TRUE(stop_logged.has_value());
   const double report_s = std::chrono::duration<double>(*stop_logged - silent_at).count();
-  std::printf("silent robot: the fault was reported %.3f s after the robot went silent\n", report_s);
+  std::printf("silent robot: the fault was reported %.3f s after the robot went silent\n",
+              report_s);
   EXPECT_LT(report_s, 1.0);
   EXPECT_LT(result->frames, int64_t(frames_.size()));
   // The driver's own last words were zero velocities.
@@ -256,11 +259,11 @@ TEST_F(NavRunTest, TheOperatorPausesResumesAndStops) {
   DriveGuard guard(safety_, *robot, log.fn(), &mailbox, nullptr);
   std::vector<NavRunFrame> seen;
   std::vector<NavdStatus> statuses;
-  auto result = RunNavigation(options_, route_, *robot, camera, guard, log.fn(),
-                              [&](const NavRunFrame& f) {
-                                seen.push_back(f);
-                                statuses.push_back(mailbox.status());
-                              });
+  auto result =
+      RunNavigation(options_, route_, *robot, camera, guard, log.fn(), [&](const NavRunFrame& f) {
+        seen.push_back(f);
+        statuses.push_back(mailbox.status());
+      });
   ASSERT_TRUE(result.ok()) << result.status().ToString();
   EXPECT_EQ(result->result, "stopped");
   EXPECT_EQ(result->reason, "operator_stop");
@@ -333,7 +336,8 @@ TEST_F(NavRunTest, ServeModeRunsWhatTheOperatorAsksForUntilASignal) {
   for (int i = 0; i < 5; ++i) {
     char name[32];
     std::snprintf(name, sizeof name, "%06d.png", i);
-    fs::copy_file(teach_.recording / "frames" / name, dir / name, fs::copy_options::overwrite_existing);
+    fs::copy_file(teach_.recording / "frames" / name, dir / name,
+                  fs::copy_options::overwrite_existing);
   }
   NavdConfig config;
   config.robot = fake.url();
@@ -354,7 +358,8 @@ TEST_F(NavRunTest, ServeModeRunsWhatTheOperatorAsksForUntilASignal) {
   };
   auto wait_for = [&](const std::function<bool()>& done) {
     const auto deadline = Clock::now() + std::chrono::seconds(20);
-    while (Clock::now() < deadline && !done()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    while (Clock::now() < deadline && !done())
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
     return done();
   };
   // The first run ends when the five frames are used up; navd stays up, robot stopped.
@@ -369,7 +374,8 @@ TEST_F(NavRunTest, ServeModeRunsWhatTheOperatorAsksForUntilASignal) {
   EXPECT_TRUE(wait_for([&] {
     std::lock_guard lock(log.mutex);
     int runs = 0;
-    for (const auto& [t, m] : log.lines) runs += m.find("run of route 'teach'") != std::string::npos;
+    for (const auto& [t, m] : log.lines)
+      runs += m.find("run of route 'teach'") != std::string::npos;
     return runs == 2;
   }));
   signal = SIGTERM;
@@ -399,4 +405,3 @@ TEST_F(NavRunTest, ServeModeRunsWhatTheOperatorAsksForUntilASignal) {
 
 }  // namespace
 }  // namespace vmap
-
