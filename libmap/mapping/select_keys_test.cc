@@ -33,6 +33,13 @@ struct Recording {
   std::vector<OdometryRow> truth;  // ground truth per frame
 };
 
+// Names the scratch folders of this build's test binary: other builds of the project (other build
+// folders) may run the same tests at the same time.
+std::string BuildTag() {
+  std::error_code ec;
+  return Sha256Hex(fs::read_symlink("/proc/self/exe", ec).string()).substr(0, 10);
+}
+
 // Records `path` of `world` in the simulator and imports it as sequence "teach". Recordings are
 // cached on disk for the test processes of one build (ctest runs every test in its own process,
 // several at a time), under a lock; each caller gets its own copy of the map.
@@ -75,7 +82,8 @@ Recording RecordAndImport(const std::string& world, const std::string& path, dou
   ::close(lock);
   Recording r;
   r.dir = fs::path(::testing::TempDir()) /
-          ("vmap_keys_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" + key);
+          ("vmap_keys_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" + key +
+           "_" + BuildTag());
   fs::remove_all(r.dir);
   fs::create_directories(r.dir);
   r.map = r.dir / "map.db";
@@ -395,7 +403,7 @@ INSTANTIATE_TEST_SUITE_P(Worlds, WorldSelection,
 TEST(RealSelection, OfficeSequenceEachFamily) {
   const fs::path frames = fs::path(VMAP_SHARED_DATA_DIR) / "real" / "office_realsense" / "rgb";
   if (!fs::exists(frames)) GTEST_SKIP() << frames << " is not here";
-  const fs::path dir = fs::path(::testing::TempDir()) / "vmap_keys_office";
+  const fs::path dir = fs::path(::testing::TempDir()) / ("vmap_keys_office_" + BuildTag());
   fs::remove_all(dir);
   fs::create_directories(dir);
   ImportOptions io;
