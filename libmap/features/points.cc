@@ -66,6 +66,7 @@ namespace {
 
 CornerPatch MakeCornerPatch(const TrackingImage& ref, const cv::Point2f& ref_pt, int r) {
   CornerPatch p;
+  if (ref.intensity.empty() || ref.grad_x.empty() || ref.grad_y.empty()) return p;  // not a reference
   const int count = (2 * r + 1) * (2 * r + 1);
   p.tmpl.assign(size_t(count) + 8, 0.0f);  // the padding lets AVX2 read 8 from any pixel
   p.jac.resize(size_t(count));
@@ -394,10 +395,8 @@ ReferenceCorners PrepareReferenceCorners(const TrackingImage& reference, const s
   r.points = points;
   r.patch_radius_px = options.patch_radius_px;
   auto patches = std::make_shared<ReferenceCorners::Patches>();
-  if (!reference.intensity.empty()) {
-    patches->corners.reserve(points.size());
-    for (const auto& p : points) patches->corners.push_back(MakeCornerPatch(reference, p, options.patch_radius_px));
-  }
+  patches->corners.reserve(points.size());
+  for (const auto& p : points) patches->corners.push_back(MakeCornerPatch(reference, p, options.patch_radius_px));
   r.patches = std::move(patches);
   return r;
 }

@@ -78,6 +78,7 @@ struct ReferenceCorners {
   struct Patches;           // points.cc
   std::shared_ptr<const Patches> patches;
 };
+// `reference`: from PrepareTracking (an image without gradients tracks no corner with the model).
 ReferenceCorners PrepareReferenceCorners(const TrackingImage& reference, const std::vector<cv::Point2f>& points,
                                          const TrackOptions& options = {});
 
