@@ -27,6 +27,7 @@ using Eigen::Vector2d;
 // measures the collision model rather than navigation.
 constexpr double kWaitOffPath = 0.55;
 constexpr double kWaitWithin = 1.5;  // m between the robot and the crossing point
+constexpr double kStepAwayWithin = 0.9;  // m between the robot's centre and a walker's
 constexpr double kCrossingHalfLength = 2.0;
 constexpr double kWallMargin = 0.35;  // m kept between a walker's turning point and a wall
 constexpr double kClearAhead = 1.5;     // m: no crossing closer than this ahead of the start
@@ -75,7 +76,7 @@ struct Crossing {
   Vector2d point;    // where it crosses the path
   Vector2d tangent;  // of the path there
   double speed = 0.0;
-  bool waiting = false;
+  enum class Mode { kWalk, kWait, kAway } mode = Mode::kWalk;
 };
 
 std::vector<Crossing> MakeCrossings(const sim::World& world, const std::vector<Pose2>& truth, double start_m,
@@ -144,27 +145,43 @@ double CyclePosition(const sim::Person& p, double t) {
 }
 
 // Freezes a walker next to the path while the robot passes its crossing, and lets it go on
-// afterwards from where it stood. Called between frames, at simulated time t.
+// afterwards from where it stood; a walker the robot comes close to anyway (a robot off its path)
+// steps back along its walk, away from the robot. Called between frames, at simulated time t.
 void UpdateWalker(Crossing* x, sim::Person* p, const Pose2& robot, double t) {
   const double len = (p->to - p->from).norm();
   const double s = CyclePosition(*p, t);
+  const double along = s < len ? s : 2 * len - s;  // m from `from`
   const Vector2d u = (p->to - p->from) / len;
-  const double sign = s < len ? 1.0 : -1.0;
+  const double heading = s < len ? 1.0 : -1.0;     // +1: towards `to`
   const Vector2d n(-x->tangent.y(), x->tangent.x());
-  const double lateral = (p->PositionAt(t) - x->point).dot(n);
-  const bool toward = lateral * sign * u.dot(n) < 0;
+  const Vector2d pos = p->from + u * along;
+  const double lateral = (pos - x->point).dot(n);
   const Vector2d r = Xy(robot);
-  const double ahead = (x->point - r).dot(x->tangent);
-  const bool wait = toward && std::abs(lateral) > kWaitOffPath && (x->point - r).norm() < kWaitWithin && ahead > -0.4;
-  if (wait && !x->waiting) {
-    p->phase = s;
-    p->speed = 0.0;
-    x->waiting = true;
-  } else if (!wait && x->waiting) {
-    p->speed = x->speed;
-    p->phase = s - x->speed * t;
-    x->waiting = false;
+  using Mode = Crossing::Mode;
+  Mode mode = Mode::kWalk;
+  double direction = heading;
+  if ((pos - r).norm() < kStepAwayWithin) {
+    direction = (pos - r).dot(u) >= 0 ? 1.0 : -1.0;
+    const bool at_end = direction > 0 ? along > len - 0.05 : along < 0.05;
+    mode = at_end ? Mode::kWait : Mode::kAway;
+  } else {
+    const bool toward = lateral * heading * u.dot(n) < 0;
+    const double ahead = (x->point - r).dot(x->tangent);
+    if (toward && std::abs(lateral) > kWaitOffPath && (x->point - r).norm() < kWaitWithin && ahead > -0.4) {
+      mode = Mode::kWait;
+    }
   }
+  if (mode == x->mode && !(mode == Mode::kAway && direction != heading)) return;
+  // Continue from the current place: the cycle position of `along` walking in `direction`.
+  const double s_now = direction > 0 ? along : 2 * len - along;
+  if (mode == Mode::kWait) {
+    p->speed = 0.0;
+    p->phase = s_now;
+  } else {
+    p->speed = x->speed;
+    p->phase = s_now - x->speed * t;
+  }
+  x->mode = mode;
 }
 
 struct TeachTruth {

@@ -101,7 +101,8 @@ nlohmann::json ToJson(const SimRunSummary& summary, bool with_frames = true);
 // closer) at 0.4-0.7 m/s, starting near the end of its walk (off the path) at a seed-drawn
 // distance. During a run they let the robot pass: a walker not yet within 0.55 m of the path
 // waits there while the robot is within 1.5 m of its crossing and has not passed it; one already
-// crossing walks on (it is then seen crossing in front of the robot). Deterministic in (world,
+// crossing walks on (it is then seen crossing in front of the robot); one the robot comes within
+// 0.9 m of steps back along its walk, away from the robot. Deterministic in (world,
 // truth, start_m, seed, count); empty when the remaining path is too short.
 std::vector<sim::Person> CrossingPeople(const sim::World& world, const std::vector<Pose2>& truth, double start_m,
                                         uint64_t seed, int count = 3);

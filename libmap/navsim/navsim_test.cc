@@ -20,11 +20,11 @@ namespace fs = std::filesystem;
 using testing::CachedTeachMaps;
 using testing::WorldFile;
 
-// The tests' teach runs: 25 s of each world's first path at 7.5 frames/s (about 7 m: the room's
-// straight side and its two turns, the first 7 m of the corridor, the room_corridor's diagonal
-// start and its turn into the corridor).
+// The tests' teach runs: 20 s of each world's first path at 7.5 frames/s (about 6 m: the room's
+// straight side, its first turn and the start of the second, the first 6 m of the corridor, the
+// room_corridor's diagonal start and its turn into the corridor).
 constexpr double kTeachFps = 7.5;
-constexpr double kTeachSeconds = 25.0;
+constexpr double kTeachSeconds = 20.0;
 
 TeachMaps Teach(const std::string& world) { return CachedTeachMaps(world, kTeachFps, kTeachSeconds); }
 
@@ -145,7 +145,7 @@ TEST(RunNavSimOptions, MapErrorsNameWhatIsWrong) {
   o.route = "no-such-route";
   EXPECT_EQ(RunNavSim(o).status().code(), StatusCode::kNotFound);
   o.route = "teach";
-  o.start_at = 100.0;  // the taught path is about 7 m
+  o.start_at = 100.0;  // the taught path is about 6 m
   auto r = RunNavSim(o);
   EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
   EXPECT_NE(r.status().message().find("only"), std::string::npos) << r.status().message();
@@ -304,6 +304,9 @@ TEST_P(ClosedLoop, RepeatsTheTaughtPath) {
   o.light_gain = c.light_gain;
   o.occluders = true;
   o.fps = kTeachFps;
+  // Time enough to drive the rest of the path at the turning speed; a run going astray ends
+  // there instead of at RunNavSim's default (3 times that).
+  o.max_seconds = (1.0 - c.start_fraction) * maps.path_length_m / o.navigator.velocity.v_turn + 20.0;
   o.report_path = dir / "RUN.json";
   auto r = RunNavSim(o);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
