@@ -675,7 +675,14 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
       return out;
     }
     if (!out.switched) s.end_remaining -= travelled;
-    if (s.end_remaining <= 0) {
+    // The image says the robot is at the last key image's place when the current view is nearly
+    // that image: MI normalized by I_a's own above 0.9, or most of its features matched. (The
+    // switch onto the last edge may come late, after I_P's place: MI's rule switches about
+    // halfway to I_NN, so the odometry length alone can overshoot.)
+    const NavKey& last = s.route.keys[size_t(s.prev + 1)];
+    const int features = last.lines.size() + int(s.route.family == KeyFamily::kLinesPoints ? last.corners.size() : 0);
+    const bool at_last = s.family_is_mi() ? m.mi_n >= 0.9 : features > 0 && m.two_n >= 0.7 * features;
+    if (s.end_remaining <= 0 || at_last) {
       finish(NavState::kEnd, "end of route");
       out.prev = s.prev;
       out.next = s.prev + 1;

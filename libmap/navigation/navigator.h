@@ -50,7 +50,9 @@ struct LocalizationOptions {
   double relocalize_seconds = 3.0;
   // End of route: with I_N the last key image there is no I_NN to switch on; the robot drives on
   // for the odometry length of the last edge from the moment it switched onto it (half of it
-  // when the run started in that segment), or stops at once when the map has no odometry.
+  // when the run started in that segment), or stops at once when the map has no odometry; it
+  // also stops when the view is nearly the last key image (normalized MI >= 0.9, or 70 % of its
+  // features matched).
   Status Validate() const;
 };
 

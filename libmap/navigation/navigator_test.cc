@@ -128,7 +128,10 @@ TEST_P(NavigatorFamilies, TeachFramesInOrderVisitEveryKeyImage) {
     auto step = (*nav)->Step(TeachFrame(t, i), double(i) / 15.0, t.truth[size_t(i)].pose);
     ASSERT_TRUE(step.ok()) << step.status().ToString();
     last = step->state;
-    if (last == NavState::kEnd) break;
+    if (last == NavState::kEnd) {
+      last_prev = step->prev;
+      break;
+    }
     ASSERT_EQ(step->state, NavState::kLocalized) << "frame " << i << ": " << step->reason;
     EXPECT_GE(step->prev, last_prev) << "frame " << i;
     EXPECT_LE(step->prev, last_prev + 1) << "frame " << i;
@@ -146,9 +149,7 @@ TEST_P(NavigatorFamilies, TeachFramesInOrderVisitEveryKeyImage) {
   // the end rule then drives the last edge's odometry length, which the remaining teach frames
   // may not cover. The closed-loop runs (libmap/navsim) check the stop at the end.
   EXPECT_EQ(last_prev, int(route->keys.size()) - 2);
-  if (GetParam() == KeyFamily::kLines) {
-    EXPECT_EQ(last, NavState::kEnd);
-  }
+  EXPECT_EQ(last, NavState::kEnd);
   EXPECT_EQ((*nav)->key_switches(), int(route->keys.size()) - 2);
 }
 
