@@ -344,10 +344,11 @@ TEST_F(CliTest, NavdRunSimAndReplay) {
                         "failed", "final_state", "processing_ms"})
     EXPECT_TRUE(j["summary"].contains(k)) << k;
   EXPECT_EQ(j["summary"]["frames"], frames);
-  EXPECT_EQ(j["summary"]["final_state"], "localized");
+  EXPECT_EQ(j["summary"]["final_state"], "end");
+  EXPECT_EQ(j["summary"]["reached_end"], true);
   EXPECT_EQ(j["summary"]["key_switches"].get<int64_t>(), keys - 2);
-  // The teach frames end at the last key image, before the end-of-route rule (the last edge's
-  // length driven after switching onto it) can be met: the replay ends in the last segment.
+  // The teach frames end at the last key image: the view is then that image, which ends the
+  // route (the end-of-route rule), on the last segment.
   EXPECT_EQ(j["frames"].back()["next_key_frame"].get<int64_t>(), frames - 1);
   // The text timeline, on the first frames only.
   const fs::path few = dir_ / "few";
