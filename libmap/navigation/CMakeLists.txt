@@ -4,7 +4,7 @@ vmap_add_module(navigation
   SOURCES nav_route.cc control.cc navigator.cc replay.cc
   HEADERS nav_route.h control.h navigator.h replay.h
   PUBLIC_LIBS vmap_mapping vmap_store vmap_features vmap_similarity vmap_geometry
-  PRIVATE_LIBS opencv_imgproc opencv_imgcodecs opencv_calib3d)
+  PRIVATE_LIBS vmap_io opencv_imgproc opencv_imgcodecs opencv_calib3d)
 
 # The teach-run fixture the navigation tests share (navigation, navsim, navd).
 if(VMAP_BUILD_TESTS)
