@@ -9,7 +9,7 @@ vmap_add_module(navigation
 # The teach-run fixture the navigation tests share (navigation, navsim, navd).
 if(VMAP_BUILD_TESTS)
   add_library(vmap_teach_fixture STATIC teach_fixture_test_util.cc)
-  target_link_libraries(vmap_teach_fixture PUBLIC vmap_mapping vmap_io GTest::gtest PRIVATE vmap_ops vmap_sim vmap_warnings)
+  target_link_libraries(vmap_teach_fixture PUBLIC vmap_mapping vmap_io GTest::gtest PRIVATE vmap_navsim vmap_warnings)
   target_compile_definitions(vmap_teach_fixture PRIVATE VMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 

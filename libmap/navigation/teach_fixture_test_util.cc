@@ -11,9 +11,7 @@
 
 #include "libmap/core/files.h"
 #include "libmap/core/sha256.h"
-#include "libmap/mapping/select_keys.h"
-#include "libmap/ops/import.h"
-#include "libmap/sim/record.h"
+#include "libmap/navsim/navsim.h"
 
 namespace vmap::testing {
 
@@ -34,51 +32,26 @@ TeachMap MakeTeachMap(const TeachSpec& spec, KeyFamily family) {
   }
   const fs::path cache = fs::path(::testing::TempDir()) / ("vmap_teach_cache_" + stamp) / key;
   fs::create_directories(cache.parent_path());
-  const std::string family_name = KeyFamilyName(family);
-  std::string fam = family_name;
+  std::string fam = KeyFamilyName(family);
   for (char& c : fam) {
     if (c == '+') c = '_';
   }
-  const fs::path mapped = cache / ("map_" + fam + ".db");
+  const fs::path mapped = cache / (fam + ".db");  // RecordTeachMaps: out_dir/<family>.db
   const int lock = ::open((cache.string() + ".lock").c_str(), O_CREAT | O_RDWR, 0644);
   ::flock(lock, LOCK_EX);
   if (!fs::exists(cache / "done")) {
     fs::remove_all(cache);
-    sim::RecordSimOptions o;
+    navsim::TeachMapsOptions o;
     o.world_file = out.world_file;
     o.path_name = spec.path;
-    o.out_dir = cache / "rec";
+    o.out_dir = cache;
     o.fps = spec.fps;
     o.speed = spec.speed;
     o.seed = spec.seed;
     o.max_seconds = spec.max_seconds;
-    auto rec = sim::RunRecordSim(o);
-    EXPECT_TRUE(rec.ok()) << rec.status().ToString();
-    ImportOptions io;
-    io.map_path = cache / "map.db";
-    io.name = "teach";
-    io.images_dir = o.out_dir / "frames";
-    io.odometry_file = o.out_dir / "odometry.csv";
-    io.camera_file = o.out_dir / "camera.yaml";
-    auto imp = RunImport(io);
-    EXPECT_TRUE(imp.ok()) << imp.status().ToString();
-    if (rec.ok() && imp.ok()) std::ofstream(cache / "done") << "ok\n";
-  }
-  if (fs::exists(cache / "done") && !fs::exists(mapped)) {
-    const fs::path tmp = cache / ("tmp_" + fam + ".db");
-    fs::remove(tmp);
-    fs::copy_file(cache / "map.db", tmp);
-    SelectKeysOptions so;
-    so.map_path = tmp;
-    so.sequence = "teach";
-    so.route = "teach";
-    so.family = family;
-    auto r = RunSelectKeys(so);
-    EXPECT_TRUE(r.ok()) << r.status().ToString();
-    if (r.ok()) {
-      for (const char* suffix : {"-wal", "-shm"}) fs::remove(tmp.string() + suffix);
-      fs::rename(tmp, mapped);
-    }
+    auto made = navsim::RecordTeachMaps(o);
+    EXPECT_TRUE(made.ok()) << made.status().ToString();
+    if (made.ok()) std::ofstream(cache / "done") << "ok\n";
   }
   ::flock(lock, LOCK_UN);
   ::close(lock);
@@ -94,6 +67,8 @@ TeachMap MakeTeachMap(const TeachSpec& spec, KeyFamily family) {
   fs::create_directories(dir);
   out.map = dir / "map.db";
   fs::copy_file(mapped, out.map);
+  // The map may still hold pages in its write-ahead log: copied beside it, SQLite replays them.
+  if (fs::exists(mapped.string() + "-wal")) fs::copy_file(mapped.string() + "-wal", out.map.string() + "-wal");
   auto truth = LoadOdometryCsv(out.recording / "groundtruth.csv");
   EXPECT_TRUE(truth.ok()) << truth.status().ToString();
   if (truth.ok()) out.truth = *truth;

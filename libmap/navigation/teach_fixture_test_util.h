@@ -1,5 +1,6 @@
-// Test fixture shared by the navigation tests (navigation, navsim, navd): a simulator teach run
-// recorded, imported as sequence "teach" and mapped with one key-image family, cached on disk
+// Test fixture shared by the navigation tests (navigation, daemon, navd): a simulator teach run
+// recorded, imported as sequence "teach" and mapped with each key-image family
+// (navsim::RecordTeachMaps), cached on disk
 // for the test processes of one build (ctest runs each test in its own process, several at a
 // time) under a file lock. Each caller gets its own copy of the map.
 #pragma once
@@ -29,7 +30,7 @@ struct TeachMap {
   std::vector<OdometryRow> truth;     // ground truth per teach frame
 };
 
-// Records, imports and selects key images with `family` (route "teach"). Failures are reported
+// The map of `family` (route "teach"); the three families are mapped once per build. Failures are reported
 // as GoogleTest failures; the returned map is then missing.
 TeachMap MakeTeachMap(const TeachSpec& spec, KeyFamily family);
 
