@@ -359,7 +359,7 @@ struct Navigator::Impl {
     int two_nn = 0;       // n(I_a, I_NN)
     int two_n = 0;        // n(I_a, I_N)
     int two_p = 0;        // n(I_P, I_a)
-    double mi_n = 0, mi_nn = 0, mi_p = 0;  // normalized MI
+    double mi_n = 0, mi_nn = 0;  // normalized MI with I_N, I_NN
     bool pose_known = false; // lines+points: the relative pose of I_a and I_N was estimated
     bool passed_n = false;   // and puts I_a's camera centre ahead of I_N's
     std::optional<LawTerm> law;
@@ -667,25 +667,20 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
 
   // End of route: I_N is the last key image (no I_NN).
   if (s.prev + 2 >= s.n_keys()) {
-    if (!s.end_segment_armed || !odometry) {
-      finish(NavState::kEnd, "end of route");
-      out.prev = s.prev;
-      out.next = s.prev + 1;
-      out.ms = MsSince(t0);
-      return out;
+    bool end = !s.end_segment_armed || !odometry;
+    if (!end) {
+      if (!out.switched) s.end_remaining -= travelled;
+      // The image says the robot is at the last key image's place when the current view is
+      // nearly that image: MI normalized by I_a's own above 0.9, or most of its features matched.
+      // (The switch onto the last edge may come late, after I_P's place: MI's rule switches about
+      // halfway to I_NN, so the odometry length alone can overshoot.)
+      const NavKey& last = s.route.keys[size_t(s.prev + 1)];
+      const int features = last.lines.size() + int(s.route.family == KeyFamily::kLinesPoints ? last.corners.size() : 0);
+      const bool at_last = s.family_is_mi() ? m.mi_n >= 0.9 : features > 0 && m.two_n >= 0.7 * features;
+      end = s.end_remaining <= 0 || at_last;
     }
-    if (!out.switched) s.end_remaining -= travelled;
-    // The image says the robot is at the last key image's place when the current view is nearly
-    // that image: MI normalized by I_a's own above 0.9, or most of its features matched. (The
-    // switch onto the last edge may come late, after I_P's place: MI's rule switches about
-    // halfway to I_NN, so the odometry length alone can overshoot.)
-    const NavKey& last = s.route.keys[size_t(s.prev + 1)];
-    const int features = last.lines.size() + int(s.route.family == KeyFamily::kLinesPoints ? last.corners.size() : 0);
-    const bool at_last = s.family_is_mi() ? m.mi_n >= 0.9 : features > 0 && m.two_n >= 0.7 * features;
-    if (s.end_remaining <= 0 || at_last) {
+    if (end) {
       finish(NavState::kEnd, "end of route");
-      out.prev = s.prev;
-      out.next = s.prev + 1;
       out.ms = MsSince(t0);
       return out;
     }
