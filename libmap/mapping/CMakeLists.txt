@@ -12,5 +12,6 @@ vmap_add_test(vmap_mapping_test
 if(VMAP_BUILD_BENCHMARKS)
   add_executable(vmap_select_keys_benchmark select_keys_benchmark.cc)
   target_link_libraries(vmap_select_keys_benchmark PRIVATE vmap_mapping vmap_ops vmap_sim benchmark::benchmark vmap_warnings)
-  target_compile_definitions(vmap_select_keys_benchmark PRIVATE VMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_compile_definitions(vmap_select_keys_benchmark PRIVATE VMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    VMAP_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
 endif()
