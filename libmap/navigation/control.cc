@@ -31,6 +31,7 @@ Status LawWeights::Validate() const {
   if (!(lambda > 0) || !std::isfinite(lambda)) return InvalidArgument("control gain lambda must be > 0");
   if (!(h1 >= 0 && h2 >= 0 && h1 + h2 > 0)) return InvalidArgument("control weights h1, h2 must be >= 0, not both 0");
   if (!(epsilon > 0)) return InvalidArgument("control epsilon must be > 0");
+  if (!(robust_scale_floor > 0)) return InvalidArgument("robust_scale_floor must be > 0");
   return Status::Ok();
 }
 
@@ -51,9 +52,89 @@ std::pair<double, double> SideWeights(bool have_n, bool have_nn, double h1, doub
 
 }  // namespace
 
+namespace {
+
+// One line's equation in the robust lines law: e + J delta = 0, weighted by w (h1 or h2).
+struct LineResidual {
+  double e = 0, j = 0, w = 1;
+  int side = 0;  // 0: to I_N, 1: to I_NN
+};
+
+// The weighted median of the values, weights > 0.
+double WeightedMedian(std::vector<std::pair<double, double>> vw) {
+  std::sort(vw.begin(), vw.end());
+  double total = 0;
+  for (const auto& [v, w] : vw) total += w;
+  double acc = 0;
+  for (const auto& [v, w] : vw) {
+    acc += w;
+    if (acc >= 0.5 * total) return v;
+  }
+  return vw.back().first;
+}
+
+std::optional<LawTerm> RobustLinesLaw(const std::vector<LineResidual>& r, const LawWeights& w) {
+  // Start: the weighted median of each line's own rotation -e_i / J_i, weights w_i J_i^2 (the
+  // lines that see the rotation best). Lines with |J| below epsilon cannot vote.
+  std::vector<std::pair<double, double>> votes;
+  for (const auto& x : r) {
+    if (std::abs(x.j) >= w.epsilon) votes.emplace_back(-x.e / x.j, x.w * x.j * x.j);
+  }
+  if (votes.empty()) return std::nullopt;
+  double delta = WeightedMedian(std::move(votes));
+  std::vector<double> robust(r.size(), 1.0);
+  for (int it = 0; it < 8; ++it) {
+    // Scale: 1.4826 MAD of the residuals e_i + J_i delta, floored.
+    std::vector<double> res;
+    res.reserve(r.size());
+    for (const auto& x : r) res.push_back(std::abs(x.e + x.j * delta));
+    std::nth_element(res.begin(), res.begin() + res.size() / 2, res.end());
+    const double sigma = std::max(1.4826 * res[res.size() / 2], w.robust_scale_floor);
+    const double c = 4.685 * sigma;  // Tukey's biweight constant (95 % efficiency)
+    double num = 0, den = 0;
+    for (size_t i = 0; i < r.size(); ++i) {
+      const double u = (r[i].e + r[i].j * delta) / c;
+      robust[i] = std::abs(u) < 1 ? (1 - u * u) * (1 - u * u) : 0.0;
+      num += robust[i] * r[i].w * r[i].j * r[i].e;
+      den += robust[i] * r[i].w * r[i].j * r[i].j;
+    }
+    if (den < w.epsilon * w.epsilon * 1e-3) break;
+    const double next = -num / den;
+    const bool done = std::abs(next - delta) < 1e-6;
+    delta = next;
+    if (done) break;
+  }
+  double sw = 0, sjj = 0;
+  int kept[2] = {0, 0};
+  for (size_t i = 0; i < r.size(); ++i) {
+    if (robust[i] <= 0) continue;
+    sw += robust[i] * r[i].w;
+    sjj += robust[i] * r[i].w * r[i].j * r[i].j;
+    ++kept[r[i].side];
+  }
+  if (sw <= 0) return std::nullopt;
+  LawTerm t;
+  t.jacobian = std::max(std::sqrt(sjj / sw), w.epsilon);
+  t.error = -delta * t.jacobian;
+  t.omega = w.lambda * delta;  // = -lambda error / jacobian
+  t.count = std::max(kept[0], kept[1]);  // lines, as the centroid form counts them
+  return t;
+}
+
+}  // namespace
+
 std::optional<LawTerm> LinesLaw(const std::vector<std::pair<PolarLine, PolarLine>>& to_n,
                                 const std::vector<std::pair<PolarLine, PolarLine>>& to_nn, const LawWeights& w) {
   if (to_n.empty() && to_nn.empty()) return std::nullopt;
+  if (w.lines_form == LinesLawForm::kRobust) {
+    // Each side's lines enter with its weight shared among them, as in the centroid form.
+    const auto [wn, wnn] = SideWeights(!to_n.empty(), !to_nn.empty(), w.h1, w.h2);
+    std::vector<LineResidual> r;
+    r.reserve(to_n.size() + to_nn.size());
+    for (const auto& [a, k] : to_n) r.push_back({a.X() - k.X(), a.JOmega(), wn / double(to_n.size()), 0});
+    for (const auto& [a, k] : to_nn) r.push_back({a.X() - k.X(), a.JOmega(), wnn / double(to_nn.size()), 1});
+    return RobustLinesLaw(r, w);
+  }
   // Centroid abscissae X_a, X_key over each matched set, J_a over the lines of I_a (6.11).
   auto centroid = [](const std::vector<std::pair<PolarLine, PolarLine>>& m, double* xa, double* xk, double* j) {
     *xa = *xk = *j = 0;

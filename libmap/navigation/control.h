@@ -40,11 +40,35 @@ struct PointFeaturePair {
   double x_a = 0.0;
 };
 
+// How the lines law (6.13) turns the matched lines into one error and one Jacobian.
+enum class LinesLawForm {
+  // The thesis: the centroid of the foot-point abscissae and the mean of the lines' Jacobians,
+  // omega = -lambda mean(e_i) / mean(J_i). One line matched to a wrong line of the key image
+  // shifts the centroid by its error / n, and the mean Jacobian divides that: near-horizontal
+  // lines have J_i = -rho^2 < 0 (cos^2 + rho^2 cos 2 theta at theta = 90 deg), so in a view of
+  // skirting and ceiling tiles mean(J) is small and the shift is amplified (control_test.cc: one
+  // wrong match of seven, mean J 0.13, omega off by more than 0.1 rad/s).
+  kCentroid,
+  // vmap (the default): the rotation that best explains every line's own error, a robust fit
+  // of e_i + J_i delta = 0 over the lines (iteratively reweighted least squares with Tukey's
+  // biweight, the scale from the median absolute deviation, started at the weighted median of
+  // -e_i / J_i): omega = lambda delta. A wrong match is rejected, and lines that hardly move
+  // with the rotation (J_i ~ 0) weigh little. For lines of equal J without outliers it is the
+  // centroid law. In the simulator's room (lines, from the start, light 0.7) the run lost at the
+  // second corner with the centroid law (the law's omega jumped by +-0.5 rad/s between frames)
+  // completes with lateral p95 3.3 cm.
+  kRobust,
+};
+
 struct LawWeights {
   double lambda = 1.0;  // gain
   double h1 = 0.7;      // weight of the error to I_N (h1 for lines, g1 for points)
   double h2 = 0.3;      // weight of the error to I_NN (feed-forward)
   double epsilon = 0.01;  // guard on J_a (6.13): |J| is never below it
+  LinesLawForm lines_form = LinesLawForm::kRobust;
+  // kRobust: the least residual scale (normalized units; 0.003 is 1.5 px at f = 500 px), so that
+  // lines that agree to the pixel are not rejected for tiny differences.
+  double robust_scale_floor = 0.003;
   Status Validate() const;
 };
 
@@ -57,9 +81,11 @@ struct LawTerm {
 };
 
 // (6.13): omega = -lambda / (J_a +- eps) (h1 (X_a - X_N) + h2 (X_a - X_NN)), X the centroid of
-// the foot-point abscissae. `to_n` / `to_nn`: lines of I_a matched in I_N / I_NN (the thesis uses
-// the three-view set for both; when only one side has matches its weight is 1). nullopt when no
-// line is given.
+// the foot-point abscissae (LinesLawForm::kCentroid), or its robust per-line form (kRobust, the
+// default: see LinesLawForm). `to_n` / `to_nn`: lines of I_a matched in I_N / I_NN (the thesis
+// uses the three-view set for both; when only one side has matches its weight is 1). nullopt when
+// no line is given. kRobust reports error and jacobian such that omega = -lambda error / jacobian
+// and jacobian^2 is the mean J_i^2 of the lines kept (what (7.10) combines), count the lines kept.
 std::optional<LawTerm> LinesLaw(const std::vector<std::pair<PolarLine, PolarLine>>& to_n,
                                 const std::vector<std::pair<PolarLine, PolarLine>>& to_nn, const LawWeights& w);
 // (7.6): omega = -lambda / J_wP (g1 (x_a - x_N) + g2 (x_a - x_NN)), J_wP = mean(1 + x_a^2).

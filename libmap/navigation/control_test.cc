@@ -81,12 +81,86 @@ TEST(LinesLaw, TurnsBackTowardsTheKeyImage) {
 
 TEST(LinesLaw, FeedForwardWeights) {
   LawWeights w;  // h1 = 0.7, h2 = 0.3
+  w.lines_form = LinesLawForm::kCentroid;
   auto to_n = RotatedLines(0.02), to_nn = RotatedLines(0.10);
   auto both = LinesLaw(to_n, to_nn, w);
   auto n_only = LinesLaw(to_n, {}, w);
   auto nn_only = LinesLaw({}, to_nn, w);
   ASSERT_TRUE(both && n_only && nn_only);
   EXPECT_NEAR(both->error, 0.7 * n_only->error + 0.3 * nn_only->error, 1e-12);
+}
+
+// A scene of a corner facing a plain wall: two vertical lines (a door frame) and several long
+// near-horizontal lines far from the image centre (skirting, ceiling tiles), whose Jacobians are
+// negative (-rho^2).
+std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> CornerScene() {
+  return {{{-0.4, -1.0, 3.0}, {-0.4, 1.0, 3.0}},  {{0.5, -1.0, 3.2}, {0.5, 1.0, 3.2}},
+          {{-2.0, 1.2, 3.0}, {2.0, 1.25, 3.0}},   {{-2.0, -1.3, 3.0}, {2.0, -1.28, 3.0}},
+          {{-2.0, 1.0, 2.0}, {2.0, 1.05, 2.2}},   {{-2.0, -1.1, 2.2}, {2.0, -1.12, 2.0}},
+          {{-1.5, 0.9, 1.6}, {1.5, 0.92, 1.7}}};
+}
+
+std::vector<std::pair<PolarLine, PolarLine>> Seen(const std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>>& scene,
+                                                  double yaw) {
+  std::vector<std::pair<PolarLine, PolarLine>> out;
+  for (const auto& [A, B] : scene) {
+    out.emplace_back(PolarLine::FromPoints(Project(A, yaw), Project(B, yaw)), PolarLine::FromPoints(Project(A, 0), Project(B, 0)));
+  }
+  return out;
+}
+
+TEST(LinesLaw, RobustFormIsTheCentroidLawForLinesOfEqualJacobian) {
+  // Vertical lines through the image centre row: J = 1 + 0 for each (rho^2 cos 0 with rho = X).
+  // Centroid: -mean(e) / mean(J); robust: the least-squares delta with J_i equal, the same.
+  std::vector<std::pair<PolarLine, PolarLine>> m;
+  for (double x : {-0.3, -0.1, 0.2, 0.35}) m.push_back({PolarLine{std::abs(x + 0.02), x + 0.02 >= 0 ? 0.0 : M_PI}, PolarLine{std::abs(x), x >= 0 ? 0.0 : M_PI}});
+  LawWeights c;
+  c.lines_form = LinesLawForm::kCentroid;
+  const LawWeights r;  // kRobust
+  auto a = LinesLaw(m, {}, c), b = LinesLaw(m, {}, r);
+  ASSERT_TRUE(a && b);
+  EXPECT_NEAR(a->omega, b->omega, 0.002);
+  EXPECT_EQ(b->count, 4);
+}
+
+TEST(LinesLaw, RobustFormHoldsWithWrongMatchesInACorner) {
+  // The corner scene with a pixel of detection noise on each line of I_a, and one of its seven
+  // matches wrong (the right door post paired with a vertical line 0.4 to its left, a poster's
+  // edge): the robust fit turns back by the yaw; the centroid law, whose mean Jacobian the
+  // horizontal lines make small (about 0.13), is far off. (Wrong pairings within the set, such as
+  // the two door posts swapped, leave the centroid unchanged.)
+  const auto scene = CornerScene();
+  auto m = Seen(scene, 0.04);
+  const double noise[] = {0.002, -0.001, 0.002, 0.0015, -0.002, 0.002, 0.001};
+  for (size_t i = 0; i < m.size(); ++i) {
+    m[i].first.rho += noise[i];
+    m[i].first.theta += 1.5 * noise[i];
+  }
+  m[1].second = PolarLine::FromPoints({-0.25, -0.5}, {-0.25, 0.5});
+  LawWeights c;
+  c.lines_form = LinesLawForm::kCentroid;
+  auto centroid = LinesLaw(m, {}, c);
+  auto robust = LinesLaw(m, {}, LawWeights{});
+  ASSERT_TRUE(centroid && robust);
+  EXPECT_NEAR(robust->omega, -0.04, 0.006);
+  EXPECT_EQ(robust->count, 6);
+  EXPECT_GT(std::abs(centroid->omega + 0.04), 0.1) << "centroid omega " << centroid->omega;
+}
+
+TEST(LinesLaw, RobustFormRejectsAWrongMatch) {
+  // RotatedLines' scene plus a fourth vertical line matched to the wrong line of the key image
+  // (0.3 away): the centroid moves by 0.3 / 4; the robust fit drops the wrong match.
+  auto m = RotatedLines(-0.03);
+  m.push_back({PolarLine::FromPoints({0.1, -0.5}, {0.1, 0.5}), PolarLine::FromPoints({-0.2, -0.5}, {-0.2, 0.5})});
+  m.push_back(RotatedLines(-0.03)[0]);  // a second view of a good line keeps the majority clear
+  LawWeights c;
+  c.lines_form = LinesLawForm::kCentroid;
+  auto robust = LinesLaw(m, {}, LawWeights{});
+  auto centroid = LinesLaw(m, {}, c);
+  ASSERT_TRUE(robust && centroid);
+  EXPECT_NEAR(robust->omega, 0.03, 0.005);
+  EXPECT_EQ(robust->count, 4);
+  EXPECT_GT(std::abs(centroid->omega - 0.03), 0.03);
 }
 
 TEST(PointsLaw, SignAndMagnitude) {

@@ -532,6 +532,8 @@ nlohmann::json ToJson(const SimRunSummary& s, bool with_frames) {
                         {"next_key", f.next_key.value},
                         {"v", f.step.v},
                         {"omega", f.step.omega},
+                        {"omega_law", f.step.omega_law},
+                        {"omega_feedforward", f.step.omega_feedforward},
                         {"lines", f.step.lines},
                         {"points", f.step.points},
                         {"mi_n", f.step.mi_n},

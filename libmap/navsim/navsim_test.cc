@@ -343,30 +343,27 @@ TEST_P(ClosedLoop, RepeatsTheTaughtPath) {
 // path in every run.
 INSTANTIATE_TEST_SUITE_P(
     Worlds, ClosedLoop,
-    ::testing::Values(LoopCase{"corridor", KeyFamily::kLines, CombineLaw::kWeighted, 0.3, 1.3, 5},
+    ::testing::Values(LoopCase{"room", KeyFamily::kLines, CombineLaw::kWeighted, 0.0, 0.7, 1},
+                      LoopCase{"corridor", KeyFamily::kLines, CombineLaw::kWeighted, 0.3, 1.3, 5},
                       LoopCase{"corridor", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.0, 0.7, 6},
                       LoopCase{"corridor", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.3, 0.7, 7},
                       LoopCase{"corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.0, 1.3, 8},
+                      LoopCase{"room_corridor", KeyFamily::kLines, CombineLaw::kWeighted, 0.0, 1.3, 9},
+                      LoopCase{"room_corridor", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 0.7, 10},
                       LoopCase{"room_corridor", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.0, 0.7, 11},
                       LoopCase{"room_corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 1.3, 12}),
     CaseName);
 
-// Known failures, measured on this machine (2026-12-13; run them with
-// --gtest_also_run_disabled_tests): in `room` every family loses the route at the corner facing
-// the east wall (few lines, points lost) or ends more than 0.5 m off (lines: lost, p95 0.33 m;
-// lines+points weighted: 1.4 m off; least-squares: p95 0.39 m; MI: p95 0.20 m, stopped 2.5 m
-// short); room_corridor with lines succeeds with p95 0.057 m, above the 0.05 m target, and so does
-// room_corridor with lines+points weighted at 02:20 (p95 0.058 m, median 0.052 m, on an 18-key
-// map; p95 0.016 m at 01:58). They stay failing here, not loosened, until the navigation core
-// meets the targets.
+// Known failures, measured on this machine (2026-12-13, 04:00, with the robust lines law; run
+// them with --gtest_also_run_disabled_tests): in `room`, lines+points loses the path in the
+// turns (weighted, from 30 %: 0.84 m off; least squares: reaches the end, p95 0.35 m) and MI stops
+// 2.5 m short (p95 0.20 m). They stay failing here, not loosened, until the navigation core meets
+// the targets.
 INSTANTIATE_TEST_SUITE_P(
     DISABLED_KnownFailures, ClosedLoop,
-    ::testing::Values(LoopCase{"room", KeyFamily::kLines, CombineLaw::kWeighted, 0.0, 0.7, 1},
-                      LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 1.3, 2},
+    ::testing::Values(LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 1.3, 2},
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.0, 1.3, 3},
-                      LoopCase{"room", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 0.7, 4},
-                      LoopCase{"room_corridor", KeyFamily::kLines, CombineLaw::kWeighted, 0.0, 1.3, 9},
-                      LoopCase{"room_corridor", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 0.7, 10}),
+                      LoopCase{"room", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 0.7, 4}),
     CaseName);
 
 }  // namespace
