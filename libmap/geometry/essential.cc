@@ -6,6 +6,10 @@
 
 namespace vmap {
 
+ScopedOpenCvRngSeed::ScopedOpenCvRngSeed(uint64_t seed) : saved_(cv::theRNG().state) { cv::theRNG().state = seed; }
+
+ScopedOpenCvRngSeed::~ScopedOpenCvRngSeed() { cv::theRNG().state = saved_; }
+
 std::vector<cv::Point2d> NormalizePoints(const std::vector<cv::Point2f>& pixels, const Camera& camera) {
   std::vector<cv::Point2d> out;
   if (pixels.empty()) return out;
@@ -42,6 +46,7 @@ StatusOr<EssentialRansacResult> EstimateEssentialRansac(const std::vector<cv::Po
   const std::vector<cv::Point2d> nb = NormalizePoints(b, camera);
   const double focal = 0.5 * (camera.fx + camera.fy);
   cv::Mat mask;
+  const ScopedOpenCvRngSeed seeded;
   // Normalized coordinates: identity intrinsics, threshold scaled from pixels.
   cv::Mat e = cv::findEssentialMat(na, nb, 1.0, cv::Point2d(0, 0), cv::RANSAC, options.confidence,
                                    options.threshold_px / focal, mask);

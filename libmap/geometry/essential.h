@@ -28,7 +28,25 @@ struct EssentialRansacResult {
   int num_inliers = 0;
 };
 
-// `a` and `b` are corresponding pixel points in two images of the same camera. FailedPrecondition
+// OpenCV's RANSAC estimators (cv::findEssentialMat) draw their samples from cv::theRNG(), the
+// thread's global generator, so a result depended on every random draw made before it in the
+// thread (the same simulator run gave 8 cm or 91 cm lateral error depending on whether the teach
+// map had just been recorded in the process). While an object of this class lives, the
+// generator starts from a fixed state: the estimate depends on its inputs only. The previous
+// state is restored at the end of the scope.
+class ScopedOpenCvRngSeed {
+ public:
+  explicit ScopedOpenCvRngSeed(uint64_t seed = 0x5eed5eedULL);
+  ~ScopedOpenCvRngSeed();
+  ScopedOpenCvRngSeed(const ScopedOpenCvRngSeed&) = delete;
+  ScopedOpenCvRngSeed& operator=(const ScopedOpenCvRngSeed&) = delete;
+
+ private:
+  uint64_t saved_;
+};
+
+// `a` and `b` are corresponding pixel points in two images of the same camera. The same inputs
+// always give the same result (ScopedOpenCvRngSeed). FailedPrecondition
 // with fewer than 5 correspondences or when no model is found; InvalidArgument when the sizes
 // differ or the camera has no focal length.
 StatusOr<EssentialRansacResult> EstimateEssentialRansac(const std::vector<cv::Point2f>& a,

@@ -36,6 +36,8 @@ Status LocalizationOptions::Validate() const {
   if (!(lost_mi_ratio >= 0 && lost_mi_ratio < 1)) return InvalidArgument("lost_mi_ratio must be in [0, 1)");
   if (!(lost_seconds > 0)) return InvalidArgument("lost_seconds must be > 0");
   if (!(relocalize_seconds >= 0)) return InvalidArgument("relocalize_seconds must be >= 0");
+  if (!(min_switch_fraction >= 0 && min_switch_fraction <= 1)) return InvalidArgument("min_switch_fraction must be in [0, 1]");
+  if (!(max_switch_wait_m >= 0)) return InvalidArgument("max_switch_wait_m must be >= 0");
   return Status::Ok();
 }
 
@@ -111,6 +113,9 @@ struct Navigator::Impl {
   std::string reason;
   // End of route: odometry distance still to drive once I_N is the last key image.
   double end_remaining = -1;
+  // Odometry covered since the last switch, and whether the next switch waits for it.
+  double since_switch = 0;
+  bool switch_gated = false;
   std::optional<Pose2> last_odometry;
   bool end_segment_armed = false;
   // KLT predictions per key image (route position): where its corners were last seen in I_a.
@@ -239,6 +244,20 @@ struct Navigator::Impl {
         best = k;
       }
     }
+    // The shortlist's best is a start, not the answer: the global descriptor is a whole-image
+    // correlation, and a person in view or a light change can leave the right key image out of
+    // the shortlist while its neighbour is in it. Climb along the route while a neighbour scores
+    // higher (room, a walker in view: the shortlist's best was 1.5 m ahead of the robot and its
+    // neighbours, scored only afterwards, beat it).
+    for (;;) {
+      int up = best;
+      for (int k : {best - 1, best + 1}) {
+        if (k >= 0 && k < n && score(k) > score(up)) up = k;
+      }
+      if (up == best) break;
+      best = up;
+      best_score = score(up);
+    }
     // The better neighbour j of i; (I_P, I_N) = (I_j, I_i) if i > j, else (I_i, I_j).
     int j;
     if (best == 0) {
@@ -253,6 +272,8 @@ struct Navigator::Impl {
     r.prev = std::min(best, j);
     r.next = r.prev + 1;
     r.candidates = int(scores.size());
+    r.scores.assign(scores.begin(), scores.end());
+    std::stable_sort(r.scores.begin(), r.scores.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
     r.ok = route.family == KeyFamily::kMi ? best_score >= o.localization.min_initial_mi_ratio
                                           : best_score >= o.localization.min_initial_matches;
     r.ms = MsSince(t0);
@@ -262,6 +283,8 @@ struct Navigator::Impl {
   void EnterSegment(int p, bool by_switch) {
     prev = p;
     if (!by_switch) last_switch_by_low_mi = false;
+    since_switch = 0;
+    switch_gated = by_switch;
     switch_votes = 0;
     collapsed_since.reset();
     end_segment_armed = false;
@@ -291,6 +314,7 @@ struct Navigator::Impl {
     int count = 0;
     bool pose_known = false;         // enough inliers to estimate the relative pose
     bool ahead = false;              // the camera of I_a is ahead of the key image's (see Ahead)
+    double expansion = 0;            // median distance ratio of inlier pairs, I_a over the key image
   };
   Tracked Track(const Current& c, int k) {
     const NavKey& key = route.keys[size_t(k)];
@@ -318,11 +342,40 @@ struct Navigator::Impl {
       ++t.count;
     }
     if (t.count >= o.localization.min_pose_points) {
+      t.expansion = Expansion(a, b, e->inlier_mask);
       const std::optional<bool> ahead = Ahead(a, b, e->inlier_mask);
       t.pose_known = ahead.has_value();
       t.ahead = ahead.value_or(false);
     }
     return t;
+  }
+
+  // How much larger the inliers' pattern is in I_a than in the key image: the median, over pairs
+  // of inliers, of their distance in I_a over their distance in the key image. Driving forward
+  // the view expands: above 1 the camera is closer to the scene than the key image's. A rotation
+  // hardly changes it, a sideways step neither.
+  static double Expansion(const std::vector<cv::Point2f>& key_px, const std::vector<cv::Point2f>& a_px,
+                          const std::vector<uint8_t>& mask) {
+    std::vector<size_t> in;
+    for (size_t i = 0; i < mask.size(); ++i) {
+      if (mask[i]) in.push_back(i);
+    }
+    const size_t n = in.size();
+    if (n < 4) return 0;
+    std::vector<double> ratio;
+    ratio.reserve(2 * n);
+    // Each inlier with the ones a third and a half of the list away: 2n pairs, spread over the image.
+    for (size_t step : {n / 3, n / 2}) {
+      for (size_t i = 0; i < n; ++i) {
+        const size_t a = in[i], b = in[(i + step) % n];
+        const double dk = cv::norm(key_px[a] - key_px[b]);
+        if (dk < 20) continue;  // px: too short for a stable ratio
+        ratio.push_back(cv::norm(a_px[a] - a_px[b]) / dk);
+      }
+    }
+    if (ratio.size() < 8) return 0;
+    std::nth_element(ratio.begin(), ratio.begin() + ratio.size() / 2, ratio.end());
+    return ratio[ratio.size() / 2];
   }
 
   // Whether the camera of the second view (I_a) is ahead of the first's (a key image) along the
@@ -341,6 +394,7 @@ struct Navigator::Impl {
     }
     if (k.size() < 8) return std::nullopt;
     cv::Mat inl;
+    const ScopedOpenCvRngSeed seeded;
     const cv::Mat E = cv::findEssentialMat(k, a, 1.0, cv::Point2d(0, 0), cv::RANSAC, 0.999, 1.5 / route.camera.fx, inl);
     if (E.rows != 3 || E.cols != 3) return std::nullopt;
     cv::Mat R, t;
@@ -385,7 +439,7 @@ struct Navigator::Impl {
       m.two_nn = int(nn_a.size());
       const std::vector<Joined> three = Verify(Join(route.edges[size_t(nx)].lines_forward, n_a), kn.lines, knn.lines, c.lines);
       m.three_next = int(three.size());
-      if (three.size() >= 3) {
+      if (three.size() >= size_t(std::max(3, o.law_min_three_view))) {
         // (6.13) on the lines seen in I_a, I_N and I_NN.
         for (const auto& j : three) {
           const PolarLine a = Polar(c.lines.segments[size_t(j.a)]);
@@ -415,7 +469,10 @@ struct Navigator::Impl {
     m.two_n += tn.count;
     m.two_p += tp.count;
     m.pose_known = tn.pose_known;
-    m.passed_n = tn.ahead;
+    // The pose's sign is unreliable when the tracked corners lie mostly on one far plane (the wall
+    // ahead; room: "ahead" of I_N 0.5 m and 1 m before its place): the view must also have
+    // expanded past I_N's.
+    m.passed_n = tn.ahead && tn.expansion > 1.0;
     std::vector<PointFeaturePair> pn, pnn;
     for (size_t i = 0; i < tn.inlier.size(); ++i) {
       if (tn.inlier[i]) pn.push_back({NormalizeX(kn.corners[i]), NormalizeX(tn.where[i])});
@@ -508,15 +565,16 @@ struct Navigator::Impl {
     return p;
   }
 
-  bool SwitchCriterion(const Measure& m) const {
-    if (prev + 2 >= n_keys()) return false;
+  // The criterion that holds on this frame, or "" (see NavStep::switch_rule).
+  const char* SwitchCriterion(const Measure& m) const {
+    if (prev + 2 >= n_keys()) return "";
     if (route.family == KeyFamily::kMi) {
       const double eps = o.localization.mi_epsilon;
       // (5.2.3.1). The second rule ("both below epsilon") moves on past a key image that no longer
       // registers; fired again right after, it would race along the route while the view matches
       // nothing: then the robot is lost (Collapsed) rather than further along.
-      if (m.mi_nn > m.mi_n) return true;
-      return m.mi_nn < eps && m.mi_n < eps && !last_switch_by_low_mi;
+      if (m.mi_nn > m.mi_n) return "mi-higher";
+      return m.mi_nn < eps && m.mi_n < eps && !last_switch_by_low_mi ? "mi-low" : "";
     }
     // (6.2.3.1), (7.2.2.1). The three-view criterion needs support: with key images far apart few
     // lines survive either three-view match and the comparison of two small counts is noise.
@@ -528,9 +586,9 @@ struct Navigator::Impl {
       // lines+points key images lie far apart (points keep n_L + n_P high over a metre), too far
       // for lines to match between them, and the three-view counts on both sides are then a few
       // lines that differ by noise. The two-view rule of 7.2.2.1 stays.
-      return m.passed_n || two;
+      return m.passed_n ? "ahead" : two ? "two-view" : "";
     }
-    return three || two;
+    return three ? "three-view" : two ? "two-view" : "";
   }
 
   bool Collapsed(const Measure& m) const {
@@ -608,8 +666,19 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
       s.lost_since.reset();
       s.EnterSegment(loc.prev, false);
     } else if (!s.started) {
-      finish(NavState::kFailed, "initial localization failed: best key image " + std::to_string(loc.best) + " scored " +
-                                    std::to_string(loc.best_score));
+      // The robot has not moved yet: it waits, stopped, and tries again on every frame for
+      // relocalize_seconds (a person in front of the camera, a light coming on) before it fails.
+      if (!s.lost_since) s.lost_since = t;
+      const std::string why = "initial localization failed: best key image " + std::to_string(loc.best) + " scored " +
+                              std::to_string(loc.best_score);
+      if (t - *s.lost_since >= s.o.localization.relocalize_seconds) {
+        finish(NavState::kFailed, why);
+      } else {
+        out.state = NavState::kLost;
+        out.reason = why + ", retrying";
+        out.prev = loc.prev;
+        out.next = loc.next;
+      }
       out.ms = MsSince(t0);
       return out;
     } else {
@@ -626,7 +695,17 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
 
   Impl::Measure m = s.family_is_mi() ? s.MeasureMi(c) : s.MeasureLines(c);
   // Successive localization: switch after `switch_frames` consecutive frames meet a criterion.
-  if (s.SwitchCriterion(m)) {
+  out.switch_rule = s.SwitchCriterion(m);
+  s.since_switch += travelled;
+  bool gated = false;
+  if (s.switch_gated && !s.family_is_mi() && s.o.localization.min_switch_fraction > 0 && odometry) {
+    const double len = s.route.edges[size_t(s.prev)].length_m;
+    gated = len > 0 && s.since_switch < std::min(s.o.localization.min_switch_fraction * len, s.o.localization.max_switch_wait_m);
+  }
+  // A criterion that holds while the gate is closed does not vote: it must hold again on
+  // switch_frames frames after the gate opens (keeping the votes, room lines+points switched as
+  // soon as the gate opened on the same wrong "ahead": lateral p95 6 -> 35 cm).
+  if (*out.switch_rule && !gated) {
     if (++s.switch_votes >= s.o.localization.switch_frames) {
       ++switches_;
       s.last_switch_by_low_mi = s.family_is_mi() && !(m.mi_nn > m.mi_n);

@@ -41,12 +41,24 @@ struct LocalizationOptions {
   // ahead of I_N's place" replaces the three-view rule (lines+points key images lie too far apart
   // for lines to match between them; see navigator.cc).
   int min_pose_points = 25;
+  // vmap rule (lines, lines+points): after a switch, the next switch waits until the robot's
+  // odometry has covered this fraction of the taught edge it switched onto (the key images'
+  // odometry distance); 0 = off. Not for MI, whose rule switches late by design (about halfway to
+  // I_NN): gated, room_corridor MI went from 6.7 to 12.5 cm lateral p95.
+  // Without odometry (robot or map) it has no effect, nor after an initial localization (the
+  // place within the edge is unknown). A criterion that held at the first frames of an edge is
+  // noise: in the room, lines+points switched twice within 4 cm (KLT had locked I_NN's corners
+  // wrongly while it was far ahead) and cut the corner by 0.4 m.
+  double min_switch_fraction = 0.5;
+  // ... but never more than this distance (m), so that a switch that came late on a long edge
+  // does not delay the next one by much.
+  double max_switch_wait_m = 0.25;
   // Lost: the features shared with I_N and I_NN both fall under these for `lost_seconds`.
   int lost_max_shared = 6;            // lines (+ points)
   double lost_mi_ratio = 0.1;         // MI: normalized MI with both under this
   double lost_seconds = 1.5;
   // After a stop for lost, initial localization is retried on every frame for this long before
-  // the run fails.
+  // the run fails; so is the very first one (the robot waits, stopped, in state kLost).
   double relocalize_seconds = 3.0;
   // End of route: with I_N the last key image there is no I_NN to switch on; the robot drives on
   // for the odometry length of the last edge from the moment it switched onto it (half of it
@@ -60,6 +72,12 @@ struct NavigatorOptions {
   LocalizationOptions localization;
   LawWeights weights;
   CombineLaw law = CombineLaw::kWeighted;  // lines+points: (7.7) or (7.10)
+  // The lines law uses the lines seen in I_a, I_N and I_NN (6.2.3.2) when at least this many
+  // survive the three-view match, else the lines of I_a matched in I_N and in I_NN separately
+  // (two-view). A vmap rule: with key images far apart (lines+points maps) the three-view set can
+  // be 3-5 lines while 20-30 match each key image, and a law on 3 lines steered the room runs off
+  // a straight path.
+  int law_min_three_view = 8;
   VelocityOptions velocity;
   // vmap extension: add the taught path's curvature between I_P and I_N (from the key images'
   // odometry) times v to the law's omega. Without odometry in the map it has no effect.
@@ -73,6 +91,7 @@ struct InitialLocalization {
   int prev = -1, next = -1; // (I_P, I_N) route positions
   double best_score = 0.0;  // matched features, or normalized MI
   int candidates = 0;       // key images fully scored
+  std::vector<std::pair<int, double>> scores;  // (route position, score) of each, best first
   double ms = 0.0;
 };
 
@@ -92,6 +111,9 @@ struct NavStep {
   double omega_law = 0.0;     // rad/s as the law gave it
   double omega_feedforward = 0.0;  // rad/s of the path-curvature feed-forward (NavigatorOptions)
   bool switched = false;      // I_P, I_N moved forward on this frame
+  // The criterion that held on this frame (whether or not it switched yet): "" none,
+  // "three-view", "two-view", "ahead" (lines+points pose), "mi-higher", "mi-low".
+  const char* switch_rule = "";
   bool relocalized = false;   // initial localization ran (again) and succeeded on this frame
   int lines = 0;              // lines used by the law (three-view set, or two-view)
   int points = 0;             // points used by the law

@@ -270,6 +270,15 @@ nlohmann::json StatsJson(const Stats& s, bool with_max) {
   return j;
 }
 
+// The first frame's initial localization: positions along the route (0 = its first key image).
+nlohmann::json InitialJson(const std::optional<InitialLocalization>& l) {
+  if (!l) return nullptr;
+  nlohmann::json scores = nlohmann::json::array();
+  for (const auto& [k, v] : l->scores) scores.push_back({{"position", k}, {"score", v}});
+  return {{"ok", l->ok}, {"best", l->best}, {"prev", l->prev}, {"next", l->next}, {"best_score", l->best_score},
+          {"scores", std::move(scores)}, {"ms", l->ms}};
+}
+
 }  // namespace
 
 Status SimRunOptions::Validate() const {
@@ -478,6 +487,7 @@ StatusOr<SimRunSummary> RunNavSim(const SimRunOptions& o, const SimRunProgressFn
   summary.processing_ms = ComputeStats(ms);
   summary.key_switches = navigator->key_switches();
   summary.relocalizations = navigator->relocalizations();
+  summary.initial = navigator->first_localization();
   summary.sim_seconds = robot.time();
   summary.rate_hz = step_seconds > 0 ? double(summary.frames) / step_seconds : 0.0;
   if (cancelled) {
@@ -514,6 +524,7 @@ nlohmann::json ToJson(const SimRunSummary& s, bool with_frames) {
                   {"lateral_error_m", StatsJson(s.lateral_error_m, true)},
                   {"key_switches", s.key_switches},
                   {"relocalizations", s.relocalizations},
+                  {"initial_localization", InitialJson(s.initial)},
                   {"frames", s.frames},
                   {"processing_ms", StatsJson(s.processing_ms, false)},
                   {"rate_hz", s.rate_hz},
@@ -534,6 +545,9 @@ nlohmann::json ToJson(const SimRunSummary& s, bool with_frames) {
                         {"omega", f.step.omega},
                         {"omega_law", f.step.omega_law},
                         {"omega_feedforward", f.step.omega_feedforward},
+                        {"switch_rule", f.step.switch_rule},
+                        {"shared_n", f.step.shared_n},
+                        {"shared_nn", f.step.shared_nn},
                         {"lines", f.step.lines},
                         {"points", f.step.points},
                         {"mi_n", f.step.mi_n},

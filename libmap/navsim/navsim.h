@@ -67,6 +67,7 @@ struct SimRunSummary {
   Stats lateral_error_m;
   int key_switches = 0;
   int relocalizations = 0;
+  std::optional<InitialLocalization> initial;  // the initial localization that started the run (or its last attempt)
   int64_t frames = 0;
   Stats processing_ms;       // Stats::max unused in the JSON
   double rate_hz = 0.0;      // frames processed per second of wall time

@@ -340,30 +340,45 @@ TEST_P(ClosedLoop, RepeatsTheTaughtPath) {
 }
 
 // Each world gets both start places and both light gains over its four laws; people cross the
-// path in every run.
+// path in every run. The line families run under two seeds each (the seed moves the walkers and
+// the image and odometry noise; the closed loop is sensitive to them), MI under one.
 INSTANTIATE_TEST_SUITE_P(
     Worlds, ClosedLoop,
     ::testing::Values(LoopCase{"room", KeyFamily::kLines, CombineLaw::kWeighted, 0.0, 0.7, 1},
+                      LoopCase{"room", KeyFamily::kLines, CombineLaw::kWeighted, 0.0, 0.7, 22},
                       LoopCase{"corridor", KeyFamily::kLines, CombineLaw::kWeighted, 0.3, 1.3, 5},
+                      LoopCase{"corridor", KeyFamily::kLines, CombineLaw::kWeighted, 0.3, 1.3, 23},
                       LoopCase{"corridor", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.0, 0.7, 6},
+                      LoopCase{"corridor", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.0, 0.7, 24},
                       LoopCase{"corridor", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.3, 0.7, 7},
+                      LoopCase{"corridor", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.3, 0.7, 21},
                       LoopCase{"corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.0, 1.3, 8},
                       LoopCase{"room_corridor", KeyFamily::kLines, CombineLaw::kWeighted, 0.0, 1.3, 9},
+                      LoopCase{"room_corridor", KeyFamily::kLines, CombineLaw::kWeighted, 0.0, 1.3, 23},
                       LoopCase{"room_corridor", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 0.7, 10},
+                      LoopCase{"room_corridor", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 0.7, 22},
                       LoopCase{"room_corridor", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.0, 0.7, 11},
+                      LoopCase{"room_corridor", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.0, 0.7, 24},
                       LoopCase{"room_corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 1.3, 12}),
     CaseName);
 
-// Known failures, measured on this machine (2026-12-13, 04:00, with the robust lines law; run
-// them with --gtest_also_run_disabled_tests): in `room`, lines+points loses the path in the
-// turns (weighted, from 30 %: 0.84 m off; least squares: reaches the end, p95 0.35 m) and MI stops
-// 2.5 m short (p95 0.20 m). They stay failing here, not loosened, until the navigation core meets
-// the targets.
+// Known failures, measured on this machine (2026-12-13, 04:30; run them with
+// --gtest_also_run_disabled_tests). In `room`, lines+points completes the route but is 6-17 cm
+// off in the turns (p95 over seeds 2, 3, 21-24: weighted 8.1-17 cm, least squares 6.4-16 cm;
+// target 5 cm). MI in `room` fails on every seed tried (a walker close in front of the camera
+// drops the normalized MI from 0.95 to 0.1 within 15 cm, the switching rules then race along the
+// route or the robot is lost); MI elsewhere fails on some seeds (corridor: 1 of 4, seed 22, lost;
+// room_corridor: 2 of 4, seeds 21 and 22: lost, or initial localization below its threshold
+// while a walker is in view). They stay failing here, not loosened, until the navigation core
+// meets the targets.
 INSTANTIATE_TEST_SUITE_P(
     DISABLED_KnownFailures, ClosedLoop,
     ::testing::Values(LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 1.3, 2},
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.0, 1.3, 3},
-                      LoopCase{"room", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 0.7, 4}),
+                      LoopCase{"room", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 0.7, 4},
+                      LoopCase{"corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.0, 1.3, 22},
+                      LoopCase{"room_corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 1.3, 21},
+                      LoopCase{"room_corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 1.3, 22}),
     CaseName);
 
 }  // namespace

@@ -107,6 +107,9 @@ TeachMaps CachedTeachMaps(const std::string& world, double fps, double max_secon
     if (!made.ok()) return {};
     maps = *made;
     std::ofstream out(done);
+    // Full precision: a test reading the length back starts part-way at the same place as the
+    // process that recorded it (the closed loop is sensitive to a start moved by 0.2 um).
+    out.precision(17);
     out << maps.frames << "\t" << maps.path_length_m << "\n";
     for (const auto& m : maps.maps) out << KeyFamilyName(m.family) << "\t" << m.key_images << "\t" << m.map.string() << "\n";
     return maps;
