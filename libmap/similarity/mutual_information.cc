@@ -6,6 +6,9 @@
 #include <string>
 
 #include <Eigen/Dense>
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
 #include <opencv2/imgproc.hpp>
 
 namespace vmap {
@@ -15,7 +18,7 @@ constexpr int kMaxParams = 2;
 constexpr int kMaxPairs = kMaxParams * (kMaxParams + 1) / 2;
 
 // Cubic B-spline (the window phi of 5.5-5.6, 5.12) and its first two derivatives.
-inline void BSpline3(double t, double* b, double* d1, double* d2) {
+__attribute__((always_inline)) inline void BSpline3(double t, double* b, double* d1, double* d2) {
   const double a = std::abs(t);
   if (a < 1.0) {
     *b = 2.0 / 3.0 - t * t + 0.5 * a * a * a;
@@ -58,59 +61,177 @@ Status CheckPair(const cv::Mat& moving, const cv::Mat& reference, const cv::Mat&
   return Status::Ok();
 }
 
-// Joint histogram and its derivatives for n parameters (0, 1 or 2).
-StatusOr<MiDerivatives> Accumulate(const cv::Mat& moving, const cv::Mat* d_moving, const cv::Mat* d2_moving, int n,
-                                   const cv::Mat& reference, int bins, const cv::Mat& mask) {
+// Joint histogram (5.5)-(5.6) and its derivatives (5.15)-(5.16), unnormalized, for n parameters
+// (0, 1 or 2): bin (i, j) at i * nb + j, nb = N_c + 2.
+struct JointHistogram {
+  std::vector<double> p;
+  std::vector<std::array<double, kMaxParams>> dp;
+  std::vector<std::array<double, kMaxPairs>> d2p;
+  int64_t count = 0;  // pixels that counted
+};
+
+// The window weights of one pixel: phi(i - v) for the 4 moving bins bi - 1 .. bi + 2 (and its
+// first two derivatives in v), phi(j - w) for the reference's; the moving derivatives dv/dq_k and
+// d2v/dq_k dq_l scaled to bins. Shared by the portable and the AVX2 histograms; always inlined,
+// into the AVX2 one too: called from there, the SSE code of an outlined copy runs with the upper
+// halves of the registers dirty and is several times slower.
+struct PixelWindows {
+  int bi, bj;
+  double wi[4], dwi[4], d2wi[4], wj[4];
+  double dvk[kMaxParams], d2vk[kMaxPairs];
+};
+
+__attribute__((always_inline)) inline void Windows(float moving, float reference, const float* const* dv, const float* const* d2v, int x, int n,
+                    int pairs, double scale, PixelWindows* w) {
+  const double vi = std::clamp(static_cast<double>(moving), 0.0, 255.0) * scale;
+  const double vj = std::clamp(static_cast<double>(reference), 0.0, 255.0) * scale;
+  w->bi = static_cast<int>(std::floor(vi));
+  w->bj = static_cast<int>(std::floor(vj));
+  double tmp1, tmp2;
+  for (int a = 0; a < 4; ++a) {
+    BSpline3((w->bi - 1 + a) - vi, &w->wi[a], &w->dwi[a], &w->d2wi[a]);
+    w->dwi[a] = -w->dwi[a];  // d phi(i - v) / dv
+    BSpline3((w->bj - 1 + a) - vj, &w->wj[a], &tmp1, &tmp2);
+  }
+  for (int k = 0; k < n; ++k) w->dvk[k] = dv[k][x] * scale;
+  for (int k = 0; k < pairs; ++k) w->d2vk[k] = d2v[k][x] * scale;
+}
+
+// Row pointers of the inputs, the same for both histograms.
+struct HistogramRows {
+  const float *mv, *rv;
+  const uint8_t* mk;
+  const float* dv[kMaxParams] = {nullptr, nullptr};
+  const float* d2v[kMaxPairs] = {nullptr, nullptr, nullptr};
+};
+inline HistogramRows Rows(const cv::Mat& moving, const cv::Mat* d_moving, const cv::Mat* d2_moving, int n, int pairs,
+                          const cv::Mat& reference, const cv::Mat& mask, int y) {
+  HistogramRows r{moving.ptr<float>(y), reference.ptr<float>(y), mask.empty() ? nullptr : mask.ptr<uint8_t>(y)};
+  for (int k = 0; k < n; ++k) r.dv[k] = d_moving[k].ptr<float>(y);
+  for (int k = 0; k < pairs; ++k) r.d2v[k] = d2_moving[k].ptr<float>(y);
+  return r;
+}
+
+void Histogram(const cv::Mat& moving, const cv::Mat* d_moving, const cv::Mat* d2_moving, int n,
+               const cv::Mat& reference, int bins, const cv::Mat& mask, JointHistogram* out) {
   const int nb = bins + 2;  // padding bins at -1 and N_c
   const int pairs = n * (n + 1) / 2;
   const double scale = (bins - 1) / 255.0;  // (5.7)
-  std::vector<double> p(nb * nb, 0.0);
-  std::vector<std::array<double, kMaxParams>> dp(nb * nb, {0.0, 0.0});
-  std::vector<std::array<double, kMaxPairs>> d2p(nb * nb, {0.0, 0.0, 0.0});
-  int64_t count = 0;
+  std::vector<double>& p = out->p;
+  auto& dp = out->dp;
+  auto& d2p = out->d2p;
   for (int y = 0; y < moving.rows; ++y) {
-    const float* mv = moving.ptr<float>(y);
-    const float* rv = reference.ptr<float>(y);
-    const uint8_t* mk = mask.empty() ? nullptr : mask.ptr<uint8_t>(y);
-    const float* dv[kMaxParams] = {nullptr, nullptr};
-    const float* d2v[kMaxPairs] = {nullptr, nullptr, nullptr};
-    for (int k = 0; k < n; ++k) dv[k] = d_moving[k].ptr<float>(y);
-    for (int k = 0; k < pairs; ++k) d2v[k] = d2_moving[k].ptr<float>(y);
+    const HistogramRows r = Rows(moving, d_moving, d2_moving, n, pairs, reference, mask, y);
     for (int x = 0; x < moving.cols; ++x) {
-      if (mk != nullptr && mk[x] == 0) continue;
-      ++count;
-      const double vi = std::clamp(static_cast<double>(mv[x]), 0.0, 255.0) * scale;
-      const double vj = std::clamp(static_cast<double>(rv[x]), 0.0, 255.0) * scale;
-      const int bi = static_cast<int>(std::floor(vi)), bj = static_cast<int>(std::floor(vj));
-      double wi[4], dwi[4], d2wi[4], wj[4], tmp1, tmp2;
+      if (r.mk != nullptr && r.mk[x] == 0) continue;
+      ++out->count;
+      PixelWindows w;
+      Windows(r.mv[x], r.rv[x], r.dv, r.d2v, x, n, pairs, scale, &w);
       for (int a = 0; a < 4; ++a) {
-        BSpline3((bi - 1 + a) - vi, &wi[a], &dwi[a], &d2wi[a]);
-        dwi[a] = -dwi[a];  // d phi(i - v) / dv
-        BSpline3((bj - 1 + a) - vj, &wj[a], &tmp1, &tmp2);
-      }
-      double dvk[kMaxParams] = {0, 0}, d2vk[kMaxPairs] = {0, 0, 0};
-      for (int k = 0; k < n; ++k) dvk[k] = dv[k][x] * scale;
-      for (int k = 0; k < pairs; ++k) d2vk[k] = d2v[k][x] * scale;
-      for (int a = 0; a < 4; ++a) {
-        const int i = bi - 1 + a + 1;  // +1: padding offset
-        if (i < 0 || i >= nb || (wi[a] == 0.0 && dwi[a] == 0.0 && d2wi[a] == 0.0)) continue;
+        const int i = w.bi - 1 + a + 1;  // +1: padding offset
+        if (i < 0 || i >= nb || (w.wi[a] == 0.0 && w.dwi[a] == 0.0 && w.d2wi[a] == 0.0)) continue;
         // (5.15)-(5.16) per pixel: d phi = phi' dv, d2 phi = phi'' dv dv^T + phi' d2v.
         double g[kMaxParams], h[kMaxPairs];
-        for (int k = 0; k < n; ++k) g[k] = dwi[a] * dvk[k];
+        for (int k = 0; k < n; ++k) g[k] = w.dwi[a] * w.dvk[k];
         for (int k = 0, kl = 0; k < n; ++k) {
-          for (int l = k; l < n; ++l, ++kl) h[kl] = d2wi[a] * dvk[k] * dvk[l] + dwi[a] * d2vk[kl];
+          for (int l = k; l < n; ++l, ++kl) h[kl] = w.d2wi[a] * w.dvk[k] * w.dvk[l] + w.dwi[a] * w.d2vk[kl];
         }
         for (int b = 0; b < 4; ++b) {
-          const int j = bj - 1 + b + 1;
-          if (j < 0 || j >= nb || wj[b] == 0.0) continue;
+          const int j = w.bj - 1 + b + 1;
+          if (j < 0 || j >= nb || w.wj[b] == 0.0) continue;
           const int idx = i * nb + j;
-          p[idx] += wi[a] * wj[b];
-          for (int k = 0; k < n; ++k) dp[idx][k] += g[k] * wj[b];
-          for (int k = 0; k < pairs; ++k) d2p[idx][k] += h[k] * wj[b];
+          p[idx] += w.wi[a] * w.wj[b];
+          for (int k = 0; k < n; ++k) dp[idx][k] += g[k] * w.wj[b];
+          for (int k = 0; k < pairs; ++k) d2p[idx][k] += h[k] * w.wj[b];
         }
       }
     }
   }
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#define VMAP_MI_AVX2 1
+// Histogram with the same double operations, the 4 reference bins of a moving bin in the lanes of
+// one register (avx2 only, no FMA: nothing is contracted). Each bin still receives one product
+// per pixel, pixel after pixel, so the sums are those of the portable loop bit for bit. The
+// portable loop skips the terms whose weight is 0 and the bins past the padding; here they are
+// added (exact zeros, which change no sum) into one more row and column that are not read back:
+// a bin index reaches nb when v rounds to just above N_c - 1 (its weight there is ~0).
+__attribute__((target("avx2"))) void HistogramAvx2(const cv::Mat& moving, const cv::Mat* d_moving,
+                                                   const cv::Mat* d2_moving, int n, const cv::Mat& reference,
+                                                   int bins, const cv::Mat& mask, JointHistogram* out) {
+  const int nb = bins + 2;
+  const int stride = nb + 1;
+  const size_t plane = size_t(stride) * size_t(stride);
+  const int pairs = n * (n + 1) / 2;
+  const double scale = (bins - 1) / 255.0;
+  // Planes: p, then dp_k, then d2p_kl, each (nb + 1) x (nb + 1).
+  std::vector<double> acc(plane * size_t(1 + n + pairs), 0.0);
+  double* const pp = acc.data();
+  double* const dpp = pp + plane;
+  double* const d2pp = dpp + plane * size_t(n);
+  for (int y = 0; y < moving.rows; ++y) {
+    const HistogramRows r = Rows(moving, d_moving, d2_moving, n, pairs, reference, mask, y);
+    for (int x = 0; x < moving.cols; ++x) {
+      if (r.mk != nullptr && r.mk[x] == 0) continue;
+      ++out->count;
+      PixelWindows w;
+      Windows(r.mv[x], r.rv[x], r.dv, r.d2v, x, n, pairs, scale, &w);
+      const __m256d wj = _mm256_loadu_pd(w.wj);
+      for (int a = 0; a < 4; ++a) {
+        const size_t at = size_t(w.bi + a) * size_t(stride) + size_t(w.bj);  // bin (bi - 1 + a, bj - 1) + padding
+        double* q = pp + at;
+        _mm256_storeu_pd(q, _mm256_add_pd(_mm256_loadu_pd(q), _mm256_mul_pd(_mm256_set1_pd(w.wi[a]), wj)));
+        for (int k = 0; k < n; ++k) {
+          q = dpp + plane * size_t(k) + at;
+          const __m256d g = _mm256_set1_pd(w.dwi[a] * w.dvk[k]);
+          _mm256_storeu_pd(q, _mm256_add_pd(_mm256_loadu_pd(q), _mm256_mul_pd(g, wj)));
+        }
+        for (int k = 0, kl = 0; k < n; ++k) {
+          for (int l = k; l < n; ++l, ++kl) {
+            q = d2pp + plane * size_t(kl) + at;
+            const __m256d h = _mm256_set1_pd(w.d2wi[a] * w.dvk[k] * w.dvk[l] + w.dwi[a] * w.d2vk[kl]);
+            _mm256_storeu_pd(q, _mm256_add_pd(_mm256_loadu_pd(q), _mm256_mul_pd(h, wj)));
+          }
+        }
+      }
+    }
+  }
+  for (int i = 0; i < nb; ++i) {
+    for (int j = 0; j < nb; ++j) {
+      const size_t at = size_t(i) * size_t(stride) + size_t(j);
+      const int idx = i * nb + j;
+      out->p[size_t(idx)] = pp[at];
+      for (int k = 0; k < n; ++k) out->dp[size_t(idx)][size_t(k)] = dpp[plane * size_t(k) + at];
+      for (int k = 0; k < pairs; ++k) out->d2p[size_t(idx)][size_t(k)] = d2pp[plane * size_t(k) + at];
+    }
+  }
+}
+#endif
+
+// MI, its gradient and Hessian from the joint histogram for n parameters (0, 1 or 2).
+StatusOr<MiDerivatives> Accumulate(const cv::Mat& moving, const cv::Mat* d_moving, const cv::Mat* d2_moving, int n,
+                                   const cv::Mat& reference, int bins, const cv::Mat& mask, bool simd) {
+  const int nb = bins + 2;  // padding bins at -1 and N_c
+  const int pairs = n * (n + 1) / 2;
+  JointHistogram hist;
+  hist.p.assign(size_t(nb * nb), 0.0);
+  hist.dp.assign(size_t(nb * nb), {0.0, 0.0});
+  hist.d2p.assign(size_t(nb * nb), {0.0, 0.0, 0.0});
+#ifdef VMAP_MI_AVX2
+  if (simd && __builtin_cpu_supports("avx2")) {
+    HistogramAvx2(moving, d_moving, d2_moving, n, reference, bins, mask, &hist);
+  } else {
+    Histogram(moving, d_moving, d2_moving, n, reference, bins, mask, &hist);
+  }
+#else
+  (void)simd;
+  Histogram(moving, d_moving, d2_moving, n, reference, bins, mask, &hist);
+#endif
+  std::vector<double>& p = hist.p;
+  auto& dp = hist.dp;
+  auto& d2p = hist.d2p;
+  const int64_t count = hist.count;
   if (count == 0) return InvalidArgument("mutual information: no pixel in the mask");
   const double inv = 1.0 / static_cast<double>(count);
   std::vector<double> pi(nb, 0.0), pj(nb, 0.0);
@@ -191,7 +312,7 @@ StatusOr<double> MutualInformation(const cv::Mat& moving, const cv::Mat& referen
   VMAP_RETURN_IF_ERROR(options.Validate());
   VMAP_RETURN_IF_ERROR(CheckPair(moving, reference, mask));
   VMAP_ASSIGN_OR_RETURN(MiDerivatives d, Accumulate(ToFloatGray(moving), nullptr, nullptr, 0,
-                                                    ToFloatGray(reference), options.bins, mask));
+                                                    ToFloatGray(reference), options.bins, mask, options.simd));
   return d.value;
 }
 
@@ -213,7 +334,7 @@ StatusOr<MiDerivatives> MiWithImageDerivatives(const cv::Mat& moving, const std:
     }
   }
   return Accumulate(ToFloatGray(moving), d_moving.data(), d2_moving.data(), n, ToFloatGray(reference), options.bins,
-                    mask);
+                    mask, options.simd);
 }
 
 StatusOr<MiDerivatives> MiTranslationDerivatives(const cv::Mat& moving, const cv::Mat& reference,

@@ -20,6 +20,9 @@ namespace vmap {
 
 struct MiOptions {
   int bins = 8;  // N_c; intensities scaled by (N_c - 1) / 255 (5.7)
+  // The joint histogram with AVX2 when the CPU has it; the results are the same either way (bit
+  // for bit); false is for tests of the portable path.
+  bool simd = true;
   Status Validate() const;
 };
 

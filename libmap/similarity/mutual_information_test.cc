@@ -160,6 +160,67 @@ TEST(MutualInformationTest, RotationDerivativesMatchFiniteDifferences) {
   std::printf("L_MIw %.5f (fd %.5f)  H_MIw %.4f (fd %.4f)\n", d->gradient(0), g_fd, d->hessian(0, 0), h_fd);
 }
 
+// The AVX2 joint histogram makes the same sums as the portable loop, bit for bit: MI and its
+// derivatives for 0, 1 and 2 parameters, 8-bit images with saturated pixels (the intensities at
+// the ends of the bin range) and float images, with and without a mask, for several bin counts.
+TEST(MutualInformationTest, SimdHistogramIsBitIdenticalToThePortableOne) {
+  Camera cam;
+  cam.width = kW;
+  cam.height = kH;
+  cam.fx = cam.fy = 150;
+  cam.cx = 80;
+  cam.cy = 60;
+  const cv::Mat ref_f = Reference(), mov_f = Translated({1.3, -0.7});
+  cv::Mat ref_8, mov_8;
+  ref_f.convertTo(ref_8, CV_8U, 2.5, -200);  // saturates at both ends
+  mov_f.convertTo(mov_8, CV_8U, 2.5, -200);
+  cv::RNG rng(7);
+  cv::Mat noisy(kH, kW, CV_32F);
+  rng.fill(noisy, cv::RNG::UNIFORM, -20.0, 275.0);  // outside [0, 255] too: clamped
+  cv::Mat mask(kH, kW, CV_8U, cv::Scalar(0));
+  mask(cv::Rect(17, 11, 90, 70)).setTo(255);
+  int saturated = 0;
+  for (int v = 0; v < kH; ++v) {
+    for (int u = 0; u < kW; ++u) saturated += ref_8.at<uint8_t>(v, u) == 0 || ref_8.at<uint8_t>(v, u) == 255;
+  }
+  ASSERT_GT(saturated, 100);
+  struct Pair {
+    const char* name;
+    cv::Mat moving, reference;
+  };
+  for (const Pair& pair : {Pair{"float", mov_f, ref_f}, Pair{"8-bit", mov_8, ref_8}, Pair{"noise", noisy, ref_8}}) {
+    for (int bins : {8, 16, 5}) {
+      for (const cv::Mat& m : {cv::Mat(), mask}) {
+        SCOPED_TRACE(std::string(pair.name) + " bins " + std::to_string(bins) + (m.empty() ? "" : " masked"));
+        MiOptions simd, portable;
+        simd.bins = portable.bins = bins;
+        portable.simd = false;
+        auto v0 = MutualInformation(pair.moving, pair.reference, simd, m);
+        auto v1 = MutualInformation(pair.moving, pair.reference, portable, m);
+        ASSERT_TRUE(v0.ok() && v1.ok());
+        EXPECT_EQ(*v0, *v1);
+        EXPECT_GT(*v0, 0);
+        auto t0 = MiTranslationDerivatives(pair.moving, pair.reference, simd, m);
+        auto t1 = MiTranslationDerivatives(pair.moving, pair.reference, portable, m);
+        ASSERT_TRUE(t0.ok() && t1.ok());
+        EXPECT_EQ(t0->value, t1->value);
+        for (int k = 0; k < 2; ++k) {
+          EXPECT_EQ(t0->gradient(k), t1->gradient(k));
+          for (int l = 0; l < 2; ++l) EXPECT_EQ(t0->hessian(k, l), t1->hessian(k, l));
+        }
+        EXPECT_NE(t0->gradient(0), 0);
+        auto r0 = MiRotationDerivatives(pair.moving, pair.reference, cam, simd, m);
+        auto r1 = MiRotationDerivatives(pair.moving, pair.reference, cam, portable, m);
+        ASSERT_TRUE(r0.ok() && r1.ok());
+        EXPECT_EQ(r0->value, r1->value);
+        EXPECT_EQ(r0->gradient(0), r1->gradient(0));
+        EXPECT_EQ(r0->hessian(0, 0), r1->hessian(0, 0));
+        EXPECT_NE(r0->hessian(0, 0), 0);
+      }
+    }
+  }
+}
+
 TEST(MutualInformationTest, RejectsBadInput) {
   const cv::Mat a(10, 10, CV_8U, cv::Scalar(1)), b(10, 12, CV_8U, cv::Scalar(1));
   EXPECT_EQ(MutualInformation(a, b).status().code(), StatusCode::kInvalidArgument);
