@@ -292,7 +292,9 @@ struct Navigator::Impl {
     bool pose_known = false;         // enough inliers to estimate the relative pose
     bool ahead = false;              // the camera of I_a is ahead of the key image's (see Ahead)
   };
-  Tracked Track(const Current& c, int k) {
+  // `pose`: also estimate the relative pose (pose_known, ahead). Only I_N's is used (the switching
+  // rule), and it is the costliest part of a tracking after the KLT itself.
+  Tracked Track(const Current& c, int k, bool pose) {
     const NavKey& key = route.keys[size_t(k)];
     Tracked t;
     t.inlier.assign(key.corners.size(), 0);
@@ -317,7 +319,7 @@ struct Navigator::Impl {
       pit->second[idx] = tr[i].position;
       ++t.count;
     }
-    if (t.count >= o.localization.min_pose_points) {
+    if (pose && t.count >= o.localization.min_pose_points) {
       const std::optional<bool> ahead = Ahead(a, b, e->inlier_mask);
       t.pose_known = ahead.has_value();
       t.ahead = ahead.value_or(false);
@@ -410,8 +412,8 @@ struct Navigator::Impl {
     // deviation from 7.2.2.1): its point part needs corners tracked between key images, which KLT
     // loses over the key spacing (the scale changes by more than the tracker's model allows), and
     // the few survivors made the two sides of the criterion equal up to noise.
-    const Tracked tn = Track(c, nx);
-    const Tracked tp = Track(c, p);
+    const Tracked tn = Track(c, nx, true);
+    const Tracked tp = Track(c, p, false);
     m.two_n += tn.count;
     m.two_p += tp.count;
     m.pose_known = tn.pose_known;
@@ -422,7 +424,7 @@ struct Navigator::Impl {
     }
     if (has_nn) {
       const NavKey& knn = route.keys[size_t(nn)];
-      const Tracked tnn = Track(c, nn);
+      const Tracked tnn = Track(c, nn, false);
       m.two_nn += tnn.count;
       for (size_t i = 0; i < tnn.inlier.size(); ++i) {
         if (tnn.inlier[i]) pnn.push_back({NormalizeX(knn.corners[i]), NormalizeX(tnn.where[i])});
