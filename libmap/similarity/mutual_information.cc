@@ -18,7 +18,7 @@ constexpr int kMaxParams = 2;
 constexpr int kMaxPairs = kMaxParams * (kMaxParams + 1) / 2;
 
 // Cubic B-spline (the window phi of 5.5-5.6, 5.12) and its first two derivatives.
-__attribute__((always_inline)) inline void BSpline3(double t, double* b, double* d1, double* d2) {
+inline void BSpline3(double t, double* b, double* d1, double* d2) {
   const double a = std::abs(t);
   if (a < 1.0) {
     *b = 2.0 / 3.0 - t * t + 0.5 * a * a * a;
@@ -72,16 +72,14 @@ struct JointHistogram {
 
 // The window weights of one pixel: phi(i - v) for the 4 moving bins bi - 1 .. bi + 2 (and its
 // first two derivatives in v), phi(j - w) for the reference's; the moving derivatives dv/dq_k and
-// d2v/dq_k dq_l scaled to bins. Shared by the portable and the AVX2 histograms; always inlined,
-// into the AVX2 one too: called from there, the SSE code of an outlined copy runs with the upper
-// halves of the registers dirty and is several times slower.
+// d2v/dq_k dq_l scaled to bins.
 struct PixelWindows {
   int bi, bj;
   double wi[4], dwi[4], d2wi[4], wj[4];
   double dvk[kMaxParams], d2vk[kMaxPairs];
 };
 
-__attribute__((always_inline)) inline void Windows(float moving, float reference, const float* const* dv, const float* const* d2v, int x, int n,
+inline void Windows(float moving, float reference, const float* const* dv, const float* const* d2v, int x, int n,
                     int pairs, double scale, PixelWindows* w) {
   const double vi = std::clamp(static_cast<double>(moving), 0.0, 255.0) * scale;
   const double vj = std::clamp(static_cast<double>(reference), 0.0, 255.0) * scale;
@@ -151,12 +149,52 @@ void Histogram(const cv::Mat& moving, const cv::Mat* d_moving, const cv::Mat* d2
 
 #if defined(__x86_64__) && defined(__GNUC__)
 #define VMAP_MI_AVX2 1
-// Histogram with the same double operations, the 4 reference bins of a moving bin in the lanes of
-// one register (avx2 only, no FMA: nothing is contracted). Each bin still receives one product
-// per pixel, pixel after pixel, so the sums are those of the portable loop bit for bit. The
-// portable loop skips the terms whose weight is 0 and the bins past the padding; here they are
-// added (exact zeros, which change no sum) into one more row and column that are not read back:
-// a bin index reaches nb when v rounds to just above N_c - 1 (its weight there is ~0).
+// BSpline3 of the 4 lanes of t, each lane the scalar expressions in the same order (both pieces
+// evaluated, then selected).
+struct BSplineLanes {
+  __m256d b, d1, d2;
+};
+__attribute__((target("avx2"))) inline BSplineLanes BSpline3Avx2(__m256d t) {
+  const __m256d a = _mm256_andnot_pd(_mm256_set1_pd(-0.0), t);  // |t|
+  const __m256d one = _mm256_set1_pd(1.0), two = _mm256_set1_pd(2.0);
+  // |t| < 1
+  const __m256d b1 = _mm256_add_pd(_mm256_sub_pd(_mm256_set1_pd(2.0 / 3.0), _mm256_mul_pd(t, t)),
+                                   _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(0.5), a), a), a));
+  const __m256d d11 = _mm256_add_pd(_mm256_mul_pd(_mm256_set1_pd(-2.0), t),
+                                    _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(1.5), t), a));
+  const __m256d d21 = _mm256_add_pd(_mm256_set1_pd(-2.0), _mm256_mul_pd(_mm256_set1_pd(3.0), a));
+  // 1 <= |t| < 2
+  const __m256d u = _mm256_sub_pd(two, a);
+  const __m256d b2 = _mm256_div_pd(_mm256_mul_pd(_mm256_mul_pd(u, u), u), _mm256_set1_pd(6.0));
+  const __m256d sign = _mm256_blendv_pd(_mm256_set1_pd(0.5), _mm256_set1_pd(-0.5),
+                                        _mm256_cmp_pd(t, _mm256_setzero_pd(), _CMP_GT_OQ));
+  const __m256d d12 = _mm256_mul_pd(_mm256_mul_pd(sign, u), u);
+  const __m256d in1 = _mm256_cmp_pd(a, one, _CMP_LT_OQ), in2 = _mm256_cmp_pd(a, two, _CMP_LT_OQ);
+  BSplineLanes r;
+  r.b = _mm256_and_pd(_mm256_blendv_pd(b2, b1, in1), in2);
+  r.d1 = _mm256_and_pd(_mm256_blendv_pd(d12, d11, in1), in2);
+  r.d2 = _mm256_and_pd(_mm256_blendv_pd(u, d21, in1), in2);
+  return r;
+}
+
+// Lane a of v in all four lanes.
+template <int A>
+__attribute__((target("avx2"))) inline __m256d Lane(__m256d v) {
+  return _mm256_permute4x64_pd(v, A * 0x55);
+}
+
+// v += w * x, separately rounded (no FMA: the scalar loop's p += w * x).
+__attribute__((target("avx2"))) inline void AddProduct(double* v, __m256d w, __m256d x) {
+  _mm256_storeu_pd(v, _mm256_add_pd(_mm256_loadu_pd(v), _mm256_mul_pd(w, x)));
+}
+
+// Histogram with the same double operations (avx2 only, no FMA: nothing is contracted): the
+// windows of a pixel's 4 moving bins and of its 4 reference bins each in the lanes of one
+// register, then per moving bin the 4 reference bins in one register. Each bin still receives
+// one product per pixel, pixel after pixel, so the sums are those of the portable loop bit for
+// bit. The portable loop skips the terms whose weight is 0 and the bins past the padding; here
+// they are added (exact zeros, which change no sum) into one more row and column that are not
+// read back: a bin index reaches nb when v rounds to just above N_c - 1 (its weight there is ~0).
 __attribute__((target("avx2"))) void HistogramAvx2(const cv::Mat& moving, const cv::Mat* d_moving,
                                                    const cv::Mat* d2_moving, int n, const cv::Mat& reference,
                                                    int bins, const cv::Mat& mask, JointHistogram* out) {
@@ -168,31 +206,55 @@ __attribute__((target("avx2"))) void HistogramAvx2(const cv::Mat& moving, const 
   // Planes: p, then dp_k, then d2p_kl, each (nb + 1) x (nb + 1).
   std::vector<double> acc(plane * size_t(1 + n + pairs), 0.0);
   double* const pp = acc.data();
-  double* const dpp = pp + plane;
-  double* const d2pp = dpp + plane * size_t(n);
+  const double* const dpp = pp + plane;
+  const double* const d2pp = dpp + plane * size_t(n);
+  const __m256d offsets = _mm256_setr_pd(0.0, 1.0, 2.0, 3.0);
   for (int y = 0; y < moving.rows; ++y) {
     const HistogramRows r = Rows(moving, d_moving, d2_moving, n, pairs, reference, mask, y);
     for (int x = 0; x < moving.cols; ++x) {
       if (r.mk != nullptr && r.mk[x] == 0) continue;
       ++out->count;
-      PixelWindows w;
-      Windows(r.mv[x], r.rv[x], r.dv, r.d2v, x, n, pairs, scale, &w);
-      const __m256d wj = _mm256_loadu_pd(w.wj);
-      for (int a = 0; a < 4; ++a) {
-        const size_t at = size_t(w.bi + a) * size_t(stride) + size_t(w.bj);  // bin (bi - 1 + a, bj - 1) + padding
-        double* q = pp + at;
-        _mm256_storeu_pd(q, _mm256_add_pd(_mm256_loadu_pd(q), _mm256_mul_pd(_mm256_set1_pd(w.wi[a]), wj)));
-        for (int k = 0; k < n; ++k) {
-          q = dpp + plane * size_t(k) + at;
-          const __m256d g = _mm256_set1_pd(w.dwi[a] * w.dvk[k]);
-          _mm256_storeu_pd(q, _mm256_add_pd(_mm256_loadu_pd(q), _mm256_mul_pd(g, wj)));
-        }
-        for (int k = 0, kl = 0; k < n; ++k) {
-          for (int l = k; l < n; ++l, ++kl) {
-            q = d2pp + plane * size_t(kl) + at;
-            const __m256d h = _mm256_set1_pd(w.d2wi[a] * w.dvk[k] * w.dvk[l] + w.dwi[a] * w.d2vk[kl]);
-            _mm256_storeu_pd(q, _mm256_add_pd(_mm256_loadu_pd(q), _mm256_mul_pd(h, wj)));
-          }
+      const double vi = std::clamp(static_cast<double>(r.mv[x]), 0.0, 255.0) * scale;
+      const double vj = std::clamp(static_cast<double>(r.rv[x]), 0.0, 255.0) * scale;
+      const int bi = static_cast<int>(std::floor(vi)), bj = static_cast<int>(std::floor(vj));
+      // (bi - 1 + a) - v: the integer is exact in double, as in the scalar loop.
+      const BSplineLanes wi = BSpline3Avx2(_mm256_sub_pd(_mm256_add_pd(_mm256_set1_pd(double(bi - 1)), offsets),
+                                                         _mm256_set1_pd(vi)));
+      const __m256d wj = BSpline3Avx2(_mm256_sub_pd(_mm256_add_pd(_mm256_set1_pd(double(bj - 1)), offsets),
+                                                    _mm256_set1_pd(vj)))
+                             .b;
+      const size_t at = size_t(bi) * size_t(stride) + size_t(bj);  // bin (bi - 1, bj - 1) + padding
+      double* const row[4] = {pp + at, pp + at + size_t(stride), pp + at + 2 * size_t(stride),
+                              pp + at + 3 * size_t(stride)};
+      AddProduct(row[0], Lane<0>(wi.b), wj);
+      AddProduct(row[1], Lane<1>(wi.b), wj);
+      AddProduct(row[2], Lane<2>(wi.b), wj);
+      AddProduct(row[3], Lane<3>(wi.b), wj);
+      if (n == 0) continue;
+      const __m256d dwi = _mm256_xor_pd(wi.d1, _mm256_set1_pd(-0.0));  // d phi(i - v) / dv
+      double dvk[kMaxParams], d2vk[kMaxPairs];
+      for (int k = 0; k < n; ++k) dvk[k] = r.dv[k][x] * scale;
+      for (int k = 0; k < pairs; ++k) d2vk[k] = r.d2v[k][x] * scale;
+      // (5.15)-(5.16) per pixel, the 4 moving bins in the lanes: d phi = phi' dv,
+      // d2 phi = phi'' dv dv^T + phi' d2v.
+      for (int k = 0; k < n; ++k) {
+        const __m256d g = _mm256_mul_pd(dwi, _mm256_set1_pd(dvk[k]));
+        const size_t o = plane * size_t(1 + k);  // dp_k
+        AddProduct(row[0] + o, Lane<0>(g), wj);
+        AddProduct(row[1] + o, Lane<1>(g), wj);
+        AddProduct(row[2] + o, Lane<2>(g), wj);
+        AddProduct(row[3] + o, Lane<3>(g), wj);
+      }
+      for (int k = 0, kl = 0; k < n; ++k) {
+        for (int l = k; l < n; ++l, ++kl) {
+          const __m256d h = _mm256_add_pd(
+              _mm256_mul_pd(_mm256_mul_pd(wi.d2, _mm256_set1_pd(dvk[k])), _mm256_set1_pd(dvk[l])),
+              _mm256_mul_pd(dwi, _mm256_set1_pd(d2vk[kl])));
+          const size_t o = plane * size_t(1 + n + kl);  // d2p_kl
+          AddProduct(row[0] + o, Lane<0>(h), wj);
+          AddProduct(row[1] + o, Lane<1>(h), wj);
+          AddProduct(row[2] + o, Lane<2>(h), wj);
+          AddProduct(row[3] + o, Lane<3>(h), wj);
         }
       }
     }
