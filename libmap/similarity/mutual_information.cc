@@ -464,13 +464,32 @@ StatusOr<MiRegistration> RegisterMi(const cv::Mat& moving, const cv::Mat& refere
     const cv::Mat& rf = pr[level];
     const int mx = static_cast<int>(std::ceil(options.max_shift_fraction * mv.cols));
     const int my = static_cast<int>(std::ceil(options.max_shift_fraction * mv.rows));
-    cv::Mat mask(mv.size(), CV_8U, cv::Scalar(0));
-    mask(cv::Rect(mx, my, mv.cols - 2 * mx, mv.rows - 2 * my)).setTo(255);
+    // The compared domain: the level without its border band. Only it (and a 1-pixel margin for
+    // the central differences) is warped and differentiated, and the histograms run over it
+    // alone, without a mask: the same pixels and the same values as a whole-level warp under a
+    // mask of the domain (the derivatives on the domain read the margin only; the warp of a
+    // window is the warp of the whole level shifted by the window's corner, up to the rounding of
+    // that sum in the warp's fixed-point coordinates).
+    const cv::Rect domain(mx, my, mv.cols - 2 * mx, mv.rows - 2 * my);
+    const cv::Rect window(mx - 1, my - 1, domain.width + 2, domain.height + 2);
+    const cv::Rect inner(1, 1, domain.width, domain.height);  // the domain in the window
+    const cv::Mat rf_domain = rf(domain);
     auto warp = [&](const Eigen::Vector2d& s) {
-      const cv::Matx23d m(1, 0, s.x(), 0, 1, s.y());
-      cv::Mat w;  // w(x) = mv(x + s)
-      cv::warpAffine(mv, w, m, mv.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
+      const cv::Matx23d m(1, 0, s.x() + window.x, 0, 1, s.y() + window.y);
+      cv::Mat w;  // w(x) = mv(x + window corner + s)
+      cv::warpAffine(mv, w, m, window.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
       return w;
+    };
+    // MiTranslationDerivatives and MutualInformation on the domain.
+    auto derivatives = [&](const cv::Mat& w) {
+      const ImageDerivatives d = CentralDifferences(w);
+      const cv::Mat dm[2] = {d.ix(inner), d.iy(inner)}, d2m[3] = {d.ixx(inner), d.ixy(inner), d.iyy(inner)};
+      return Accumulate(w(inner), dm, d2m, 2, rf_domain, mi_options.bins, cv::Mat(), mi_options.simd);
+    };
+    auto mutual_information = [&](const cv::Mat& w) -> StatusOr<double> {
+      VMAP_ASSIGN_OR_RETURN(MiDerivatives d, Accumulate(w(inner), nullptr, nullptr, 0, rf_domain, mi_options.bins,
+                                                        cv::Mat(), mi_options.simd));
+      return d.value;
     };
     auto clamp = [&](Eigen::Vector2d s) {
       s.x() = std::clamp(s.x(), -0.95 * mx, 0.95 * mx);
@@ -479,8 +498,10 @@ StatusOr<MiRegistration> RegisterMi(const cv::Mat& moving, const cv::Mat& refere
     };
     t = clamp(t);
     double current_mi = 0.0;
+    cv::Mat warped_t;  // warp(t) when the last candidate was accepted
     for (int it = 0; it < options.max_iterations_per_level; ++it) {
-      VMAP_ASSIGN_OR_RETURN(MiDerivatives d, MiTranslationDerivatives(warp(t), rf, mi_options, mask));
+      if (warped_t.empty()) warped_t = warp(t);
+      VMAP_ASSIGN_OR_RETURN(MiDerivatives d, derivatives(warped_t));
       current_mi = d.value;
       const Eigen::Matrix2d h = d.hessian;
       const Eigen::Vector2d g = d.gradient;
@@ -496,9 +517,11 @@ StatusOr<MiRegistration> RegisterMi(const cv::Mat& moving, const cv::Mat& refere
       bool accepted = false;
       for (int tries = 0; tries < 6; ++tries) {
         const Eigen::Vector2d cand = clamp(t + step);
-        VMAP_ASSIGN_OR_RETURN(double mi, MutualInformation(warp(cand), rf, mi_options, mask));
+        cv::Mat warped = warp(cand);
+        VMAP_ASSIGN_OR_RETURN(double mi, mutual_information(warped));
         if (mi >= current_mi) {
           t = cand;
+          warped_t = warped;
           current_mi = mi;
           accepted = true;
           break;
