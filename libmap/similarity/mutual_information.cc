@@ -417,15 +417,17 @@ StatusOr<MiDerivatives> MiRotationDerivatives(const cv::Mat& moving, const cv::M
   cv::Mat dw(f.size(), CV_32F), d2w(f.size(), CV_32F);
   for (int v = 0; v < f.rows; ++v) {
     const double y = (v - camera.cy) / camera.fy;
+    const float *ixr = d.ix.ptr<float>(v), *iyr = d.iy.ptr<float>(v);
+    const float *ixxr = d.ixx.ptr<float>(v), *ixyr = d.ixy.ptr<float>(v), *iyyr = d.iyy.ptr<float>(v);
+    float *dwr = dw.ptr<float>(v), *d2wr = d2w.ptr<float>(v);
     for (int u = 0; u < f.cols; ++u) {
       const double x = (u - camera.cx) / camera.fx;
       // (5.19) and (5.20), in pixels per radian.
       const double lu = -camera.fx * (1 + x * x), lv = -camera.fy * x * y;
       const double hu = camera.fx * 2 * x * (1 + x * x), hv = camera.fy * y * (1 + 2 * x * x);
-      const double ix = d.ix.at<float>(v, u), iy = d.iy.at<float>(v, u);
-      dw.at<float>(v, u) = static_cast<float>(ix * lu + iy * lv);
-      d2w.at<float>(v, u) = static_cast<float>(lu * lu * d.ixx.at<float>(v, u) + 2 * lu * lv * d.ixy.at<float>(v, u) +
-                                               lv * lv * d.iyy.at<float>(v, u) + ix * hu + iy * hv);
+      const double ix = ixr[u], iy = iyr[u];
+      dwr[u] = static_cast<float>(ix * lu + iy * lv);
+      d2wr[u] = static_cast<float>(lu * lu * ixxr[u] + 2 * lu * lv * ixyr[u] + lv * lv * iyyr[u] + ix * hu + iy * hv);
     }
   }
   return MiWithImageDerivatives(f, {dw}, {d2w}, reference, options, InteriorMask(f.size(), mask));
