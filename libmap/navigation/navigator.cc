@@ -115,6 +115,8 @@ struct Navigator::Impl {
   bool end_segment_armed = false;
   // KLT predictions per key image (route position): where its corners were last seen in I_a.
   std::map<int, std::vector<cv::Point2f>> predicted;
+  // MI: key images at the control level (route position), see ControlImage.
+  std::map<int, cv::Mat> control_images;
 
   Impl(const NavRoute& r, const NavigatorOptions& options)
       : route(r), o(options), shaper(options.velocity), fx(r.camera.fx), fy(r.camera.fy), cx(r.camera.cx), cy(r.camera.cy),
@@ -273,10 +275,17 @@ struct Navigator::Impl {
         end_segment_armed = true;
       }
     }
-    // Drop KLT predictions of key images that are no longer compared.
+    // Drop KLT predictions and control images of key images that are no longer compared.
     for (auto it = predicted.begin(); it != predicted.end();) {
       if (it->first < prev || it->first > prev + 2) {
         it = predicted.erase(it);
+      } else {
+        ++it;
+      }
+    }
+    for (auto it = control_images.begin(); it != control_images.end();) {
+      if (it->first < prev || it->first > prev + 2) {
+        it = control_images.erase(it);
       } else {
         ++it;
       }
@@ -464,10 +473,9 @@ struct Navigator::Impl {
       // step from far away falls short by a factor of 3-5 (the MI is not quadratic there); the
       // converged rotation p* is passed to the law as the quadratic model with its maximum at p*
       // (L = p*, H = -1), so that the law's output is lambda (h1 p*_N + h2 p*_NN).
-      cv::Mat ca, ck;
+      cv::Mat ca;
       cv::pyrDown(c.mi_image, ca);
-      cv::pyrDown(key.mi_image, ck);
-      auto p = IteratedMiRotation(ca, ck, cam_control);
+      auto p = IteratedMiRotation(ca, ControlImage(k), cam_control);
       if (!p) return std::nullopt;
       return MiTerm{*p, -1.0};
     };
@@ -476,6 +484,18 @@ struct Navigator::Impl {
     if (nn < n_keys()) tnn = term(nn, &m.mi_nn);
     m.law = MiLaw(tn, tnn, o.weights);
     return m;
+  }
+
+  // Key image k at the control level (its MI image reduced once more), made once per key while
+  // it is compared (dropped with the KLT predictions).
+  const cv::Mat& ControlImage(int k) {
+    auto it = control_images.find(k);
+    if (it == control_images.end()) {
+      cv::Mat ck;
+      cv::pyrDown(route.keys[size_t(k)].mi_image, ck);
+      it = control_images.emplace(k, ck).first;
+    }
+    return it->second;
   }
 
   // The rotation p (the parameter of MiRotationDerivatives) maximizing MI(I_a warped by p, I_k).
