@@ -422,9 +422,7 @@ struct Navigator::Impl {
     // loses over the key spacing (the scale changes by more than the tracker's model allows), and
     // the few survivors made the two sides of the criterion equal up to noise.
     const Tracked tn = Track(c, nx, true);
-    const Tracked tp = Track(c, p, false);
     m.two_n += tn.count;
-    m.two_p += tp.count;
     m.pose_known = tn.pose_known;
     m.passed_n = tn.ahead;
     std::vector<PointFeaturePair> pn, pnn;
@@ -438,6 +436,12 @@ struct Navigator::Impl {
       for (size_t i = 0; i < tnn.inlier.size(); ++i) {
         if (tnn.inlier[i]) pnn.push_back({NormalizeX(knn.corners[i]), NormalizeX(tnn.where[i])});
       }
+    }
+    // n(I_P, I_a) enters only the two-view rule, and only once n(I_a, I_NN) > n(I_a, I_N) (and
+    // the pose has not already decided): I_P's corners are tracked then only. Between such frames
+    // its KLT predictions are older, which the pyramid absorbs.
+    if (m.two_nn > m.two_n && !(m.pose_known && m.passed_n)) {
+      m.two_p += Track(c, p, false).count;
     }
     std::optional<LawTerm> points_law = PointsLaw(pn, pnn, o.weights);
     m.law_points = points_law ? points_law->count : 0;
