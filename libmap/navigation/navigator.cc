@@ -120,6 +120,8 @@ struct Navigator::Impl {
   bool end_segment_armed = false;
   // KLT predictions per key image (route position): where its corners were last seen in I_a.
   std::map<int, std::vector<cv::Point2f>> predicted;
+  // MI: key images at the control level (route position), see ControlImage.
+  std::map<int, cv::Mat> control_images;
 
   Impl(const NavRoute& r, const NavigatorOptions& options)
       : route(r), o(options), shaper(options.velocity), fx(r.camera.fx), fy(r.camera.fy), cx(r.camera.cx), cy(r.camera.cy),
@@ -281,9 +283,16 @@ struct Navigator::Impl {
   }
 
   void EnterSegment(int p, bool by_switch) {
+    // A switch that came late (more odometry in the edge left than its taught length) credits the
+    // excess to the next edge: the gate on the next switch then does not add to the delay.
+    double carried = 0;
+    if (by_switch && switch_gated && p > 0) {
+      const double left = route.edges[size_t(p - 1)].length_m;
+      if (left > 0) carried = std::max(0.0, since_switch - left);
+    }
     prev = p;
     if (!by_switch) last_switch_by_low_mi = false;
-    since_switch = 0;
+    since_switch = carried;
     switch_gated = by_switch;
     switch_votes = 0;
     collapsed_since.reset();
@@ -296,10 +305,17 @@ struct Navigator::Impl {
         end_segment_armed = true;
       }
     }
-    // Drop KLT predictions of key images that are no longer compared.
+    // Drop KLT predictions and control images of key images that are no longer compared.
     for (auto it = predicted.begin(); it != predicted.end();) {
       if (it->first < prev || it->first > prev + 2) {
         it = predicted.erase(it);
+      } else {
+        ++it;
+      }
+    }
+    for (auto it = control_images.begin(); it != control_images.end();) {
+      if (it->first < prev || it->first > prev + 2) {
+        it = control_images.erase(it);
       } else {
         ++it;
       }
@@ -316,7 +332,9 @@ struct Navigator::Impl {
     bool ahead = false;              // the camera of I_a is ahead of the key image's (see Ahead)
     double expansion = 0;            // median distance ratio of inlier pairs, I_a over the key image
   };
-  Tracked Track(const Current& c, int k) {
+  // `pose`: also estimate the relative pose (pose_known, ahead). Only I_N's is used (the switching
+  // rule), and it is the costliest part of a tracking after the KLT itself.
+  Tracked Track(const Current& c, int k, bool pose) {
     const NavKey& key = route.keys[size_t(k)];
     Tracked t;
     t.inlier.assign(key.corners.size(), 0);
@@ -341,7 +359,7 @@ struct Navigator::Impl {
       pit->second[idx] = tr[i].position;
       ++t.count;
     }
-    if (t.count >= o.localization.min_pose_points) {
+    if (pose && t.count >= o.localization.min_pose_points) {
       t.expansion = Expansion(a, b, e->inlier_mask);
       const std::optional<bool> ahead = Ahead(a, b, e->inlier_mask);
       t.pose_known = ahead.has_value();
@@ -464,10 +482,8 @@ struct Navigator::Impl {
     // deviation from 7.2.2.1): its point part needs corners tracked between key images, which KLT
     // loses over the key spacing (the scale changes by more than the tracker's model allows), and
     // the few survivors made the two sides of the criterion equal up to noise.
-    const Tracked tn = Track(c, nx);
-    const Tracked tp = Track(c, p);
+    const Tracked tn = Track(c, nx, true);
     m.two_n += tn.count;
-    m.two_p += tp.count;
     m.pose_known = tn.pose_known;
     // The pose's sign is unreliable when the tracked corners lie mostly on one far plane (the wall
     // ahead; room: "ahead" of I_N 0.5 m and 1 m before its place): the view must also have
@@ -479,11 +495,17 @@ struct Navigator::Impl {
     }
     if (has_nn) {
       const NavKey& knn = route.keys[size_t(nn)];
-      const Tracked tnn = Track(c, nn);
+      const Tracked tnn = Track(c, nn, false);
       m.two_nn += tnn.count;
       for (size_t i = 0; i < tnn.inlier.size(); ++i) {
         if (tnn.inlier[i]) pnn.push_back({NormalizeX(knn.corners[i]), NormalizeX(tnn.where[i])});
       }
+    }
+    // n(I_P, I_a) enters only the two-view rule, and only once n(I_a, I_NN) > n(I_a, I_N) (and
+    // the pose has not already decided): I_P's corners are tracked then only. Between such frames
+    // its KLT predictions are older, which the pyramid absorbs.
+    if (m.two_nn > m.two_n && !(m.pose_known && m.passed_n)) {
+      m.two_p += Track(c, p, false).count;
     }
     std::optional<LawTerm> points_law = PointsLaw(pn, pnn, o.weights);
     m.law_points = points_law ? points_law->count : 0;
@@ -519,10 +541,9 @@ struct Navigator::Impl {
       // step from far away falls short by a factor of 3-5 (the MI is not quadratic there); the
       // converged rotation p* is passed to the law as the quadratic model with its maximum at p*
       // (L = p*, H = -1), so that the law's output is lambda (h1 p*_N + h2 p*_NN).
-      cv::Mat ca, ck;
+      cv::Mat ca;
       cv::pyrDown(c.mi_image, ca);
-      cv::pyrDown(key.mi_image, ck);
-      auto p = IteratedMiRotation(ca, ck, cam_control);
+      auto p = IteratedMiRotation(ca, ControlImage(k), cam_control);
       if (!p) return std::nullopt;
       return MiTerm{*p, -1.0};
     };
@@ -533,10 +554,26 @@ struct Navigator::Impl {
     return m;
   }
 
+  // Key image k at the control level (its MI image reduced once more), made once per key while
+  // it is compared (dropped with the KLT predictions).
+  const cv::Mat& ControlImage(int k) {
+    auto it = control_images.find(k);
+    if (it == control_images.end()) {
+      cv::Mat ck;
+      cv::pyrDown(route.keys[size_t(k)].mi_image, ck);
+      it = control_images.emplace(k, ck).first;
+    }
+    return it->second;
+  }
+
   // The rotation p (the parameter of MiRotationDerivatives) maximizing MI(I_a warped by p, I_k).
   std::optional<double> IteratedMiRotation(const cv::Mat& current, const cv::Mat& key, const Camera& cam) const {
     double p = 0;
-    cv::Mat warped = current;
+    // Each iterate warps the caller's image by the whole rotation found so far, into a buffer of
+    // its own (sharing `current`'s, the warp overwrote the caller's image and the next iterate
+    // warped the warped image again: the rotations piled up).
+    cv::Mat warped;
+    const cv::Mat* image = &current;
     const cv::Matx33d K(cam.fx, 0, cam.cx, 0, cam.fy, cam.cy, 0, 0, 1);
     bool any = false;
     for (int it = 0; it < 6; ++it) {
@@ -547,8 +584,9 @@ struct Navigator::Impl {
         const cv::Matx33d R(std::cos(a), 0, std::sin(a), 0, 1, 0, -std::sin(a), 0, std::cos(a));
         const cv::Matx33d M = K * R * K.inv();
         cv::warpPerspective(current, warped, cv::Mat(M), current.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+        image = &warped;
       }
-      auto d = MiRotationDerivatives(warped, key, cam);
+      auto d = MiRotationDerivatives(*image, key, cam);
       if (!d.ok()) break;
       any = true;
       const double g = d->gradient(0), h = d->hessian(0, 0);

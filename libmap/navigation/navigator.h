@@ -44,14 +44,16 @@ struct LocalizationOptions {
   // vmap rule (lines, lines+points): after a switch, the next switch waits until the robot's
   // odometry has covered this fraction of the taught edge it switched onto (the key images'
   // odometry distance); 0 = off. Not for MI, whose rule switches late by design (about halfway to
-  // I_NN): gated, room_corridor MI went from 6.7 to 12.5 cm lateral p95.
+  // I_NN): gated, room_corridor MI went from 6.7 to 12.5 cm lateral p95 (seed 12; after the fix
+  // of the iterated MI warp the gate made seed 12 better, 38 -> 16 cm, and seeds 4 and 22 worse:
+  // left off until MI's switching is made robust to walkers).
   // Without odometry (robot or map) it has no effect, nor after an initial localization (the
   // place within the edge is unknown). A criterion that held at the first frames of an edge is
   // noise: in the room, lines+points switched twice within 4 cm (KLT had locked I_NN's corners
   // wrongly while it was far ahead) and cut the corner by 0.4 m.
   double min_switch_fraction = 0.5;
-  // ... but never more than this distance (m), so that a switch that came late on a long edge
-  // does not delay the next one by much.
+  // ... but never more than this distance (m). A switch that came late (the odometry in the edge
+  // it left exceeded that edge's length) counts the excess as already covered.
   double max_switch_wait_m = 0.25;
   // Lost: the features shared with I_N and I_NN both fall under these for `lost_seconds`.
   int lost_max_shared = 6;            // lines (+ points)

@@ -6,6 +6,9 @@
 #include <string>
 
 #include <Eigen/Dense>
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
 #include <opencv2/imgproc.hpp>
 
 namespace vmap {
@@ -58,59 +61,239 @@ Status CheckPair(const cv::Mat& moving, const cv::Mat& reference, const cv::Mat&
   return Status::Ok();
 }
 
-// Joint histogram and its derivatives for n parameters (0, 1 or 2).
-StatusOr<MiDerivatives> Accumulate(const cv::Mat& moving, const cv::Mat* d_moving, const cv::Mat* d2_moving, int n,
-                                   const cv::Mat& reference, int bins, const cv::Mat& mask) {
+// Joint histogram (5.5)-(5.6) and its derivatives (5.15)-(5.16), unnormalized, for n parameters
+// (0, 1 or 2): bin (i, j) at i * nb + j, nb = N_c + 2.
+struct JointHistogram {
+  std::vector<double> p;
+  std::vector<std::array<double, kMaxParams>> dp;
+  std::vector<std::array<double, kMaxPairs>> d2p;
+  int64_t count = 0;  // pixels that counted
+};
+
+// The window weights of one pixel: phi(i - v) for the 4 moving bins bi - 1 .. bi + 2 (and its
+// first two derivatives in v), phi(j - w) for the reference's; the moving derivatives dv/dq_k and
+// d2v/dq_k dq_l scaled to bins.
+struct PixelWindows {
+  int bi, bj;
+  double wi[4], dwi[4], d2wi[4], wj[4];
+  double dvk[kMaxParams], d2vk[kMaxPairs];
+};
+
+inline void Windows(float moving, float reference, const float* const* dv, const float* const* d2v, int x, int n,
+                    int pairs, double scale, PixelWindows* w) {
+  const double vi = std::clamp(static_cast<double>(moving), 0.0, 255.0) * scale;
+  const double vj = std::clamp(static_cast<double>(reference), 0.0, 255.0) * scale;
+  w->bi = static_cast<int>(std::floor(vi));
+  w->bj = static_cast<int>(std::floor(vj));
+  double tmp1, tmp2;
+  for (int a = 0; a < 4; ++a) {
+    BSpline3((w->bi - 1 + a) - vi, &w->wi[a], &w->dwi[a], &w->d2wi[a]);
+    w->dwi[a] = -w->dwi[a];  // d phi(i - v) / dv
+    BSpline3((w->bj - 1 + a) - vj, &w->wj[a], &tmp1, &tmp2);
+  }
+  for (int k = 0; k < n; ++k) w->dvk[k] = dv[k][x] * scale;
+  for (int k = 0; k < pairs; ++k) w->d2vk[k] = d2v[k][x] * scale;
+}
+
+// Row pointers of the inputs, the same for both histograms.
+struct HistogramRows {
+  const float *mv, *rv;
+  const uint8_t* mk;
+  const float* dv[kMaxParams] = {nullptr, nullptr};
+  const float* d2v[kMaxPairs] = {nullptr, nullptr, nullptr};
+};
+inline HistogramRows Rows(const cv::Mat& moving, const cv::Mat* d_moving, const cv::Mat* d2_moving, int n, int pairs,
+                          const cv::Mat& reference, const cv::Mat& mask, int y) {
+  HistogramRows r{moving.ptr<float>(y), reference.ptr<float>(y), mask.empty() ? nullptr : mask.ptr<uint8_t>(y)};
+  for (int k = 0; k < n; ++k) r.dv[k] = d_moving[k].ptr<float>(y);
+  for (int k = 0; k < pairs; ++k) r.d2v[k] = d2_moving[k].ptr<float>(y);
+  return r;
+}
+
+void Histogram(const cv::Mat& moving, const cv::Mat* d_moving, const cv::Mat* d2_moving, int n,
+               const cv::Mat& reference, int bins, const cv::Mat& mask, JointHistogram* out) {
   const int nb = bins + 2;  // padding bins at -1 and N_c
   const int pairs = n * (n + 1) / 2;
   const double scale = (bins - 1) / 255.0;  // (5.7)
-  std::vector<double> p(nb * nb, 0.0);
-  std::vector<std::array<double, kMaxParams>> dp(nb * nb, {0.0, 0.0});
-  std::vector<std::array<double, kMaxPairs>> d2p(nb * nb, {0.0, 0.0, 0.0});
-  int64_t count = 0;
+  std::vector<double>& p = out->p;
+  auto& dp = out->dp;
+  auto& d2p = out->d2p;
   for (int y = 0; y < moving.rows; ++y) {
-    const float* mv = moving.ptr<float>(y);
-    const float* rv = reference.ptr<float>(y);
-    const uint8_t* mk = mask.empty() ? nullptr : mask.ptr<uint8_t>(y);
-    const float* dv[kMaxParams] = {nullptr, nullptr};
-    const float* d2v[kMaxPairs] = {nullptr, nullptr, nullptr};
-    for (int k = 0; k < n; ++k) dv[k] = d_moving[k].ptr<float>(y);
-    for (int k = 0; k < pairs; ++k) d2v[k] = d2_moving[k].ptr<float>(y);
+    const HistogramRows r = Rows(moving, d_moving, d2_moving, n, pairs, reference, mask, y);
     for (int x = 0; x < moving.cols; ++x) {
-      if (mk != nullptr && mk[x] == 0) continue;
-      ++count;
-      const double vi = std::clamp(static_cast<double>(mv[x]), 0.0, 255.0) * scale;
-      const double vj = std::clamp(static_cast<double>(rv[x]), 0.0, 255.0) * scale;
-      const int bi = static_cast<int>(std::floor(vi)), bj = static_cast<int>(std::floor(vj));
-      double wi[4], dwi[4], d2wi[4], wj[4], tmp1, tmp2;
+      if (r.mk != nullptr && r.mk[x] == 0) continue;
+      ++out->count;
+      PixelWindows w;
+      Windows(r.mv[x], r.rv[x], r.dv, r.d2v, x, n, pairs, scale, &w);
       for (int a = 0; a < 4; ++a) {
-        BSpline3((bi - 1 + a) - vi, &wi[a], &dwi[a], &d2wi[a]);
-        dwi[a] = -dwi[a];  // d phi(i - v) / dv
-        BSpline3((bj - 1 + a) - vj, &wj[a], &tmp1, &tmp2);
-      }
-      double dvk[kMaxParams] = {0, 0}, d2vk[kMaxPairs] = {0, 0, 0};
-      for (int k = 0; k < n; ++k) dvk[k] = dv[k][x] * scale;
-      for (int k = 0; k < pairs; ++k) d2vk[k] = d2v[k][x] * scale;
-      for (int a = 0; a < 4; ++a) {
-        const int i = bi - 1 + a + 1;  // +1: padding offset
-        if (i < 0 || i >= nb || (wi[a] == 0.0 && dwi[a] == 0.0 && d2wi[a] == 0.0)) continue;
+        const int i = w.bi - 1 + a + 1;  // +1: padding offset
+        if (i < 0 || i >= nb || (w.wi[a] == 0.0 && w.dwi[a] == 0.0 && w.d2wi[a] == 0.0)) continue;
         // (5.15)-(5.16) per pixel: d phi = phi' dv, d2 phi = phi'' dv dv^T + phi' d2v.
         double g[kMaxParams], h[kMaxPairs];
-        for (int k = 0; k < n; ++k) g[k] = dwi[a] * dvk[k];
+        for (int k = 0; k < n; ++k) g[k] = w.dwi[a] * w.dvk[k];
         for (int k = 0, kl = 0; k < n; ++k) {
-          for (int l = k; l < n; ++l, ++kl) h[kl] = d2wi[a] * dvk[k] * dvk[l] + dwi[a] * d2vk[kl];
+          for (int l = k; l < n; ++l, ++kl) h[kl] = w.d2wi[a] * w.dvk[k] * w.dvk[l] + w.dwi[a] * w.d2vk[kl];
         }
         for (int b = 0; b < 4; ++b) {
-          const int j = bj - 1 + b + 1;
-          if (j < 0 || j >= nb || wj[b] == 0.0) continue;
+          const int j = w.bj - 1 + b + 1;
+          if (j < 0 || j >= nb || w.wj[b] == 0.0) continue;
           const int idx = i * nb + j;
-          p[idx] += wi[a] * wj[b];
-          for (int k = 0; k < n; ++k) dp[idx][k] += g[k] * wj[b];
-          for (int k = 0; k < pairs; ++k) d2p[idx][k] += h[k] * wj[b];
+          p[idx] += w.wi[a] * w.wj[b];
+          for (int k = 0; k < n; ++k) dp[idx][k] += g[k] * w.wj[b];
+          for (int k = 0; k < pairs; ++k) d2p[idx][k] += h[k] * w.wj[b];
         }
       }
     }
   }
+}
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#define VMAP_MI_AVX2 1
+// BSpline3 of the 4 lanes of t, each lane the scalar expressions in the same order (both pieces
+// evaluated, then selected).
+struct BSplineLanes {
+  __m256d b, d1, d2;
+};
+__attribute__((target("avx2"))) inline BSplineLanes BSpline3Avx2(__m256d t) {
+  const __m256d a = _mm256_andnot_pd(_mm256_set1_pd(-0.0), t);  // |t|
+  const __m256d one = _mm256_set1_pd(1.0), two = _mm256_set1_pd(2.0);
+  // |t| < 1
+  const __m256d b1 = _mm256_add_pd(_mm256_sub_pd(_mm256_set1_pd(2.0 / 3.0), _mm256_mul_pd(t, t)),
+                                   _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(0.5), a), a), a));
+  const __m256d d11 = _mm256_add_pd(_mm256_mul_pd(_mm256_set1_pd(-2.0), t),
+                                    _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(1.5), t), a));
+  const __m256d d21 = _mm256_add_pd(_mm256_set1_pd(-2.0), _mm256_mul_pd(_mm256_set1_pd(3.0), a));
+  // 1 <= |t| < 2
+  const __m256d u = _mm256_sub_pd(two, a);
+  const __m256d b2 = _mm256_div_pd(_mm256_mul_pd(_mm256_mul_pd(u, u), u), _mm256_set1_pd(6.0));
+  const __m256d sign = _mm256_blendv_pd(_mm256_set1_pd(0.5), _mm256_set1_pd(-0.5),
+                                        _mm256_cmp_pd(t, _mm256_setzero_pd(), _CMP_GT_OQ));
+  const __m256d d12 = _mm256_mul_pd(_mm256_mul_pd(sign, u), u);
+  const __m256d in1 = _mm256_cmp_pd(a, one, _CMP_LT_OQ), in2 = _mm256_cmp_pd(a, two, _CMP_LT_OQ);
+  BSplineLanes r;
+  r.b = _mm256_and_pd(_mm256_blendv_pd(b2, b1, in1), in2);
+  r.d1 = _mm256_and_pd(_mm256_blendv_pd(d12, d11, in1), in2);
+  r.d2 = _mm256_and_pd(_mm256_blendv_pd(u, d21, in1), in2);
+  return r;
+}
+
+// Lane a of v in all four lanes.
+template <int A>
+__attribute__((target("avx2"))) inline __m256d Lane(__m256d v) {
+  return _mm256_permute4x64_pd(v, A * 0x55);
+}
+
+// v += w * x, separately rounded (no FMA: the scalar loop's p += w * x).
+__attribute__((target("avx2"))) inline void AddProduct(double* v, __m256d w, __m256d x) {
+  _mm256_storeu_pd(v, _mm256_add_pd(_mm256_loadu_pd(v), _mm256_mul_pd(w, x)));
+}
+
+// Histogram with the same double operations (avx2 only, no FMA: nothing is contracted): the
+// windows of a pixel's 4 moving bins and of its 4 reference bins each in the lanes of one
+// register, then per moving bin the 4 reference bins in one register. Each bin still receives
+// one product per pixel, pixel after pixel, so the sums are those of the portable loop bit for
+// bit. The portable loop skips the terms whose weight is 0 and the bins past the padding; here
+// they are added (exact zeros, which change no sum) into one more row and column that are not
+// read back: a bin index reaches nb when v rounds to just above N_c - 1 (its weight there is ~0).
+__attribute__((target("avx2"))) void HistogramAvx2(const cv::Mat& moving, const cv::Mat* d_moving,
+                                                   const cv::Mat* d2_moving, int n, const cv::Mat& reference,
+                                                   int bins, const cv::Mat& mask, JointHistogram* out) {
+  const int nb = bins + 2;
+  const int stride = nb + 1;
+  const size_t plane = size_t(stride) * size_t(stride);
+  const int pairs = n * (n + 1) / 2;
+  const double scale = (bins - 1) / 255.0;
+  // Planes: p, then dp_k, then d2p_kl, each (nb + 1) x (nb + 1).
+  std::vector<double> acc(plane * size_t(1 + n + pairs), 0.0);
+  double* const pp = acc.data();
+  const double* const dpp = pp + plane;
+  const double* const d2pp = dpp + plane * size_t(n);
+  const __m256d offsets = _mm256_setr_pd(0.0, 1.0, 2.0, 3.0);
+  for (int y = 0; y < moving.rows; ++y) {
+    const HistogramRows r = Rows(moving, d_moving, d2_moving, n, pairs, reference, mask, y);
+    for (int x = 0; x < moving.cols; ++x) {
+      if (r.mk != nullptr && r.mk[x] == 0) continue;
+      ++out->count;
+      const double vi = std::clamp(static_cast<double>(r.mv[x]), 0.0, 255.0) * scale;
+      const double vj = std::clamp(static_cast<double>(r.rv[x]), 0.0, 255.0) * scale;
+      const int bi = static_cast<int>(std::floor(vi)), bj = static_cast<int>(std::floor(vj));
+      // (bi - 1 + a) - v: the integer is exact in double, as in the scalar loop.
+      const BSplineLanes wi = BSpline3Avx2(_mm256_sub_pd(_mm256_add_pd(_mm256_set1_pd(double(bi - 1)), offsets),
+                                                         _mm256_set1_pd(vi)));
+      const __m256d wj = BSpline3Avx2(_mm256_sub_pd(_mm256_add_pd(_mm256_set1_pd(double(bj - 1)), offsets),
+                                                    _mm256_set1_pd(vj)))
+                             .b;
+      const size_t at = size_t(bi) * size_t(stride) + size_t(bj);  // bin (bi - 1, bj - 1) + padding
+      double* const row[4] = {pp + at, pp + at + size_t(stride), pp + at + 2 * size_t(stride),
+                              pp + at + 3 * size_t(stride)};
+      AddProduct(row[0], Lane<0>(wi.b), wj);
+      AddProduct(row[1], Lane<1>(wi.b), wj);
+      AddProduct(row[2], Lane<2>(wi.b), wj);
+      AddProduct(row[3], Lane<3>(wi.b), wj);
+      if (n == 0) continue;
+      const __m256d dwi = _mm256_xor_pd(wi.d1, _mm256_set1_pd(-0.0));  // d phi(i - v) / dv
+      double dvk[kMaxParams], d2vk[kMaxPairs];
+      for (int k = 0; k < n; ++k) dvk[k] = r.dv[k][x] * scale;
+      for (int k = 0; k < pairs; ++k) d2vk[k] = r.d2v[k][x] * scale;
+      // (5.15)-(5.16) per pixel, the 4 moving bins in the lanes: d phi = phi' dv,
+      // d2 phi = phi'' dv dv^T + phi' d2v.
+      for (int k = 0; k < n; ++k) {
+        const __m256d g = _mm256_mul_pd(dwi, _mm256_set1_pd(dvk[k]));
+        const size_t o = plane * size_t(1 + k);  // dp_k
+        AddProduct(row[0] + o, Lane<0>(g), wj);
+        AddProduct(row[1] + o, Lane<1>(g), wj);
+        AddProduct(row[2] + o, Lane<2>(g), wj);
+        AddProduct(row[3] + o, Lane<3>(g), wj);
+      }
+      for (int k = 0, kl = 0; k < n; ++k) {
+        for (int l = k; l < n; ++l, ++kl) {
+          const __m256d h = _mm256_add_pd(
+              _mm256_mul_pd(_mm256_mul_pd(wi.d2, _mm256_set1_pd(dvk[k])), _mm256_set1_pd(dvk[l])),
+              _mm256_mul_pd(dwi, _mm256_set1_pd(d2vk[kl])));
+          const size_t o = plane * size_t(1 + n + kl);  // d2p_kl
+          AddProduct(row[0] + o, Lane<0>(h), wj);
+          AddProduct(row[1] + o, Lane<1>(h), wj);
+          AddProduct(row[2] + o, Lane<2>(h), wj);
+          AddProduct(row[3] + o, Lane<3>(h), wj);
+        }
+      }
+    }
+  }
+  for (int i = 0; i < nb; ++i) {
+    for (int j = 0; j < nb; ++j) {
+      const size_t at = size_t(i) * size_t(stride) + size_t(j);
+      const int idx = i * nb + j;
+      out->p[size_t(idx)] = pp[at];
+      for (int k = 0; k < n; ++k) out->dp[size_t(idx)][size_t(k)] = dpp[plane * size_t(k) + at];
+      for (int k = 0; k < pairs; ++k) out->d2p[size_t(idx)][size_t(k)] = d2pp[plane * size_t(k) + at];
+    }
+  }
+}
+#endif
+
+// MI, its gradient and Hessian from the joint histogram for n parameters (0, 1 or 2).
+StatusOr<MiDerivatives> Accumulate(const cv::Mat& moving, const cv::Mat* d_moving, const cv::Mat* d2_moving, int n,
+                                   const cv::Mat& reference, int bins, const cv::Mat& mask, bool simd) {
+  const int nb = bins + 2;  // padding bins at -1 and N_c
+  const int pairs = n * (n + 1) / 2;
+  JointHistogram hist;
+  hist.p.assign(size_t(nb * nb), 0.0);
+  hist.dp.assign(size_t(nb * nb), {0.0, 0.0});
+  hist.d2p.assign(size_t(nb * nb), {0.0, 0.0, 0.0});
+#ifdef VMAP_MI_AVX2
+  if (simd && __builtin_cpu_supports("avx2")) {
+    HistogramAvx2(moving, d_moving, d2_moving, n, reference, bins, mask, &hist);
+  } else {
+    Histogram(moving, d_moving, d2_moving, n, reference, bins, mask, &hist);
+  }
+#else
+  (void)simd;
+  Histogram(moving, d_moving, d2_moving, n, reference, bins, mask, &hist);
+#endif
+  std::vector<double>& p = hist.p;
+  auto& dp = hist.dp;
+  auto& d2p = hist.d2p;
+  const int64_t count = hist.count;
   if (count == 0) return InvalidArgument("mutual information: no pixel in the mask");
   const double inv = 1.0 / static_cast<double>(count);
   std::vector<double> pi(nb, 0.0), pj(nb, 0.0);
@@ -191,7 +374,7 @@ StatusOr<double> MutualInformation(const cv::Mat& moving, const cv::Mat& referen
   VMAP_RETURN_IF_ERROR(options.Validate());
   VMAP_RETURN_IF_ERROR(CheckPair(moving, reference, mask));
   VMAP_ASSIGN_OR_RETURN(MiDerivatives d, Accumulate(ToFloatGray(moving), nullptr, nullptr, 0,
-                                                    ToFloatGray(reference), options.bins, mask));
+                                                    ToFloatGray(reference), options.bins, mask, options.simd));
   return d.value;
 }
 
@@ -213,7 +396,7 @@ StatusOr<MiDerivatives> MiWithImageDerivatives(const cv::Mat& moving, const std:
     }
   }
   return Accumulate(ToFloatGray(moving), d_moving.data(), d2_moving.data(), n, ToFloatGray(reference), options.bins,
-                    mask);
+                    mask, options.simd);
 }
 
 StatusOr<MiDerivatives> MiTranslationDerivatives(const cv::Mat& moving, const cv::Mat& reference,
@@ -234,15 +417,17 @@ StatusOr<MiDerivatives> MiRotationDerivatives(const cv::Mat& moving, const cv::M
   cv::Mat dw(f.size(), CV_32F), d2w(f.size(), CV_32F);
   for (int v = 0; v < f.rows; ++v) {
     const double y = (v - camera.cy) / camera.fy;
+    const float *ixr = d.ix.ptr<float>(v), *iyr = d.iy.ptr<float>(v);
+    const float *ixxr = d.ixx.ptr<float>(v), *ixyr = d.ixy.ptr<float>(v), *iyyr = d.iyy.ptr<float>(v);
+    float *dwr = dw.ptr<float>(v), *d2wr = d2w.ptr<float>(v);
     for (int u = 0; u < f.cols; ++u) {
       const double x = (u - camera.cx) / camera.fx;
       // (5.19) and (5.20), in pixels per radian.
       const double lu = -camera.fx * (1 + x * x), lv = -camera.fy * x * y;
       const double hu = camera.fx * 2 * x * (1 + x * x), hv = camera.fy * y * (1 + 2 * x * x);
-      const double ix = d.ix.at<float>(v, u), iy = d.iy.at<float>(v, u);
-      dw.at<float>(v, u) = static_cast<float>(ix * lu + iy * lv);
-      d2w.at<float>(v, u) = static_cast<float>(lu * lu * d.ixx.at<float>(v, u) + 2 * lu * lv * d.ixy.at<float>(v, u) +
-                                               lv * lv * d.iyy.at<float>(v, u) + ix * hu + iy * hv);
+      const double ix = ixr[u], iy = iyr[u];
+      dwr[u] = static_cast<float>(ix * lu + iy * lv);
+      d2wr[u] = static_cast<float>(lu * lu * ixxr[u] + 2 * lu * lv * ixyr[u] + lv * lv * iyyr[u] + ix * hu + iy * hv);
     }
   }
   return MiWithImageDerivatives(f, {dw}, {d2w}, reference, options, InteriorMask(f.size(), mask));
@@ -281,13 +466,32 @@ StatusOr<MiRegistration> RegisterMi(const cv::Mat& moving, const cv::Mat& refere
     const cv::Mat& rf = pr[level];
     const int mx = static_cast<int>(std::ceil(options.max_shift_fraction * mv.cols));
     const int my = static_cast<int>(std::ceil(options.max_shift_fraction * mv.rows));
-    cv::Mat mask(mv.size(), CV_8U, cv::Scalar(0));
-    mask(cv::Rect(mx, my, mv.cols - 2 * mx, mv.rows - 2 * my)).setTo(255);
+    // The compared domain: the level without its border band. Only it (and a 1-pixel margin for
+    // the central differences) is warped and differentiated, and the histograms run over it
+    // alone, without a mask: the same pixels and the same values as a whole-level warp under a
+    // mask of the domain (the derivatives on the domain read the margin only; the warp of a
+    // window is the warp of the whole level shifted by the window's corner, up to the rounding of
+    // that sum in the warp's fixed-point coordinates).
+    const cv::Rect domain(mx, my, mv.cols - 2 * mx, mv.rows - 2 * my);
+    const cv::Rect window(mx - 1, my - 1, domain.width + 2, domain.height + 2);
+    const cv::Rect inner(1, 1, domain.width, domain.height);  // the domain in the window
+    const cv::Mat rf_domain = rf(domain);
     auto warp = [&](const Eigen::Vector2d& s) {
-      const cv::Matx23d m(1, 0, s.x(), 0, 1, s.y());
-      cv::Mat w;  // w(x) = mv(x + s)
-      cv::warpAffine(mv, w, m, mv.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
+      const cv::Matx23d m(1, 0, s.x() + window.x, 0, 1, s.y() + window.y);
+      cv::Mat w;  // w(x) = mv(x + window corner + s)
+      cv::warpAffine(mv, w, m, window.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
       return w;
+    };
+    // MiTranslationDerivatives and MutualInformation on the domain.
+    auto derivatives = [&](const cv::Mat& w) {
+      const ImageDerivatives d = CentralDifferences(w);
+      const cv::Mat dm[2] = {d.ix(inner), d.iy(inner)}, d2m[3] = {d.ixx(inner), d.ixy(inner), d.iyy(inner)};
+      return Accumulate(w(inner), dm, d2m, 2, rf_domain, mi_options.bins, cv::Mat(), mi_options.simd);
+    };
+    auto mutual_information = [&](const cv::Mat& w) -> StatusOr<double> {
+      VMAP_ASSIGN_OR_RETURN(MiDerivatives d, Accumulate(w(inner), nullptr, nullptr, 0, rf_domain, mi_options.bins,
+                                                        cv::Mat(), mi_options.simd));
+      return d.value;
     };
     auto clamp = [&](Eigen::Vector2d s) {
       s.x() = std::clamp(s.x(), -0.95 * mx, 0.95 * mx);
@@ -296,8 +500,10 @@ StatusOr<MiRegistration> RegisterMi(const cv::Mat& moving, const cv::Mat& refere
     };
     t = clamp(t);
     double current_mi = 0.0;
+    cv::Mat warped_t;  // warp(t) when the last candidate was accepted
     for (int it = 0; it < options.max_iterations_per_level; ++it) {
-      VMAP_ASSIGN_OR_RETURN(MiDerivatives d, MiTranslationDerivatives(warp(t), rf, mi_options, mask));
+      if (warped_t.empty()) warped_t = warp(t);
+      VMAP_ASSIGN_OR_RETURN(MiDerivatives d, derivatives(warped_t));
       current_mi = d.value;
       const Eigen::Matrix2d h = d.hessian;
       const Eigen::Vector2d g = d.gradient;
@@ -313,9 +519,11 @@ StatusOr<MiRegistration> RegisterMi(const cv::Mat& moving, const cv::Mat& refere
       bool accepted = false;
       for (int tries = 0; tries < 6; ++tries) {
         const Eigen::Vector2d cand = clamp(t + step);
-        VMAP_ASSIGN_OR_RETURN(double mi, MutualInformation(warp(cand), rf, mi_options, mask));
+        cv::Mat warped = warp(cand);
+        VMAP_ASSIGN_OR_RETURN(double mi, mutual_information(warped));
         if (mi >= current_mi) {
           t = cand;
+          warped_t = warped;
           current_mi = mi;
           accepted = true;
           break;
