@@ -38,9 +38,11 @@ const fs::path& Map() {
   return map;
 }
 
-void BM_SelectKeys(benchmark::State& state) {
+// Selects the key images of `map`'s sequence "teach" with the family state.range(0), once per
+// iteration, and reports frames/s.
+void SelectKeysOf(benchmark::State& state, const fs::path& map) {
   vmap::SelectKeysOptions o;
-  o.map_path = Map();
+  o.map_path = map;
   o.sequence = "teach";
   o.family = static_cast<vmap::KeyFamily>(state.range(0));
   int64_t frames = 0;
@@ -58,6 +60,8 @@ void BM_SelectKeys(benchmark::State& state) {
   state.counters["frames_per_s"] = benchmark::Counter(double(frames), benchmark::Counter::kIsRate);
   state.counters["key_images"] = double(keys);
 }
+
+void BM_SelectKeys(benchmark::State& state) { SelectKeysOf(state, Map()); }
 BENCHMARK(BM_SelectKeys)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 
 const fs::path kOfficeFrames = fs::path(VMAP_SHARED_DATA_DIR) / "real" / "office_realsense" / "rgb";
@@ -77,26 +81,7 @@ const fs::path& OfficeMap() {
   return map;
 }
 
-void BM_SelectKeysOffice(benchmark::State& state) {
-  vmap::SelectKeysOptions o;
-  o.map_path = OfficeMap();
-  o.sequence = "teach";
-  o.family = static_cast<vmap::KeyFamily>(state.range(0));
-  int64_t frames = 0;
-  size_t keys = 0;
-  for (auto _ : state) {
-    auto r = vmap::RunSelectKeys(o);
-    if (!r.ok()) {
-      state.SkipWithError(r.status().ToString().c_str());
-      return;
-    }
-    frames += r->frames_read;
-    keys = r->key_frames.size();
-  }
-  state.SetLabel(vmap::KeyFamilyName(o.family));
-  state.counters["frames_per_s"] = benchmark::Counter(double(frames), benchmark::Counter::kIsRate);
-  state.counters["key_images"] = double(keys);
-}
+void BM_SelectKeysOffice(benchmark::State& state) { SelectKeysOf(state, OfficeMap()); }
 
 }  // namespace
 

@@ -126,16 +126,22 @@ TEST(MutualInformationTest, TranslationDerivativesMatchFiniteDifferences) {
   EXPECT_DOUBLE_EQ(d->hessian(0, 1), d->hessian(1, 0));
 }
 
-// The image of a camera rotating by alpha about its y axis: x -> tan(atan(x) - alpha),
-// y -> y / (cos alpha + x sin alpha), whose first and second alpha-derivatives at 0 are (5.19)
-// and (5.20).
-TEST(MutualInformationTest, RotationDerivativesMatchFiniteDifferences) {
+// The small pinhole camera of these images (kW x kH, f = 150 px).
+Camera TestCamera() {
   Camera cam;
   cam.width = kW;
   cam.height = kH;
   cam.fx = cam.fy = 150;
   cam.cx = 80;
   cam.cy = 60;
+  return cam;
+}
+
+// The image of a camera rotating by alpha about its y axis: x -> tan(atan(x) - alpha),
+// y -> y / (cos alpha + x sin alpha), whose first and second alpha-derivatives at 0 are (5.19)
+// and (5.20).
+TEST(MutualInformationTest, RotationDerivativesMatchFiniteDifferences) {
+  const Camera cam = TestCamera();
   const cv::Mat ref = Reference();
   auto rotated = [&](double alpha) {
     return Render(
@@ -164,12 +170,7 @@ TEST(MutualInformationTest, RotationDerivativesMatchFiniteDifferences) {
 // derivatives for 0, 1 and 2 parameters, 8-bit images with saturated pixels (the intensities at
 // the ends of the bin range) and float images, with and without a mask, for several bin counts.
 TEST(MutualInformationTest, SimdHistogramIsBitIdenticalToThePortableOne) {
-  Camera cam;
-  cam.width = kW;
-  cam.height = kH;
-  cam.fx = cam.fy = 150;
-  cam.cx = 80;
-  cam.cy = 60;
+  const Camera cam = TestCamera();
   const cv::Mat ref_f = Reference(), mov_f = Translated({1.3, -0.7});
   cv::Mat ref_8, mov_8;
   ref_f.convertTo(ref_8, CV_8U, 2.5, -200);  // saturates at both ends
