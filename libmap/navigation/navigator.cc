@@ -36,6 +36,7 @@ Status LocalizationOptions::Validate() const {
   if (!(lost_mi_ratio >= 0 && lost_mi_ratio < 1)) return InvalidArgument("lost_mi_ratio must be in [0, 1)");
   if (!(lost_seconds > 0)) return InvalidArgument("lost_seconds must be > 0");
   if (!(relocalize_seconds >= 0)) return InvalidArgument("relocalize_seconds must be >= 0");
+  if (relocalize_window < 0) return InvalidArgument("relocalize_window must be >= 0");
   if (!(min_switch_fraction >= 0 && min_switch_fraction <= 1)) return InvalidArgument("min_switch_fraction must be in [0, 1]");
   if (!(max_switch_wait_m >= 0)) return InvalidArgument("max_switch_wait_m must be >= 0");
   return Status::Ok();
@@ -213,7 +214,11 @@ struct Navigator::Impl {
   }
   std::optional<DescribedPoints> current_orb_;
 
-  InitialLocalization Localize(const Current& c) {
+  // `near`: relocalization after a stop for lost: the robot stood still since it lost the route
+  // at I_P = near, so only the key images within relocalize_window of it are candidates (the
+  // whole-route search put MI runs 10 key images back, or at the route's last edge, while a
+  // walker stood in view). nullopt: the whole route (initial localization).
+  InitialLocalization Localize(const Current& c, std::optional<int> near = std::nullopt) {
     const auto t0 = Clock::now();
     current_orb_.reset();
     InitialLocalization r;
@@ -221,7 +226,13 @@ struct Navigator::Impl {
     std::vector<int> candidates(static_cast<size_t>(n));
     std::iota(candidates.begin(), candidates.end(), 0);
     const int shortlist = o.localization.shortlist;
-    if (shortlist > 0 && shortlist < n) {
+    int lo = 0, hi = n - 1;  // the climb stays within [lo, hi]
+    if (near && o.localization.relocalize_window > 0) {
+      lo = std::max(0, *near - o.localization.relocalize_window);
+      hi = std::min(n - 1, *near + 1 + o.localization.relocalize_window);
+      candidates.assign(size_t(hi - lo + 1), 0);
+      std::iota(candidates.begin(), candidates.end(), lo);
+    } else if (shortlist > 0 && shortlist < n) {
       const cv::Mat d = ShortlistDescriptor(c.gray);
       std::vector<double> corr(static_cast<size_t>(n));
       for (int k = 0; k < n; ++k) corr[size_t(k)] = d.dot(route.keys[size_t(k)].thumbnail);
@@ -254,7 +265,7 @@ struct Navigator::Impl {
     for (;;) {
       int up = best;
       for (int k : {best - 1, best + 1}) {
-        if (k >= 0 && k < n && score(k) > score(up)) up = k;
+        if (k >= lo && k <= hi && score(k) > score(up)) up = k;
       }
       if (up == best) break;
       best = up;
@@ -611,7 +622,10 @@ struct Navigator::Impl {
       // (5.2.3.1). The second rule ("both below epsilon") moves on past a key image that no longer
       // registers; fired again right after, it would race along the route while the view matches
       // nothing: then the robot is lost (Collapsed) rather than further along.
-      if (m.mi_nn > m.mi_n) return "mi-higher";
+      // "MI with I_NN above MI with I_N" compares two numbers that mean something only when I_NN
+      // registers at all: with both under epsilon (a walker filling the view) it is noise, and
+      // it raced along the route (room: 3 switches in 20 frames, then lost).
+      if (m.mi_nn > m.mi_n && m.mi_nn >= eps) return "mi-higher";
       return m.mi_nn < eps && m.mi_n < eps && !last_switch_by_low_mi ? "mi-low" : "";
     }
     // (6.2.3.1), (7.2.2.1). The three-view criterion needs support: with key images far apart few
@@ -694,7 +708,7 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
 
   // Not localized yet (first frame) or lost: initial localization.
   if (!s.started || s.state == NavState::kLost) {
-    InitialLocalization loc = s.Localize(c);
+    InitialLocalization loc = s.started ? s.Localize(c, s.prev) : s.Localize(c);
     if (!s.started) first_ = loc;
     if (loc.ok) {
       if (s.started) ++relocalizations_;

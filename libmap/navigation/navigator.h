@@ -62,6 +62,9 @@ struct LocalizationOptions {
   // After a stop for lost, initial localization is retried on every frame for this long before
   // the run fails; so is the very first one (the robot waits, stopped, in state kLost).
   double relocalize_seconds = 3.0;
+  // Relocalization after lost scores only the key images within this many of the I_P where the
+  // route was lost (the robot stood still since); 0 = the whole route, as the initial one.
+  int relocalize_window = 4;
   // End of route: with I_N the last key image there is no I_NN to switch on; the robot drives on
   // for the odometry length of the last edge from the moment it switched onto it (half of it
   // when the run started in that segment), or stops at once when the map has no odometry; it

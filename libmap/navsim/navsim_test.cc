@@ -358,7 +358,8 @@ INSTANTIATE_TEST_SUITE_P(
                       LoopCase{"room_corridor", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 0.7, 10},
                       LoopCase{"room_corridor", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 0.7, 22},
                       LoopCase{"room_corridor", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.0, 0.7, 11},
-                      LoopCase{"room_corridor", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.0, 0.7, 24}),
+                      LoopCase{"room_corridor", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.0, 0.7, 24},
+                      LoopCase{"room_corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 1.3, 12}),
     CaseName);
 
 // Known failures, measured on this machine (2026-12-13, 04:45; run them with
@@ -366,19 +367,17 @@ INSTANTIATE_TEST_SUITE_P(
 // in the second turn (p95; seed 1 passes at 3.1 cm), lines+points completes it but 6-17 cm
 // off in the turns (p95 over seeds 2, 3, 21-24: weighted 8.1-17 cm, least squares 6.4-16 cm;
 // target 5 cm). MI: `room` fails on every seed tried (a walker close in front of the camera
-// drops the normalized MI from 0.95 to 0.1 within 15 cm; the switching rules then race along the
-// route, or the robot is lost: seed 4 p95 19 cm, stopped 2.5 m short); room_corridor, started at
-// 30 %, fails on seeds 12, 21, 22 (p95 38, 81, 13 cm: the rules race ahead while a walker is in
-// view, relocalization puts the robot 10 key images back, and it drives off the path). Corridor
-// MI passes on seeds 8 and 22 (in CI). They stay failing here, not loosened, until the
-// navigation core meets the targets.
+// drops the normalized MI from 0.95 to 0.1 within 15 cm; seed 4 reaches the end, 0.49 m off,
+// with p95 73 cm after two relocalizations); room_corridor, started at 30 %, fails on seeds 21
+// and 22 (p95 72 and 31 cm: lost while a walker is in view, or localized 10 key images off at the
+// start) and passes on seed 12 (2.0 cm, in CI). Corridor MI passes on seeds 8 and 22 (in CI).
+// They stay failing here, not loosened, until the navigation core meets the targets.
 INSTANTIATE_TEST_SUITE_P(
     DISABLED_KnownFailures, ClosedLoop,
     ::testing::Values(LoopCase{"room", KeyFamily::kLines, CombineLaw::kWeighted, 0.0, 0.7, 22},
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 1.3, 2},
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.0, 1.3, 3},
                       LoopCase{"room", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 0.7, 4},
-                      LoopCase{"room_corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 1.3, 12},
                       LoopCase{"room_corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 1.3, 21},
                       LoopCase{"room_corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 1.3, 22}),
     CaseName);
