@@ -64,6 +64,7 @@ std::set<std::string> RunOnlyKeys() {
           "route",
           "features",
           "law",
+          "lines-law",
           "cruise-speed",
           "turn-speed",
           "servo-gain",
@@ -217,7 +218,7 @@ namespace {
 
 // The navigation keys `navd replay` shares with `navd run`.
 bool ReplayKey(const std::string& key) {
-  return key == "db" || key == "route" || key == "features" || key == "law" ||
+  return key == "db" || key == "route" || key == "features" || key == "law" || key == "lines-law" ||
          key == "cruise-speed" || key == "turn-speed" || key == "servo-gain" ||
          key == "servo-max-omega" || key == "lost-seconds" || key == "relocalize-seconds";
 }

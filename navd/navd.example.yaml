@@ -24,6 +24,8 @@ route: ""
 features: ""
 # lines+points: weighted (7.7) or least-squares (7.10) combination of the two laws.
 law: weighted
+# Lines law (6.13): robust (each line's error, wrong matches rejected) or centroid (the thesis's).
+lines-law: robust
 # Forward speed, and while turning, m/s; gain and fastest turn of the servoing law (rad/s).
 cruise-speed: 0.15
 turn-speed: 0.08

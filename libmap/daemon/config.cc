@@ -123,6 +123,16 @@ std::vector<ConfigKey> MakeKeys() {
                  return Status::Ok();
                },
                [](const NavdConfig& c) { return std::string(CombineLawName(c.navigator.law)); }});
+  k.push_back({"lines-law",
+               "navd run: lines law (6.13) robust (per line, outliers rejected; default) or centroid (the thesis's)",
+               false,
+               [](NavdConfig& c, const std::string& v) -> Status {
+                 auto form = ParseLinesLawForm(v);
+                 if (!form.ok()) return InvalidArgument("expected robust or centroid, got '" + v + "'");
+                 c.navigator.weights.lines_form = *form;
+                 return Status::Ok();
+               },
+               [](const NavdConfig& c) { return std::string(LinesLawFormName(c.navigator.weights.lines_form)); }});
   k.push_back(Number("cruise-speed", "navd run: forward speed, m/s",
                      [](NavdConfig& c) -> double& { return c.navigator.velocity.v_cruise; }));
   k.push_back(Number("turn-speed", "navd run: forward speed while turning, m/s",

@@ -22,6 +22,7 @@ db: /var/lib/navd/map.db
 route: corridor
 features: lines
 law: least-squares
+lines-law: centroid
 cruise-speed: 0.2
 turn-speed: 0.1
 servo-gain: 0.8
@@ -74,6 +75,7 @@ TEST(ConfigTest, EveryKeyIsParsed) {
   EXPECT_EQ(c.route, "corridor");
   EXPECT_EQ(c.features, KeyFamily::kLines);
   EXPECT_EQ(c.navigator.law, CombineLaw::kLeastSquares);
+  EXPECT_EQ(c.navigator.weights.lines_form, LinesLawForm::kCentroid);
   EXPECT_DOUBLE_EQ(c.navigator.velocity.v_cruise, 0.2);
   EXPECT_DOUBLE_EQ(c.navigator.velocity.v_turn, 0.1);
   EXPECT_DOUBLE_EQ(c.navigator.weights.lambda, 0.8);
@@ -157,6 +159,9 @@ TEST(ConfigTest, ErrorsNameFileAndLine) {
   s = ApplyConfigText(c, "route: r\nfeatures: sift\n", "navd.yaml");
   EXPECT_NE(s.message().find("navd.yaml:2: features: expected mi, lines or lines+points, got 'sift'"),
             std::string::npos)
+      << s.message();
+  s = ApplyConfigText(c, "lines-law: median\n", "navd.yaml");
+  EXPECT_NE(s.message().find("navd.yaml:1: lines-law: expected robust or centroid, got 'median'"), std::string::npos)
       << s.message();
   s = ApplyConfigText(c, "law: fast\n", "navd.yaml");
   EXPECT_NE(s.message().find("navd.yaml:1: law: expected weighted or least-squares"),

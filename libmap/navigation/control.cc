@@ -253,6 +253,14 @@ std::optional<LawTerm> MiLaw(const std::optional<MiTerm>& n, const std::optional
   return t;
 }
 
+const char* LinesLawFormName(LinesLawForm form) { return form == LinesLawForm::kRobust ? "robust" : "centroid"; }
+
+StatusOr<LinesLawForm> ParseLinesLawForm(std::string_view name) {
+  if (name == "robust") return LinesLawForm::kRobust;
+  if (name == "centroid") return LinesLawForm::kCentroid;
+  return InvalidArgument("unknown lines law '" + std::string(name) + "' (expected robust or centroid)");
+}
+
 const char* CombineLawName(CombineLaw law) { return law == CombineLaw::kWeighted ? "weighted" : "least-squares"; }
 
 StatusOr<CombineLaw> ParseCombineLaw(std::string_view name) {

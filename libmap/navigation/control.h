@@ -8,6 +8,7 @@
 #pragma once
 
 #include <optional>
+#include <string_view>
 #include <vector>
 
 #include <Eigen/Core>
@@ -104,6 +105,9 @@ struct MiTerm {
   double hessian = 0.0;
 };
 std::optional<LawTerm> MiLaw(const std::optional<MiTerm>& n, const std::optional<MiTerm>& nn, const LawWeights& w);
+
+const char* LinesLawFormName(LinesLawForm form);  // "robust", "centroid"
+StatusOr<LinesLawForm> ParseLinesLawForm(std::string_view name);
 
 enum class CombineLaw { kWeighted, kLeastSquares };
 const char* CombineLawName(CombineLaw law);  // "weighted", "least-squares"
