@@ -317,20 +317,14 @@ struct Navigator::Impl {
       }
     }
     // Drop KLT predictions and control images of key images that are no longer compared.
-    for (auto it = predicted.begin(); it != predicted.end();) {
-      if (it->first < prev || it->first > prev + 2) {
-        it = predicted.erase(it);
-      } else {
-        ++it;
-      }
-    }
-    for (auto it = control_images.begin(); it != control_images.end();) {
-      if (it->first < prev || it->first > prev + 2) {
-        it = control_images.erase(it);
-      } else {
-        ++it;
-      }
-    }
+    DropUncompared(predicted);
+    DropUncompared(control_images);
+  }
+
+  // Removes the entries of key images other than I_P, I_N, I_NN from a per-key cache.
+  template <typename T>
+  void DropUncompared(std::map<int, T>& cache) const {
+    std::erase_if(cache, [this](const auto& e) { return e.first < prev || e.first > prev + 2; });
   }
 
   // ---- Per-frame measurement against I_P, I_N, I_NN ----

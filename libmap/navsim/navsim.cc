@@ -270,7 +270,8 @@ nlohmann::json StatsJson(const Stats& s, bool with_max) {
   return j;
 }
 
-// The first frame's initial localization: positions along the route (0 = its first key image).
+// The initial localization that started the run (or its last attempt): positions along the
+// route (0 = its first key image).
 nlohmann::json InitialJson(const std::optional<InitialLocalization>& l) {
   if (!l) return nullptr;
   nlohmann::json scores = nlohmann::json::array();
