@@ -212,6 +212,9 @@ void AddSelectKeys(CLI::App& app, const GlobalFlags& global, std::function<int()
   cmd->add_option("--max-spacing", th.max_spacing_m,
                   "all families: consecutive key images at most this many metres apart along the odometry (0 = no cap)")
       ->capture_default_str();
+  cmd->add_option("--max-rotation", th.max_rotation_rad,
+                  "all families: consecutive key images at most this many radians of odometry heading apart (0 = no cap)")
+      ->capture_default_str();
   cmd->add_option("--max-orb-points", o->max_orb_points,
                   "lines+points: ORB descriptors kept per key image for initial localization")
       ->capture_default_str();

@@ -65,6 +65,7 @@ std::set<std::string> RunOnlyKeys() {
           "features",
           "law",
           "lines-law",
+          "robust-mi",
           "cruise-speed",
           "turn-speed",
           "servo-gain",
@@ -218,7 +219,7 @@ namespace {
 
 // The navigation keys `navd replay` shares with `navd run`.
 bool ReplayKey(const std::string& key) {
-  return key == "db" || key == "route" || key == "features" || key == "law" || key == "lines-law" ||
+  return key == "db" || key == "route" || key == "features" || key == "law" || key == "lines-law" || key == "robust-mi" ||
          key == "cruise-speed" || key == "turn-speed" || key == "servo-gain" ||
          key == "servo-max-omega" || key == "lost-seconds" || key == "relocalize-seconds";
 }

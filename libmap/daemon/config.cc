@@ -133,6 +133,9 @@ std::vector<ConfigKey> MakeKeys() {
                  return Status::Ok();
                },
                [](const NavdConfig& c) { return std::string(LinesLawFormName(c.navigator.weights.lines_form)); }});
+  k.push_back(Bool("robust-mi",
+                   "navd run, MI: occlusion-robust MI (tiles) for initial localization and the law (off by default)",
+                   [](NavdConfig& c) -> bool& { return c.navigator.localization.robust_mi; }));
   k.push_back(Number("cruise-speed", "navd run: forward speed, m/s",
                      [](NavdConfig& c) -> double& { return c.navigator.velocity.v_cruise; }));
   k.push_back(Number("turn-speed", "navd run: forward speed while turning, m/s",

@@ -23,6 +23,7 @@ route: corridor
 features: lines
 law: least-squares
 lines-law: centroid
+robust-mi: yes
 cruise-speed: 0.2
 turn-speed: 0.1
 servo-gain: 0.8
@@ -76,6 +77,7 @@ TEST(ConfigTest, EveryKeyIsParsed) {
   EXPECT_EQ(c.features, KeyFamily::kLines);
   EXPECT_EQ(c.navigator.law, CombineLaw::kLeastSquares);
   EXPECT_EQ(c.navigator.weights.lines_form, LinesLawForm::kCentroid);
+  EXPECT_TRUE(c.navigator.localization.robust_mi);
   EXPECT_DOUBLE_EQ(c.navigator.velocity.v_cruise, 0.2);
   EXPECT_DOUBLE_EQ(c.navigator.velocity.v_turn, 0.1);
   EXPECT_DOUBLE_EQ(c.navigator.weights.lambda, 0.8);

@@ -253,8 +253,14 @@ StatusOr<SelectKeysResult> RunSelectKeys(const SelectKeysOptions& o, const Selec
       VMAP_ASSIGN_OR_RETURN(TrackStep step, tracker->Step(current));
       // The spacing cap (a vmap rule, SelectionThresholds::max_spacing_m): I_c lies too far past
       // the key image along the odometry, so I_c-1 becomes one, as when the features run out.
-      const bool too_far = max_spacing > 0 && odometry &&
-                           along[size_t(current.index)] - along[size_t(keys.back().frame_index)] > max_spacing;
+      bool too_far = max_spacing > 0 && odometry &&
+                     along[size_t(current.index)] - along[size_t(keys.back().frame_index)] > max_spacing;
+      // The rotation cap (SelectionThresholds::max_rotation_rad), the same in heading.
+      if (o.thresholds.max_rotation_rad > 0 && odometry) {
+        const auto& a = frames[size_t(current.index)].odometry;
+        const auto& b = frames[size_t(keys.back().frame_index)].odometry;
+        if (a && b && std::abs(std::remainder(a->theta - b->theta, 2 * M_PI)) > o.thresholds.max_rotation_rad) too_far = true;
+      }
       if (!step.similar || too_far) {
         // I_c-1 becomes the new key image (6.2.2) and I_c is measured against it. When I_c-1 is
         // the key image already, or does not represent I_c either, the view changed too much

@@ -232,6 +232,47 @@ TEST(RoomSelection, Lines) {
   EXPECT_LT(turn, straight) << "key images should be denser in turns";
 }
 
+// The rotation cap (SelectionThresholds::max_rotation_rad): in the room's turns no two
+// consecutive key images are more than the cap apart in odometry heading, which adds key images
+// there and only there.
+TEST(RoomSelection, RotationCapAddsKeyImagesInTurns) {
+  const Recording room = Room();
+  SelectionThresholds none;
+  none.max_rotation_rad = 0;
+  const auto uncapped = Select(room.map, KeyFamily::kLines, none);
+  SelectionThresholds capped;
+  capped.max_rotation_rad = 0.1;
+  const auto r = Select(room.map, KeyFamily::kLines, capped);
+  ExpectBasicSelection(room.map, r, int64_t(room.truth.size()), KeyFamily::kLines);
+  auto store = MapStore::Open(room.map);
+  ASSERT_TRUE(store.ok());
+  auto seq = (*store)->FindSequence("teach");
+  ASSERT_TRUE(seq.ok() && seq->has_value());
+  auto frames = (*store)->ListFrames((*seq)->id);
+  ASSERT_TRUE(frames.ok());
+  auto heading = [&](int64_t f) { return (*frames)[size_t(f)].odometry->theta; };
+  double widest = 0, widest_uncapped = 0;
+  for (size_t i = 0; i + 1 < r.key_frames.size(); ++i) {
+    widest = std::max(widest, std::abs(std::remainder(heading(r.key_frames[i + 1]) - heading(r.key_frames[i]), 2 * M_PI)));
+  }
+  for (size_t i = 0; i + 1 < uncapped.key_frames.size(); ++i) {
+    widest_uncapped = std::max(widest_uncapped, std::abs(std::remainder(heading(uncapped.key_frames[i + 1]) -
+                                                                        heading(uncapped.key_frames[i]), 2 * M_PI)));
+  }
+  EXPECT_LE(widest, 0.1 + 1e-9);
+  EXPECT_GT(widest_uncapped, 0.15) << "the room's turns need the cap";
+  EXPECT_GT(r.key_frames.size(), uncapped.key_frames.size());
+  // The straights keep their spacing: the cap adds key images in turns only.
+  EXPECT_LT(r.key_frames.size(), uncapped.key_frames.size() + 40);
+  const auto [turn, straight] = TurnAndStraightSpacing(room, r.key_frames);
+  const auto [turn0, straight0] = TurnAndStraightSpacing(room, uncapped.key_frames);
+  EXPECT_LT(turn, turn0);
+  EXPECT_NEAR(straight, straight0, 0.25 * straight0);
+  SelectionThresholds bad;
+  bad.max_rotation_rad = -1;
+  EXPECT_FALSE(bad.Validate().ok());
+}
+
 TEST(RoomSelection, MutualInformation) {
   const Recording room = Room();
   const auto r = Select(room.map, KeyFamily::kMi);

@@ -35,6 +35,7 @@ Status SelectionThresholds::Validate() const {
   if (!(max_shift_fraction > 0 && max_shift_fraction < 0.5)) return InvalidArgument("--max-shift must be in (0, 0.5)");
   if (mi_downscale < 1 || mi_downscale > 8) return InvalidArgument("--mi-downscale must be 1..8");
   if (!(max_spacing_m >= 0)) return InvalidArgument("max_spacing_m must be >= 0");
+  if (!(max_rotation_rad >= 0)) return InvalidArgument("max_rotation_rad must be >= 0");
   if (!(max_threshold_fraction > 0 && max_threshold_fraction <= 1)) {
     return InvalidArgument("--max-threshold-fraction must be in (0, 1]");
   }

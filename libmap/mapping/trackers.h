@@ -52,6 +52,14 @@ struct SelectionThresholds {
   // scale changes more than the tracker's model allows) and lines no longer match between the key
   // images. 0.5 m is the sparse end of the thesis's Table 7.1.
   double max_spacing_m = 0.5;
+  // A vmap rule for every family, the same for turns: consecutive key images at most this much
+  // odometry heading apart (rad; 0 = no cap; no effect without odometry). Navigation compares the
+  // current image with I_N ahead; in a sharp turn two key images 0.27 rad (15 deg) apart left the
+  // robot, halfway, facing a view it matched to I_N by one line and floor tiles (simulator room,
+  // second corner: the lines law turned the wrong way and the robot ran 9 cm wide).
+  // 0.12 rad: lines lateral p95 in the room over seeds 1, 22, 31-34 went from 2.4-15.7 cm to
+  // 1.7-4.6 cm, with 33 key images instead of 29 over its first 6 m.
+  double max_rotation_rad = 0.12;
 
   Status Validate() const;
 };

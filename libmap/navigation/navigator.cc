@@ -39,6 +39,11 @@ Status LocalizationOptions::Validate() const {
   if (relocalize_window < 0) return InvalidArgument("relocalize_window must be >= 0");
   if (!(min_switch_fraction >= 0 && min_switch_fraction <= 1)) return InvalidArgument("min_switch_fraction must be in [0, 1]");
   if (!(max_switch_wait_m >= 0)) return InvalidArgument("max_switch_wait_m must be >= 0");
+  if (min_two_view < 0) return InvalidArgument("min_two_view must be >= 0");
+  if (!(scale_sigma >= 0)) return InvalidArgument("scale_sigma must be >= 0");
+  if (!(odometry_switch_factor >= 0 && odometry_switch_margin_m >= 0)) {
+    return InvalidArgument("odometry_switch_factor and odometry_switch_margin_m must be >= 0");
+  }
   return Status::Ok();
 }
 
@@ -194,9 +199,26 @@ struct Navigator::Impl {
     if (route.family == KeyFamily::kMi) {
       auto r = RegisterMi(c.mi_image, key.mi_image, RegistrationOptions(false));
       if (!r.ok() || c.mi_self <= 0) return 0;
+      if (o.localization.robust_mi) {
+        auto robust = OcclusionRobustMi(c.mi_image, key.mi_image, r->shift);
+        return robust.ok() ? robust->ratio : 0.0;
+      }
       return r->mi / c.mi_self;
     }
-    double s = double(MatchLines(c.lines, key.lines).size());
+    const std::vector<LineMatch> lines = MatchLines(c.lines, key.lines);
+    double s = double(lines.size());
+    // The scale of the shared pattern, current over key image (Expansion): lines' midpoints, or
+    // the verified ORB points when there are enough (they are better placed).
+    double expansion = 0;
+    {
+      std::vector<cv::Point2f> a, b;
+      for (const auto& x : lines) {
+        const Eigen::Vector2d pa = c.lines.segments[size_t(x.a)].Midpoint(), pb = key.lines.segments[size_t(x.b)].Midpoint();
+        a.emplace_back(float(pa.x()), float(pa.y()));
+        b.emplace_back(float(pb.x()), float(pb.y()));
+      }
+      expansion = Expansion(b, a, std::vector<uint8_t>(a.size(), 1));
+    }
     if (route.family == KeyFamily::kLinesPoints) {
       if (!current_orb_) current_orb_ = DetectOrb(c.gray);
       const auto m = MatchDescribedPoints(*current_orb_, key.orb);
@@ -207,8 +229,22 @@ struct Navigator::Impl {
           b.push_back(key.orb.points[size_t(p.b)]);
         }
         auto e = EstimateEssentialRansac(a, b, route.camera);
-        if (e.ok()) s += e->num_inliers;
+        if (e.ok()) {
+          s += e->num_inliers;
+          if (e->num_inliers >= 12) {
+            const double points_expansion = Expansion(b, a, e->inlier_mask);
+            if (points_expansion > 0) expansion = points_expansion;
+          }
+        }
       }
+    }
+    // vmap rule: features matched at another scale were seen from another distance. Scale-
+    // invariant matching scores a key image 1.4 m nearer a notice board as well as the right one
+    // (or better: people in view hid the rest), and the robot started 1.4 m "ahead" (simulator
+    // room, lines+points). The score is weighted by exp(-ln(s)^2 / (2 sigma^2)).
+    if (o.localization.scale_sigma > 0 && expansion > 0) {
+      const double l = std::log(expansion) / o.localization.scale_sigma;
+      s *= std::exp(-0.5 * l * l);
     }
     return s;
   }
@@ -540,6 +576,13 @@ struct Navigator::Impl {
       const NavKey& key = route.keys[size_t(k)];
       auto r = RegisterMi(c.mi_image, key.mi_image, RegistrationOptions(true));
       if (r.ok() && c.mi_self > 0) *normalized = r->mi / c.mi_self;
+      cv::Mat mask;  // at the control level: the tiles not occluded
+      if (r.ok() && o.localization.robust_mi) {
+        auto robust = OcclusionRobustMi(c.mi_image, key.mi_image, r->shift);
+        if (robust.ok() && robust->rejected > 0) {
+          cv::resize(robust->mask, mask, ControlImage(k).size(), 0, 0, cv::INTER_NEAREST);
+        }
+      }
       // (5.23) iterated: Newton steps -L/H on the rotation, the current image re-warped by the
       // rotation found so far, on a level reduced twice more than the MI images (its basin is wide
       // enough for the heading errors of a run: at 1/4 of the width, 0.1 rad is 13 px). A single
@@ -548,7 +591,7 @@ struct Navigator::Impl {
       // (L = p*, H = -1), so that the law's output is lambda (h1 p*_N + h2 p*_NN).
       cv::Mat ca;
       cv::pyrDown(c.mi_image, ca);
-      auto p = IteratedMiRotation(ca, ControlImage(k), cam_control);
+      auto p = IteratedMiRotation(ca, ControlImage(k), cam_control, mask);
       if (!p) return std::nullopt;
       return MiTerm{*p, -1.0};
     };
@@ -572,7 +615,8 @@ struct Navigator::Impl {
   }
 
   // The rotation p (the parameter of MiRotationDerivatives) maximizing MI(I_a warped by p, I_k).
-  std::optional<double> IteratedMiRotation(const cv::Mat& current, const cv::Mat& key, const Camera& cam) const {
+  std::optional<double> IteratedMiRotation(const cv::Mat& current, const cv::Mat& key, const Camera& cam,
+                                           const cv::Mat& mask) const {
     double p = 0;
     // Each iterate warps the caller's image by the whole rotation found so far, into a buffer of
     // its own (sharing `current`'s, the warp overwrote the caller's image and the next iterate
@@ -591,7 +635,7 @@ struct Navigator::Impl {
         cv::warpPerspective(current, warped, cv::Mat(M), current.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
         image = &warped;
       }
-      auto d = MiRotationDerivatives(*image, key, cam);
+      auto d = MiRotationDerivatives(*image, key, cam, MiOptions{}, mask);
       if (!d.ok()) break;
       any = true;
       const double g = d->gradient(0), h = d->hessian(0, 0);
@@ -625,7 +669,7 @@ struct Navigator::Impl {
     // (6.2.3.1), (7.2.2.1). The three-view criterion needs support: with key images far apart few
     // lines survive either three-view match and the comparison of two small counts is noise.
     const bool three = m.three_next > m.three_prev && m.three_next >= o.localization.min_three_view;
-    const bool two = m.two_nn > m.two_n && m.two_nn > m.two_p;
+    const bool two = m.two_nn > m.two_n && m.two_nn > m.two_p && m.two_nn >= o.localization.min_two_view;
     if (route.family == KeyFamily::kLinesPoints && m.pose_known) {
       // vmap deviation (lines+points): when the relative pose of I_a and I_N is known (the
       // essential matrix of I_N's corners tracked into I_a), it replaces the three-view rule:
@@ -743,6 +787,13 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   // Successive localization: switch after `switch_frames` consecutive frames meet a criterion.
   out.switch_rule = s.SwitchCriterion(m);
   s.since_switch += travelled;
+  if (!*out.switch_rule && s.o.localization.odometry_switch_factor > 0 && s.switch_gated && !s.family_is_mi() &&
+      odometry && s.prev + 2 < s.n_keys()) {
+    const double len = s.route.edges[size_t(s.prev)].length_m;
+    if (len > 0 && s.since_switch > s.o.localization.odometry_switch_factor * len + s.o.localization.odometry_switch_margin_m) {
+      out.switch_rule = "odometry";
+    }
+  }
   bool gated = false;
   if (s.switch_gated && !s.family_is_mi() && s.o.localization.min_switch_fraction > 0 && odometry) {
     const double len = s.route.edges[size_t(s.prev)].length_m;
@@ -801,7 +852,11 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
       // halfway to I_NN, so the odometry length alone can overshoot.)
       const NavKey& last = s.route.keys[size_t(s.prev + 1)];
       const int features = last.lines.size() + int(s.route.family == KeyFamily::kLinesPoints ? last.corners.size() : 0);
-      const bool at_last = s.family_is_mi() ? m.mi_n >= 0.9 : features > 0 && m.two_n >= 0.7 * features;
+      // On the frame that switched onto the last edge, the measurement against the new I_N (the
+      // last key image) is the one made against I_NN.
+      const double mi_last = out.switched ? m.mi_nn : m.mi_n;
+      const int shared_last = out.switched ? m.two_nn : m.two_n;
+      const bool at_last = s.family_is_mi() ? mi_last >= 0.9 : features > 0 && shared_last >= 0.7 * features;
       end = s.end_remaining <= 0 || at_last;
     }
     if (end) {

@@ -29,13 +29,31 @@ struct LocalizationOptions {
   // The best key image must share at least this many features (lines, lines+points: matched
   // lines plus verified ORB points) or reach this normalized MI (MI: MI / MI(I_a, I_a)).
   int min_initial_matches = 12;
+  // Lines families: the score of a key image is weighted by how much the shared features' pattern
+  // is scaled between it and the current image (s, the median distance ratio of matched pairs):
+  // exp(-ln(s)^2 / (2 scale_sigma^2)); 0 = off (the thesis's plain count). Counts alone cannot
+  // tell a key image 1.4 m nearer the same wall from the right one.
+  double scale_sigma = 0.2;
   double min_initial_mi_ratio = 0.2;
   // Successive localization: a switch criterion must hold for this many consecutive frames.
   int switch_frames = 2;
   double mi_epsilon = 0.15;  // (5.2.3.1) normalized-MI switch rule
+  // MI: initial localization scores key images with OcclusionRobustMi (tiles far below the
+  // median, or flat, left out), and the law's MI derivatives skip the tiles it rejected against
+  // I_N and I_NN; the switching, lost and end rules keep the thesis's normalized MI. Off by
+  // default: measured on 2026-12-13 it made every `room` MI run reach the end (none did without
+  // it: people filling the view at the start sent initial localization to the route's end) but
+  // none within 10 cm (p95 14-34 cm), and room_corridor / corridor did worse (2 of 7 and 1 of 2
+  // seeds within target, against 3 of 7 and 2 of 2). navd key `robust-mi`.
+  bool robust_mi = false;
   // The three-view criterion n(I_a, I_N, I_NN) > n(I_P, I_a, I_N) counts only when its left side
   // has at least this many lines (below, two small counts differ by noise).
   int min_three_view = 20;
+  // The same for the two-view criterion n(I_a, I_NN) > n(I_a, I_N), n(I_a, I_P) (lines and
+  // points): its left side must reach this. People filling the view left 2-8 features, and 3 vs 8
+  // switched twice in 0.5 s (simulator room, lines+points: the robot then steered for key images
+  // 1.6 m ahead of it). Where no criterion can hold, the odometry rule below switches.
+  int min_two_view = 12;
   // Lines+points, a vmap deviation: when the relative pose of I_a and I_N can be estimated from
   // the essential matrix of at least this many of I_N's corners tracked into I_a, "the camera is
   // ahead of I_N's place" replaces the three-view rule (lines+points key images lie too far apart
@@ -55,6 +73,15 @@ struct LocalizationOptions {
   // ... but never more than this distance (m). A switch that came late (the odometry in the edge
   // it left exceeded that edge's length) counts the excess as already covered.
   double max_switch_wait_m = 0.25;
+  // vmap rule (lines, lines+points): when no image criterion has switched by the time the
+  // odometry since the last switch exceeds this factor times the edge's taught length plus
+  // `odometry_switch_margin_m`, the switch is made on odometry (rule "odometry"); 0 = off. People
+  // filling the view left 0-8 features and no criterion held for 6 s: the robot, still servoing
+  // on an I_N it had passed 0.6 m before, drove straight on where the path turned (simulator
+  // room, 1 m off). Not after an initial localization (the place within the edge is unknown),
+  // nor for MI (its rule switches late by design).
+  double odometry_switch_factor = 1.5;
+  double odometry_switch_margin_m = 0.15;
   // Lost: the features shared with I_N and I_NN both fall under these for `lost_seconds`.
   int lost_max_shared = 6;            // lines (+ points)
   double lost_mi_ratio = 0.1;         // MI: normalized MI with both under this
@@ -117,7 +144,7 @@ struct NavStep {
   double omega_feedforward = 0.0;  // rad/s of the path-curvature feed-forward (NavigatorOptions)
   bool switched = false;      // I_P, I_N moved forward on this frame
   // The criterion that held on this frame (whether or not it switched yet): "" none,
-  // "three-view", "two-view", "ahead" (lines+points pose), "mi-higher", "mi-low".
+  // "three-view", "two-view", "ahead" (lines+points pose), "mi-higher", "mi-low", "odometry".
   const char* switch_rule = "";
   bool relocalized = false;   // initial localization ran (again) and succeeded on this frame
   int lines = 0;              // lines used by the law (three-view set, or two-view)

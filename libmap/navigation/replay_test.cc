@@ -74,6 +74,10 @@ TEST_P(ReplayTeach, LocalizesEveryFrameAndPassesTheKeysInOrder) {
   for (const auto& f : r->frames) {
     SCOPED_TRACE("frame " + std::to_string(f.frame));
     if (f.step.state == NavState::kEnd) {
+      // The frame that switches onto the last edge may end the route too (its view is the last
+      // key image's, or the edge is a frame long: select-keys' rotation cap makes them short at
+      // the end of a turn).
+      if (!ended) last_prev = std::max(last_prev, f.step.prev);
       ended = true;
       continue;
     }

@@ -108,6 +108,7 @@ StatusOr<TeachMaps> RecordTeachMaps(const TeachMapsOptions& o, const std::atomic
     so.map_path = m.map;
     so.sequence = "teach";
     so.family = family;
+    so.thresholds = o.thresholds;
     VMAP_ASSIGN_OR_RETURN(auto selected, RunSelectKeys(so, {}, cancel));
     m.key_images = int64_t(selected.key_frames.size());
     out.maps.push_back(m);

@@ -134,6 +134,7 @@ struct TeachMapsOptions {
   uint64_t seed = 7;
   bool reference_frames = false;  // import the frames by reference (`mapctl import --reference`): small maps
   std::vector<KeyFamily> families = {KeyFamily::kMi, KeyFamily::kLines, KeyFamily::kLinesPoints};
+  SelectionThresholds thresholds;  // of `mapctl select-keys`
   Status Validate() const;
 };
 

@@ -340,11 +340,20 @@ TEST_P(ClosedLoop, RepeatsTheTaughtPath) {
 }
 
 // Each world gets both start places and both light gains over its four laws; people cross the
-// path in every run. The line families run under two seeds each (the seed moves the walkers and
-// the image and odometry noise; the closed loop is sensitive to them), MI under one.
+// path in every run. Every (world, family, law) that meets the target runs under two seeds or more
+// (the seed moves the walkers and the image and odometry noise; the closed loop is sensitive to
+// them).
 INSTANTIATE_TEST_SUITE_P(
     Worlds, ClosedLoop,
     ::testing::Values(LoopCase{"room", KeyFamily::kLines, CombineLaw::kWeighted, 0.0, 0.7, 1},
+                      LoopCase{"room", KeyFamily::kLines, CombineLaw::kWeighted, 0.0, 0.7, 22},
+                      LoopCase{"room", KeyFamily::kLines, CombineLaw::kWeighted, 0.0, 1.3, 33},
+                      LoopCase{"room", KeyFamily::kLines, CombineLaw::kWeighted, 0.3, 0.7, 32},
+                      LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.0, 0.7, 31},
+                      LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 0.7, 32},
+                      LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.0, 0.7, 31},
+                      LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.3, 0.7, 32},
+                      LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.3, 0.7, 34},
                       LoopCase{"corridor", KeyFamily::kLines, CombineLaw::kWeighted, 0.3, 1.3, 5},
                       LoopCase{"corridor", KeyFamily::kLines, CombineLaw::kWeighted, 0.3, 1.3, 23},
                       LoopCase{"corridor", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.0, 0.7, 6},
@@ -355,32 +364,56 @@ INSTANTIATE_TEST_SUITE_P(
                       LoopCase{"corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.0, 1.3, 22},
                       LoopCase{"room_corridor", KeyFamily::kLines, CombineLaw::kWeighted, 0.0, 1.3, 9},
                       LoopCase{"room_corridor", KeyFamily::kLines, CombineLaw::kWeighted, 0.0, 1.3, 23},
+                      LoopCase{"room_corridor", KeyFamily::kLines, CombineLaw::kWeighted, 0.3, 0.7, 32},
                       LoopCase{"room_corridor", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 0.7, 10},
                       LoopCase{"room_corridor", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 0.7, 22},
                       LoopCase{"room_corridor", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.0, 0.7, 11},
                       LoopCase{"room_corridor", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.0, 0.7, 24},
-                      LoopCase{"room_corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 1.3, 12}),
+                      LoopCase{"room_corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 1.3, 12},
+                      LoopCase{"room_corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.0, 0.7, 31},
+                      LoopCase{"room_corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 0.7, 34}),
     CaseName);
 
-// Known failures, measured on this machine (2026-12-13, 04:45; run them with
-// --gtest_also_run_disabled_tests). In `room`, lines with seed 22 completes the route 15.7 cm off
-// in the second turn (p95; seed 1 passes at 3.1 cm), lines+points completes it but 6-17 cm
-// off in the turns (p95 over seeds 2, 3, 21-24: weighted 8.1-17 cm, least squares 6.4-16 cm;
-// target 5 cm). MI: `room` fails on every seed tried (a walker close in front of the camera
-// drops the normalized MI from 0.95 to 0.1 within 15 cm; seed 4 reaches the end, 0.49 m off,
-// with p95 73 cm after two relocalizations); room_corridor, started at 30 %, fails on seeds 21
-// and 22 (p95 72 and 31 cm: lost while a walker is in view, or localized 10 key images off at the
-// start) and passes on seed 12 (2.0 cm, in CI). Corridor MI passes on seeds 8 and 22 (in CI).
-// They stay failing here, not loosened, until the navigation core meets the targets.
+// Known failures, measured on this machine (2026-12-13, 06:55; run them with
+// --gtest_also_run_disabled_tests; p95 of the lateral error). In `room`, lines + points completes
+// the route but runs wide in the second turn on some seeds: weighted 8.4 cm (seed 2, 30 %, light
+// 1.3), 12.0 cm (seed 33, start, 1.3) and 7.0 cm (seed 34); least squares 11.5 cm (seed 3) and
+// 7.9 cm (seed 33), both from the start under light 1.3 (it passes on seeds 31, 32, 34 at 1.5-4.1
+// cm, in CI). MI fails in `room` on every seed tried (4, 31-34: people filling the view at the
+// start send initial localization to the route's end, or the robot is lost in the first turn).
+// room_corridor MI passes on seeds 12, 31, 34 (2.5-9.0 cm, in CI) and fails on 21, 22, 32, 33
+// (p95 20-78 cm). Corridor MI passes on seeds 8 and 22 (in CI). They stay failing here, not
+// loosened, until the navigation core meets the targets.
 INSTANTIATE_TEST_SUITE_P(
     DISABLED_KnownFailures, ClosedLoop,
-    ::testing::Values(LoopCase{"room", KeyFamily::kLines, CombineLaw::kWeighted, 0.0, 0.7, 22},
-                      LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 1.3, 2},
+    ::testing::Values(LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 1.3, 2},
+                      LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.0, 1.3, 33},
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.0, 1.3, 3},
+                      LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.0, 1.3, 33},
                       LoopCase{"room", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 0.7, 4},
+                      LoopCase{"room", KeyFamily::kMi, CombineLaw::kWeighted, 0.0, 0.7, 31},
                       LoopCase{"room_corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 1.3, 21},
                       LoopCase{"room_corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 1.3, 22}),
     CaseName);
+
+// More seeds for evaluating a change of the navigation core (not run in CI; about 6 minutes on two
+// cores with GTEST_TOTAL_SHARDS=2): the two worlds with turns, every family and law, seeds 31-34,
+// odd seeds from the start, even ones from 30 %, light 0.7 except seed 33 (1.3).
+std::vector<LoopCase> MoreSeedCases() {
+  std::vector<LoopCase> v;
+  for (const char* w : {"room", "room_corridor"}) {
+    for (uint64_t seed : {31, 32, 33, 34}) {
+      const double start = seed % 2 ? 0.0 : 0.3;
+      const double light = seed % 3 ? 0.7 : 1.3;
+      v.push_back({w, KeyFamily::kLines, CombineLaw::kWeighted, start, light, seed});
+      v.push_back({w, KeyFamily::kLinesPoints, CombineLaw::kWeighted, start, light, seed});
+      v.push_back({w, KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, start, light, seed});
+      v.push_back({w, KeyFamily::kMi, CombineLaw::kWeighted, start, light, seed});
+    }
+  }
+  return v;
+}
+INSTANTIATE_TEST_SUITE_P(DISABLED_MoreSeeds, ClosedLoop, ::testing::ValuesIn(MoreSeedCases()), CaseName);
 
 }  // namespace
 }  // namespace vmap::navsim

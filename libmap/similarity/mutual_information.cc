@@ -540,4 +540,88 @@ StatusOr<MiRegistration> RegisterMi(const cv::Mat& moving, const cv::Mat& refere
   return out;
 }
 
+Status RobustMiOptions::Validate() const {
+  if (bins < 2 || bins > 256) return InvalidArgument("robust MI: bins must be in [2, 256]");
+  if (tiles_x < 1 || tiles_y < 1 || tiles_x > 64 || tiles_y > 64) return InvalidArgument("robust MI: tiles must be in [1, 64]");
+  if (!(outlier_ratio >= 0 && outlier_ratio < 1)) return InvalidArgument("robust MI: outlier_ratio must be in [0, 1)");
+  if (!(max_rejected_fraction >= 0 && max_rejected_fraction < 1)) {
+    return InvalidArgument("robust MI: max_rejected_fraction must be in [0, 1)");
+  }
+  if (!(min_tile_entropy >= 0)) return InvalidArgument("robust MI: min_tile_entropy must be >= 0");
+  return Status::Ok();
+}
+
+StatusOr<RobustMi> OcclusionRobustMi(const cv::Mat& moving, const cv::Mat& reference, const Eigen::Vector2d& shift,
+                                     const RobustMiOptions& options) {
+  VMAP_RETURN_IF_ERROR(options.Validate());
+  VMAP_RETURN_IF_ERROR(CheckPair(moving, reference, cv::Mat()));
+  if (!std::isfinite(shift.x()) || !std::isfinite(shift.y())) return InvalidArgument("robust MI: shift is not finite");
+  const cv::Mat mv = ToFloatGray(moving), rf = ToFloatGray(reference);
+  // The compared domain: where the shifted moving image is defined.
+  const int bx = int(std::ceil(std::abs(shift.x()))), by = int(std::ceil(std::abs(shift.y())));
+  const cv::Rect domain(bx, by, mv.cols - 2 * bx, mv.rows - 2 * by);
+  if (domain.width < 2 * options.tiles_x || domain.height < 2 * options.tiles_y) {
+    return InvalidArgument("robust MI: the shift leaves too small a domain");
+  }
+  cv::Mat w;  // w(x) = mv(x + shift)
+  cv::warpAffine(mv, w, cv::Matx23d(1, 0, shift.x(), 0, 1, shift.y()), mv.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
+                 cv::BORDER_REPLICATE);
+  struct Tile {
+    cv::Rect r;
+    double ratio = 0;
+    bool informative = false;
+  };
+  std::vector<Tile> tiles;
+  for (int ty = 0; ty < options.tiles_y; ++ty) {
+    for (int tx = 0; tx < options.tiles_x; ++tx) {
+      const int x0 = domain.x + domain.width * tx / options.tiles_x, x1 = domain.x + domain.width * (tx + 1) / options.tiles_x;
+      const int y0 = domain.y + domain.height * ty / options.tiles_y, y1 = domain.y + domain.height * (ty + 1) / options.tiles_y;
+      Tile t;
+      t.r = cv::Rect(x0, y0, x1 - x0, y1 - y0);
+      const cv::Mat a = w(t.r).clone(), k = rf(t.r).clone();
+      VMAP_ASSIGN_OR_RETURN(MiDerivatives self, Accumulate(a, nullptr, nullptr, 0, a, options.bins, cv::Mat(), true));
+      if (self.value > options.min_tile_entropy) {
+        VMAP_ASSIGN_OR_RETURN(MiDerivatives both, Accumulate(a, nullptr, nullptr, 0, k, options.bins, cv::Mat(), true));
+        t.ratio = both.value / self.value;
+        t.informative = true;
+      }
+      tiles.push_back(t);
+    }
+  }
+  RobustMi out;
+  std::vector<int> order;
+  for (int i = 0; i < int(tiles.size()); ++i) {
+    if (tiles[size_t(i)].informative) order.push_back(i);
+  }
+  out.tiles = int(order.size());
+  std::vector<bool> keep(tiles.size(), true);
+  if (!order.empty()) {
+    std::sort(order.begin(), order.end(), [&](int a, int b) { return tiles[size_t(a)].ratio < tiles[size_t(b)].ratio; });
+    const double median = tiles[size_t(order[order.size() / 2])].ratio;
+    const int max_rejected = int(std::floor(options.max_rejected_fraction * double(order.size())));
+    for (int i = 0; i < max_rejected && tiles[size_t(order[size_t(i)])].ratio < options.outlier_ratio * median; ++i) {
+      keep[size_t(order[size_t(i)])] = false;
+      ++out.rejected;
+    }
+  }
+  cv::Mat all(rf.size(), CV_8U, cv::Scalar(0));
+  out.mask = cv::Mat(rf.size(), CV_8U, cv::Scalar(0));
+  // A tile flat in the moving image says nothing of the place (a plain wall, or a person's dark
+  // coat filling it): it enters neither ratio.
+  for (size_t i = 0; i < tiles.size(); ++i) {
+    all(tiles[i].r).setTo(255);
+    if (keep[i] && tiles[i].informative) out.mask(tiles[i].r).setTo(255);
+  }
+  auto ratio = [&](const cv::Mat& mask) -> StatusOr<double> {
+    VMAP_ASSIGN_OR_RETURN(MiDerivatives self, Accumulate(w, nullptr, nullptr, 0, w, options.bins, mask, true));
+    if (!(self.value > 0)) return 0.0;
+    VMAP_ASSIGN_OR_RETURN(MiDerivatives both, Accumulate(w, nullptr, nullptr, 0, rf, options.bins, mask, true));
+    return both.value / self.value;
+  };
+  VMAP_ASSIGN_OR_RETURN(out.full_ratio, ratio(all));
+  if (out.tiles == 0) return out;  // nothing informative: ratio 0
+  VMAP_ASSIGN_OR_RETURN(out.ratio, ratio(out.mask));
+  return out;
+}
+
 }  // namespace vmap

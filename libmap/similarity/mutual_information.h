@@ -87,4 +87,33 @@ StatusOr<MiRegistration> RegisterMi(const cv::Mat& moving, const cv::Mat& refere
                                     const MiRegistrationOptions& options = {},
                                     const Eigen::Vector2d& initial_shift = Eigen::Vector2d::Zero());
 
+// Normalized MI robust to occluders (a vmap extension of ch. 5: the thesis's global MI drops from
+// 0.95 to 0.1 when a person walks close in front of the camera, and initial localization then
+// preferred a key image 5 m away whose dark door matched the person). The registered pair (moving
+// shifted by `shift`, as RegisterMi gives it) is cut into tiles; each tile's normalized MI
+// MI(I_t, I_k,t) / MI(I_t, I_t) is compared with the median over the tiles that carry
+// information, and the tiles far below it (an occluder in the moving image, or a part of the view
+// that changed) are left out, at most `max_rejected_fraction` of them, the worst first. The result
+// is the normalized MI of the kept pixels. A wrong place scores low on every tile, so few of its
+// tiles are rejected and its score stays low.
+struct RobustMiOptions {
+  int bins = 8;
+  int tiles_x = 6, tiles_y = 4;
+  double outlier_ratio = 0.5;           // a tile below this times the median is an outlier
+  double max_rejected_fraction = 0.4;   // of the informative tiles
+  double min_tile_entropy = 0.05;       // nats: a flatter tile carries no information (left out, not voting)
+  Status Validate() const;
+};
+struct RobustMi {
+  double ratio = 0.0;       // MI / self-MI over the kept pixels (1 for identical images)
+  double full_ratio = 0.0;  // the same over every tile
+  int tiles = 0;            // informative tiles
+  int rejected = 0;         // tiles left out
+  // CV_8U, the reference's size (the registered frame): 255 on the kept informative tiles, 0 on
+  // the rejected ones, the flat ones (no information in the moving image) and outside the domain.
+  cv::Mat mask;
+};
+StatusOr<RobustMi> OcclusionRobustMi(const cv::Mat& moving, const cv::Mat& reference, const Eigen::Vector2d& shift,
+                                     const RobustMiOptions& options = {});
+
 }  // namespace vmap

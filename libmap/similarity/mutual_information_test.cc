@@ -282,5 +282,70 @@ TEST(MutualInformationRealTest, RegisteredMiDecreasesWithDistanceAlongTheSequenc
   for (size_t i = 1; i < mi.size(); ++i) EXPECT_LT(mi[i], mi[i - 1]) << i;
 }
 
+// A textured 320x240 view: smoothed noise (structure at every scale, as a room's walls are not).
+cv::Mat Textured(uint64_t seed) {
+  cv::Mat noise(240, 320, CV_32F);
+  cv::RNG rng(seed);
+  rng.fill(noise, cv::RNG::UNIFORM, 0, 255);
+  cv::Mat smooth;
+  cv::GaussianBlur(noise, smooth, cv::Size(0, 0), 3.0);
+  cv::normalize(smooth, smooth, 20, 235, cv::NORM_MINMAX);
+  cv::Mat out;
+  smooth.convertTo(out, CV_8U);
+  return out;
+}
+
+TEST(OcclusionRobustMi, IdenticalImagesScoreOneAndRejectNothing) {
+  const cv::Mat a = Textured(1);
+  auto r = OcclusionRobustMi(a, a, Eigen::Vector2d::Zero());
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_NEAR(r->ratio, 1.0, 1e-9);
+  EXPECT_NEAR(r->full_ratio, 1.0, 1e-9);
+  EXPECT_EQ(r->rejected, 0);
+  EXPECT_EQ(r->tiles, 24);
+  EXPECT_EQ(cv::countNonZero(r->mask), a.total());
+}
+
+// A dark person-sized block over a quarter of the view: the global MI drops, the robust one keeps
+// most of it and masks the block's tiles; an unrelated view stays low either way.
+TEST(OcclusionRobustMi, AnOccluderIsLeftOutAndAnotherPlaceIsNot) {
+  const cv::Mat key = Textured(2);
+  cv::Mat seen = key.clone();
+  seen(cv::Rect(100, 0, 80, 240)).setTo(40);
+  auto r = OcclusionRobustMi(seen, key, Eigen::Vector2d::Zero());
+  ASSERT_TRUE(r.ok());
+  EXPECT_LT(r->full_ratio, 0.85);
+  EXPECT_GT(r->ratio, r->full_ratio + 0.1);
+  EXPECT_GT(r->rejected, 0);
+  EXPECT_LE(r->rejected, int(0.4 * r->tiles));
+  EXPECT_EQ(r->mask.at<uint8_t>(120, 140), 0);  // inside the block
+  EXPECT_EQ(r->mask.at<uint8_t>(120, 20), 255);
+  auto other = OcclusionRobustMi(seen, Textured(3), Eigen::Vector2d::Zero());
+  ASSERT_TRUE(other.ok());
+  EXPECT_LT(other->ratio, 0.5 * r->ratio);
+  // The shift is the registration's: content of the key at x is at x + shift in the moving image.
+  cv::Mat shifted;
+  cv::warpAffine(key, shifted, cv::Matx23d(1, 0, 3, 0, 1, -2), key.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  auto aligned = OcclusionRobustMi(shifted, key, Eigen::Vector2d(3, -2));
+  ASSERT_TRUE(aligned.ok());
+  EXPECT_GT(aligned->ratio, 0.9);
+  auto misaligned = OcclusionRobustMi(shifted, key, Eigen::Vector2d(-3, 2));
+  EXPECT_LT(misaligned->ratio, aligned->ratio - 0.1);
+}
+
+TEST(OcclusionRobustMi, BadInputIsRefused) {
+  const cv::Mat a = Textured(1);
+  EXPECT_FALSE(OcclusionRobustMi(a, cv::Mat(), Eigen::Vector2d::Zero()).ok());
+  EXPECT_FALSE(OcclusionRobustMi(a, a(cv::Rect(0, 0, 100, 100)).clone(), Eigen::Vector2d::Zero()).ok());
+  EXPECT_FALSE(OcclusionRobustMi(a, a, Eigen::Vector2d(NAN, 0)).ok());
+  EXPECT_FALSE(OcclusionRobustMi(a, a, Eigen::Vector2d(200, 0)).ok());
+  RobustMiOptions bad;
+  bad.tiles_x = 0;
+  EXPECT_FALSE(OcclusionRobustMi(a, a, Eigen::Vector2d::Zero(), bad).ok());
+  bad = {};
+  bad.max_rejected_fraction = 1.0;
+  EXPECT_FALSE(bad.Validate().ok());
+}
+
 }  // namespace
 }  // namespace vmap
