@@ -207,18 +207,9 @@ struct Navigator::Impl {
     }
     const std::vector<LineMatch> lines = MatchLines(c.lines, key.lines);
     double s = double(lines.size());
-    // The scale of the shared pattern, current over key image (Expansion): lines' midpoints, or
-    // the verified ORB points when there are enough (they are better placed).
+    // The scale of the shared pattern, current over key image (Expansion): the verified ORB
+    // points when there are enough (they are better placed), else the lines' midpoints.
     double expansion = 0;
-    {
-      std::vector<cv::Point2f> a, b;
-      for (const auto& x : lines) {
-        const Eigen::Vector2d pa = c.lines.segments[size_t(x.a)].Midpoint(), pb = key.lines.segments[size_t(x.b)].Midpoint();
-        a.emplace_back(float(pa.x()), float(pa.y()));
-        b.emplace_back(float(pb.x()), float(pb.y()));
-      }
-      expansion = Expansion(b, a, std::vector<uint8_t>(a.size(), 1));
-    }
     if (route.family == KeyFamily::kLinesPoints) {
       if (!current_orb_) current_orb_ = DetectOrb(c.gray);
       const auto m = MatchDescribedPoints(*current_orb_, key.orb);
@@ -231,10 +222,7 @@ struct Navigator::Impl {
         auto e = EstimateEssentialRansac(a, b, route.camera);
         if (e.ok()) {
           s += e->num_inliers;
-          if (e->num_inliers >= 12) {
-            const double points_expansion = Expansion(b, a, e->inlier_mask);
-            if (points_expansion > 0) expansion = points_expansion;
-          }
+          if (o.localization.scale_sigma > 0 && e->num_inliers >= 12) expansion = Expansion(b, a, e->inlier_mask);
         }
       }
     }
@@ -242,6 +230,15 @@ struct Navigator::Impl {
     // invariant matching scores a key image 1.4 m nearer a notice board as well as the right one
     // (or better: people in view hid the rest), and the robot started 1.4 m "ahead" (simulator
     // room, lines+points). The score is weighted by exp(-ln(s)^2 / (2 sigma^2)).
+    if (o.localization.scale_sigma > 0 && expansion <= 0) {
+      std::vector<cv::Point2f> a, b;
+      for (const auto& x : lines) {
+        const Eigen::Vector2d pa = c.lines.segments[size_t(x.a)].Midpoint(), pb = key.lines.segments[size_t(x.b)].Midpoint();
+        a.emplace_back(float(pa.x()), float(pa.y()));
+        b.emplace_back(float(pb.x()), float(pb.y()));
+      }
+      expansion = Expansion(b, a, std::vector<uint8_t>(a.size(), 1));
+    }
     if (o.localization.scale_sigma > 0 && expansion > 0) {
       const double l = std::log(expansion) / o.localization.scale_sigma;
       s *= std::exp(-0.5 * l * l);
