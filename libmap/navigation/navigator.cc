@@ -41,6 +41,7 @@ Status LocalizationOptions::Validate() const {
   if (!(max_switch_wait_m >= 0)) return InvalidArgument("max_switch_wait_m must be >= 0");
   if (min_two_view < 0) return InvalidArgument("min_two_view must be >= 0");
   if (!(scale_sigma >= 0)) return InvalidArgument("scale_sigma must be >= 0");
+  if (!(switch_margin >= 0)) return InvalidArgument("switch_margin must be >= 0");
   if (!(odometry_switch_factor >= 0 && odometry_switch_margin_m >= 0)) {
     return InvalidArgument("odometry_switch_factor and odometry_switch_margin_m must be >= 0");
   }
@@ -665,8 +666,9 @@ struct Navigator::Impl {
     }
     // (6.2.3.1), (7.2.2.1). The three-view criterion needs support: with key images far apart few
     // lines survive either three-view match and the comparison of two small counts is noise.
-    const bool three = m.three_next > m.three_prev && m.three_next >= o.localization.min_three_view;
-    const bool two = m.two_nn > m.two_n && m.two_nn > m.two_p && m.two_nn >= o.localization.min_two_view;
+    const double margin = 1.0 + o.localization.switch_margin;
+    const bool three = m.three_next > margin * m.three_prev && m.three_next >= o.localization.min_three_view;
+    const bool two = m.two_nn > margin * m.two_n && m.two_nn > margin * m.two_p && m.two_nn >= o.localization.min_two_view;
     if (route.family == KeyFamily::kLinesPoints && m.pose_known) {
       // vmap deviation (lines+points): when the relative pose of I_a and I_N is known (the
       // essential matrix of I_N's corners tracked into I_a), it replaces the three-view rule:

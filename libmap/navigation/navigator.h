@@ -54,6 +54,12 @@ struct LocalizationOptions {
   // switched twice in 0.5 s (simulator room, lines+points: the robot then steered for key images
   // 1.6 m ahead of it). Where no criterion can hold, the odometry rule below switches.
   int min_two_view = 12;
+  // The three-view and two-view criteria hold when their left side exceeds the right by this
+  // fraction (0 = the thesis's strict >). With key images 8-12 cm apart in a turn (the rotation
+  // cap of select-keys) both sides are nearly equal and noise decided: lines+points switched three
+  // times in 1.2 s and steered 2-3 key images ahead of its place (room, 12 cm wide). 10 %: room
+  // lines+points p95 over 10 seeded runs 6.3 -> 5.1 cm mean, 5 -> 4 failures.
+  double switch_margin = 0.1;
   // Lines+points, a vmap deviation: when the relative pose of I_a and I_N can be estimated from
   // the essential matrix of at least this many of I_N's corners tracked into I_a, "the camera is
   // ahead of I_N's place" replaces the three-view rule (lines+points key images lie too far apart

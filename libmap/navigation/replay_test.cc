@@ -17,8 +17,11 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// 12 s of the room's loop at 7.5 frames/s: its first straight side and the start of the turn.
-navsim::TeachMaps Teach() { return navsim::testing::CachedTeachMaps("room", 7.5, 12); }
+// 12 s of the room's loop at 7.5 frames/s (90 frames): its first straight side and the start of
+// the turn. The maps hold the first 80 frames, so a replay of the whole recording goes on 10
+// frames past the route's last key image, as a robot does until it has seen the route end.
+constexpr int64_t kMapFrames = 80;
+navsim::TeachMaps Teach() { return navsim::testing::CachedTeachMaps("room", 7.5, 12, kMapFrames); }
 
 fs::path TestDir() {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
@@ -51,6 +54,8 @@ TEST_P(ReplayTeach, LocalizesEveryFrameAndPassesTheKeysInOrder) {
   ASSERT_NE(map, nullptr);
   const std::vector<int64_t> keys = KeyFrames(map->map);
   ASSERT_GE(keys.size(), 3u);
+  ASSERT_EQ(keys.back(), kMapFrames - 1);  // select-keys keeps the sequence's last frame
+  ASSERT_GT(maps.frames, kMapFrames);
   ReplayOptions o;
   o.map_path = map->map;
   o.route = "teach";
@@ -71,13 +76,19 @@ TEST_P(ReplayTeach, LocalizesEveryFrameAndPassesTheKeysInOrder) {
   EXPECT_EQ(r->summary.key_switches, int(keys.size()) - 2);
   int last_prev = -1;
   bool ended = false;
+  int64_t end_frame = -1;
   for (const auto& f : r->frames) {
     SCOPED_TRACE("frame " + std::to_string(f.frame));
     if (f.step.state == NavState::kEnd) {
       // The frame that switches onto the last edge may end the route too (its view is the last
       // key image's, or the edge is a frame long: select-keys' rotation cap makes them short at
-      // the end of a turn).
-      if (!ended) last_prev = std::max(last_prev, f.step.prev);
+      // the end of a turn). The end is seen at the last key image's place, or a few frames on.
+      if (!ended) {
+        last_prev = std::max(last_prev, f.step.prev);
+        EXPECT_GE(f.frame, keys[keys.size() - 2]);
+        EXPECT_LE(f.frame, keys.back() + 4) << "the route's end seen late";
+        end_frame = f.frame;
+      }
       ended = true;
       continue;
     }
@@ -93,9 +104,10 @@ TEST_P(ReplayTeach, LocalizesEveryFrameAndPassesTheKeysInOrder) {
     last_prev = f.step.prev;
     EXPECT_EQ(f.prev_key_frame, keys[size_t(f.step.prev)]);
     EXPECT_EQ(f.next_key_frame, keys[size_t(f.step.next)]);
-    // The frame lies on the segment (I_P, I_N), or has just passed I_N: never a segment off.
+    // The frame lies on the segment (I_P, I_N), or has just passed I_N: never a segment off
+    // (past the last key image: until the end is seen, checked above).
     EXPECT_GE(f.frame, f.prev_key_frame - 2);
-    EXPECT_LE(f.frame, keys[std::min(keys.size() - 1, size_t(f.step.next) + 1)]);
+    EXPECT_LE(f.frame, size_t(f.step.next) + 1 < keys.size() ? keys[size_t(f.step.next) + 1] : keys.back() + 4);
     EXPECT_GT(f.step.v, 0.0);
   }
   EXPECT_EQ(last_prev, int(keys.size()) - 2);
@@ -115,9 +127,10 @@ TEST_P(ReplayTeach, LocalizesEveryFrameAndPassesTheKeysInOrder) {
   EXPECT_EQ(j["summary"]["reached_end"], true);
   EXPECT_EQ(j["summary"]["key_switches"], int(keys.size()) - 2);
   EXPECT_GT(j["summary"]["processing_ms"]["median"].get<double>(), 0.0);
-  std::printf("[ result ] %s: %lld frames, %zu key images, %d switches, processing %.1f ms median, %.1f ms p95\n",
+  std::printf("[ result ] %s: %lld frames, %zu key images, %d switches, end seen at frame %lld (last key image %lld), "
+              "processing %.1f ms median, %.1f ms p95\n",
               KeyFamilyName(GetParam()), static_cast<long long>(r->summary.frames), keys.size(),
-              r->summary.key_switches, r->summary.processing_ms_median, r->summary.processing_ms_p95);
+              r->summary.key_switches, static_cast<long long>(end_frame), static_cast<long long>(keys.back()), r->summary.processing_ms_median, r->summary.processing_ms_p95);
 }
 
 std::string FamilyName(const ::testing::TestParamInfo<KeyFamily>& p) {

@@ -62,6 +62,7 @@ Status TeachMapsOptions::Validate() const {
   if (out_dir.empty()) return InvalidArgument("teach maps: an output folder is required");
   if (families.empty()) return InvalidArgument("teach maps: no feature family");
   if (!(max_seconds >= 0)) return InvalidArgument("teach maps: max seconds must be >= 0");
+  if (map_frames < 0) return InvalidArgument("teach maps: map frames must be >= 0");
   return Status::Ok();
 }
 
@@ -103,6 +104,7 @@ StatusOr<TeachMaps> RecordTeachMaps(const TeachMapsOptions& o, const std::atomic
     io.odometry_file = out.recording / "odometry.csv";
     io.camera_file = out.recording / "camera.yaml";
     io.reference = o.reference_frames;
+    io.max_frames = o.map_frames;
     VMAP_RETURN_IF_ERROR(RunImport(io, {}, cancel).status());
     SelectKeysOptions so;
     so.map_path = m.map;

@@ -131,6 +131,9 @@ struct TeachMapsOptions {
   double fps = 15.0;              // teach camera rate
   double speed = 0.3;             // m/s
   double max_seconds = 0.0;       // shortens the teach run; 0 = the whole path
+  // The maps hold the first this many frames of the recording (0 = all of it): a recording that
+  // goes on past the route's last key image, for replays that must see the route end.
+  int64_t map_frames = 0;
   uint64_t seed = 7;
   bool reference_frames = false;  // import the frames by reference (`mapctl import --reference`): small maps
   std::vector<KeyFamily> families = {KeyFamily::kMi, KeyFamily::kLines, KeyFamily::kLinesPoints};

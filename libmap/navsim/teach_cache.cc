@@ -75,7 +75,7 @@ fs::path WorldFile(const std::string& world) {
   return fs::path(VMAP_SOURCE_DIR) / "data" / "worlds" / (world + ".yaml");
 }
 
-TeachMaps CachedTeachMaps(const std::string& world, double fps, double max_seconds) {
+TeachMaps CachedTeachMaps(const std::string& world, double fps, double max_seconds, int64_t map_frames) {
   const fs::path world_file = WorldFile(world);
   auto bytes = ReadFileBytes(world_file);
   EXPECT_TRUE(bytes.ok()) << bytes.status().ToString();
@@ -83,9 +83,11 @@ TeachMaps CachedTeachMaps(const std::string& world, double fps, double max_secon
   char key[160];
   std::snprintf(key, sizeof key, "%s_%.2f_%.1f_%s", world.c_str(), fps, max_seconds,
                 Sha256Hex(*bytes).substr(0, 12).c_str());
+  std::string name = key;
+  if (map_frames > 0) name += "_m" + std::to_string(map_frames);
   const ExecutableStamp stamp = Stamp();
   const fs::path root = fs::path(::testing::TempDir()) / stamp.stamp;
-  const fs::path dir = root / key;
+  const fs::path dir = root / name;
   if (!fs::exists(root)) RemoveStaleCaches(::testing::TempDir(), stamp);
   fs::create_directories(root);
   FileLock lock(dir.string() + ".lock");
@@ -96,6 +98,7 @@ TeachMaps CachedTeachMaps(const std::string& world, double fps, double max_secon
   o.fps = fps;
   o.speed = 0.3;
   o.max_seconds = max_seconds;
+  o.map_frames = map_frames;
   o.seed = 7;
   o.reference_frames = true;
   TeachMaps maps;
