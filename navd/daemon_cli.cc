@@ -66,6 +66,7 @@ std::set<std::string> RunOnlyKeys() {
           "law",
           "lines-law",
           "robust-mi",
+          "robust-mi-initial",
           "cruise-speed",
           "turn-speed",
           "servo-gain",
@@ -220,6 +221,7 @@ namespace {
 // The navigation keys `navd replay` shares with `navd run`.
 bool ReplayKey(const std::string& key) {
   return key == "db" || key == "route" || key == "features" || key == "law" || key == "lines-law" || key == "robust-mi" ||
+         key == "robust-mi-initial" ||
          key == "cruise-speed" || key == "turn-speed" || key == "servo-gain" ||
          key == "servo-max-omega" || key == "lost-seconds" || key == "relocalize-seconds";
 }

@@ -134,8 +134,11 @@ std::vector<ConfigKey> MakeKeys() {
                },
                [](const NavdConfig& c) { return std::string(LinesLawFormName(c.navigator.weights.lines_form)); }});
   k.push_back(Bool("robust-mi",
-                   "navd run, MI: occlusion-robust MI (tiles) for initial localization and the law (off by default)",
+                   "navd run, MI: the law leaves out the image tiles occlusion-robust MI rejects (off by default)",
                    [](NavdConfig& c) -> bool& { return c.navigator.localization.robust_mi; }));
+  k.push_back(Bool("robust-mi-initial",
+                   "navd run, MI: initial localization scores key images by occlusion-robust MI (tiles; on by default)",
+                   [](NavdConfig& c) -> bool& { return c.navigator.localization.robust_mi_initial; }));
   k.push_back(Number("cruise-speed", "navd run: forward speed, m/s",
                      [](NavdConfig& c) -> double& { return c.navigator.velocity.v_cruise; }));
   k.push_back(Number("turn-speed", "navd run: forward speed while turning, m/s",

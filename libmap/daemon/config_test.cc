@@ -24,6 +24,7 @@ features: lines
 law: least-squares
 lines-law: centroid
 robust-mi: yes
+robust-mi-initial: no
 cruise-speed: 0.2
 turn-speed: 0.1
 servo-gain: 0.8
@@ -78,6 +79,7 @@ TEST(ConfigTest, EveryKeyIsParsed) {
   EXPECT_EQ(c.navigator.law, CombineLaw::kLeastSquares);
   EXPECT_EQ(c.navigator.weights.lines_form, LinesLawForm::kCentroid);
   EXPECT_TRUE(c.navigator.localization.robust_mi);
+  EXPECT_FALSE(c.navigator.localization.robust_mi_initial);
   EXPECT_DOUBLE_EQ(c.navigator.velocity.v_cruise, 0.2);
   EXPECT_DOUBLE_EQ(c.navigator.velocity.v_turn, 0.1);
   EXPECT_DOUBLE_EQ(c.navigator.weights.lambda, 0.8);

@@ -200,7 +200,7 @@ struct Navigator::Impl {
     if (route.family == KeyFamily::kMi) {
       auto r = RegisterMi(c.mi_image, key.mi_image, RegistrationOptions(false));
       if (!r.ok() || c.mi_self <= 0) return 0;
-      if (o.localization.robust_mi) {
+      if (o.localization.robust_mi_initial) {
         auto robust = OcclusionRobustMi(c.mi_image, key.mi_image, r->shift);
         return robust.ok() ? robust->ratio : 0.0;
       }
@@ -804,7 +804,10 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   if (*out.switch_rule && !gated) {
     if (++s.switch_votes >= s.o.localization.switch_frames) {
       ++switches_;
-      s.last_switch_by_low_mi = s.family_is_mi() && !(m.mi_nn > m.mi_n);
+      // The rule of this frame, not "MI with I_NN not above MI with I_N": with both below
+      // epsilon I_NN's MI is often the higher, and the low rule then fired on every other frame
+      // (room, a walker in view: 4 switches in 6 frames, 12 cm driven).
+      s.last_switch_by_low_mi = s.family_is_mi() && std::string_view(out.switch_rule) == "mi-low";
       out.switched = true;
       s.EnterSegment(s.prev + 1, true);
       // The measurement of this frame stays valid for the law: it was made against the new I_P

@@ -38,13 +38,18 @@ struct LocalizationOptions {
   // Successive localization: a switch criterion must hold for this many consecutive frames.
   int switch_frames = 2;
   double mi_epsilon = 0.15;  // (5.2.3.1) normalized-MI switch rule
-  // MI: initial localization scores key images with OcclusionRobustMi (tiles far below the
-  // median, or flat, left out), and the law's MI derivatives skip the tiles it rejected against
-  // I_N and I_NN; the switching, lost and end rules keep the thesis's normalized MI. Off by
-  // default: measured on 2026-12-13 it made every `room` MI run reach the end (none did without
-  // it: people filling the view at the start sent initial localization to the route's end) but
-  // none within 10 cm (p95 14-34 cm), and room_corridor / corridor did worse (2 of 7 and 1 of 2
-  // seeds within target, against 3 of 7 and 2 of 2). navd key `robust-mi`.
+  // MI: initial localization (and relocalization) scores key images with OcclusionRobustMi
+  // (tiles far below the median, or flat, left out) instead of the normalized MI of the whole
+  // image. On by default: a person standing 2 m ahead matched the dark door of the route's last
+  // key image (score 0.33 against 0.08 for the right place) and the run ended at once, 3.5 m
+  // short; with it 4 of 5 seeded `room` MI runs reach the end (1 of 5 without), room_corridor
+  // 3 of 7 within 10 cm either way (2026-12-13). navd key `robust-mi-initial`.
+  bool robust_mi_initial = true;
+  // MI: the law's MI derivatives skip the tiles OcclusionRobustMi rejected against I_N and I_NN
+  // (the switching, lost and end rules keep the thesis's normalized MI). Off by default: with it
+  // (and the robust initial localization) no `room` MI run was within 10 cm (p95 14-34 cm) and
+  // room_corridor / corridor did worse (2 of 7 and 1 of 2 seeds within target, against 3 of 7
+  // and 2 of 2; 2026-12-13). navd key `robust-mi`.
   bool robust_mi = false;
   // The three-view criterion n(I_a, I_N, I_NN) > n(I_P, I_a, I_N) counts only when its left side
   // has at least this many lines (below, two small counts differ by noise).
