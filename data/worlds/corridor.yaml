@@ -29,6 +29,7 @@ doors:
   - {wall: c.0, at: 17.0, material: door}
   - {wall: c.4, at: 7.0, material: door}
   - {wall: c.4, at: 14.5, material: door}
+  - {wall: c.1, at: 1.8, material: door}
   - {wall: c.1, at: 5.0, material: grey_door}
   - {wall: c.3, at: 3.0, material: door}
 decals:
@@ -36,9 +37,12 @@ decals:
   - {wall: c.0, at: 8.0, bottom: 1.0, width: 1.2, height: 0.9, material: notice}
   - {wall: c.1, at: 8.5, bottom: 1.2, width: 0.6, height: 0.8, material: poster_b}
   - {wall: c.2, at: 1.0, bottom: 1.0, width: 0.7, height: 1.0, material: poster_a}
-  # The end of the first leg, which the robot faces while it turns: a notice board and a poster.
-  - {wall: c.1, at: 0.9, bottom: 0.9, width: 1.0, height: 0.8, material: notice}
-  - {wall: c.0, at: 20.3, bottom: 1.2, width: 0.5, height: 0.7, material: poster_b}
+  # The end of the first leg, which the robot faces while it turns: a notice board and a poster
+  # low enough to be in the camera's view (0.45 m high, 25 degrees up) from 1.5 m, where the turn
+  # begins. (Higher up, the camera saw a blank wall for the first 1.5 m of the turn and every
+  # family drove on into the end wall.)
+  - {wall: c.1, at: 0.6, bottom: 0.45, width: 1.0, height: 0.6, material: notice}
+  - {wall: c.0, at: 20.3, bottom: 0.5, width: 0.5, height: 0.7, material: poster_b}
 lights:
   - {name: lamp1, at: [1, 0]}
   - {name: lamp2, at: [4, 0]}

@@ -801,6 +801,7 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   // A criterion that holds while the gate is closed does not vote: it must hold again on
   // switch_frames frames after the gate opens (keeping the votes, room lines+points switched as
   // soon as the gate opened on the same wrong "ahead": lateral p95 6 -> 35 cm).
+  const bool by_odometry = *out.switch_rule && std::string_view(out.switch_rule) == "odometry";
   if (*out.switch_rule && !gated) {
     if (++s.switch_votes >= s.o.localization.switch_frames) {
       ++switches_;
@@ -810,6 +811,19 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
       s.last_switch_by_low_mi = s.family_is_mi() && std::string_view(out.switch_rule) == "mi-low";
       out.switched = true;
       s.EnterSegment(s.prev + 1, true);
+      // The odometry rule catches up over every edge the robot is past by the rule's length.
+      // (One edge per switch, at most every other frame, fell behind where key images lie a frame
+      // apart, facing a blank wall at the end of the corridor: the robot drove on 0.7 m past the
+      // route's last key image.)
+      while (by_odometry && s.prev + 2 < s.n_keys()) {
+        const double len = s.route.edges[size_t(s.prev)].length_m;
+        if (!(len > 0 && s.since_switch > s.o.localization.odometry_switch_factor * len +
+                                              s.o.localization.odometry_switch_margin_m)) {
+          break;
+        }
+        ++switches_;
+        s.EnterSegment(s.prev + 1, true);
+      }
       // The measurement of this frame stays valid for the law: it was made against the new I_P
       // and I_N as well; the next frame measures against the new I_NN.
     }

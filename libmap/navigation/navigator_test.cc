@@ -160,6 +160,51 @@ INSTANTIATE_TEST_SUITE_P(Families, NavigatorFamilies,
                            return n == "lines+points" ? std::string("LinesPoints") : n == "lines" ? std::string("Lines") : std::string("Mi");
                          });
 
+// Where the view shows nothing (a blank wall), the odometry rule switches, over every edge the
+// odometry is past by the rule's length at once: one edge per switch fell behind short edges.
+TEST(Navigator, OdometryRuleCatchesUpOverShortEdges) {
+  const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kLines);
+  const auto route = Load(t.map);
+  ASSERT_TRUE(route);
+  NavigatorOptions o;
+  auto nav = Navigator::Create(route, o);
+  ASSERT_TRUE(nav.ok());
+  // Teach frames until the first switch: the odometry rule needs one (it is not armed after an
+  // initial localization).
+  int64_t i = 0;
+  int prev = 0;
+  for (; i < 60 && prev < 2; ++i) {
+    auto step = (*nav)->Step(TeachFrame(t, i), double(i) / 15.0, t.truth[size_t(i)].pose);
+    ASSERT_TRUE(step.ok()) << step.status().ToString();
+    ASSERT_EQ(step->state, NavState::kLocalized) << "frame " << i;
+    prev = step->prev;
+  }
+  ASSERT_GE(prev, 2);
+  // Then a blank view while the odometry says the robot went on 1 m along the path (+x).
+  Pose2 pose = t.truth[size_t(i - 1)].pose;
+  pose.x += 1.0;
+  const cv::Mat blank(TeachFrame(t, 0).size(), CV_8U, cv::Scalar(128));
+  const int switches = (*nav)->key_switches();
+  NavStep last;
+  for (int k = 0; k < 2; ++k) {
+    auto step = (*nav)->Step(blank, double(i + k) / 15.0, pose);
+    ASSERT_TRUE(step.ok()) << step.status().ToString();
+    last = *step;
+  }
+  EXPECT_EQ(last.switch_rule, std::string("odometry"));
+  ASSERT_GE(last.prev, prev + 2) << "one edge per switch";
+  EXPECT_EQ((*nav)->key_switches() - switches, last.prev - prev);
+  // It stops where the rule stops holding: the robot (the key images' odometry frame starts at the
+  // teach start, the path runs along +x there) at most the rule's length past I_P.
+  const double robot_x = pose.x - t.truth[0].pose.x;
+  const NavKey& kp = route->keys[size_t(last.prev)];
+  ASSERT_TRUE(kp.odometry);
+  const double len = route->edges[size_t(last.prev)].length_m;
+  EXPECT_LT(kp.odometry->x, robot_x);
+  EXPECT_LT(robot_x - kp.odometry->x, o.localization.odometry_switch_factor * len + o.localization.odometry_switch_margin_m + 0.05)
+      << "I_P at " << kp.odometry->x << " m, the robot at " << robot_x << " m";
+}
+
 TEST(Navigator, RefusesAWrongSizedImageAndAMissingRoute) {
   const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kLines);
   auto store = MapStore::Open(t.map);
