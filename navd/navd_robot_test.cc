@@ -380,12 +380,21 @@ TEST_F(NavdRobotTest, RunDrivesTheRouteToItsEndWithTheFakeRobot) {
   EXPECT_EQ((*runs)[0].frames, frames);
   std::ifstream record((*runs)[0].path);
   std::set<int64_t> prev_keys;
+  int64_t last_prev = -1;
   for (std::string line; std::getline(record, line);) {
     const auto x = nlohmann::json::parse(line);
-    if (x["type"] == "frame" && !x["prev_key"].is_null())
-      prev_keys.insert(x["prev_key"].get<int64_t>());
+    if (x["type"] == "frame" && !x["prev_key"].is_null()) {
+      const int64_t p = x["prev_key"].get<int64_t>();
+      EXPECT_GE(p, last_prev) << "I_P went back";
+      last_prev = p;
+      prev_keys.insert(p);
+    }
   }
-  EXPECT_EQ(int64_t(prev_keys.size()), key_images - 1);
+  // Every key image but the last is I_P on some frame, except those the odometry switch rule
+  // passes within one frame when it catches up (the camera here replays the teach frames at a
+  // fixed rate, whatever the fake robot's odometry says): a few at most.
+  EXPECT_LE(int64_t(prev_keys.size()), key_images - 1);
+  EXPECT_GE(int64_t(prev_keys.size()), key_images - 3);
 
   // mapctl inspect shows it.
   const NavdRun inspect =
