@@ -5,6 +5,7 @@
 #include <cmath>
 #include <map>
 #include <numeric>
+#include <string_view>
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
