@@ -26,8 +26,8 @@ features: ""
 law: weighted
 # Lines law (6.13): robust (each line's error, wrong matches rejected) or centroid (the thesis's).
 lines-law: robust
-# MI: occlusion-robust MI (image tiles that disagree left out) for initial localization, and for
-# the law.
+# MI: occlusion-robust MI (image tiles that disagree left out) for initial localization
+# (robust-mi-initial) and for the law (robust-mi).
 robust-mi-initial: true
 robust-mi: false
 # Forward speed, and while turning, m/s; gain and fastest turn of the servoing law (rad/s).

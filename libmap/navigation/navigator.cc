@@ -356,6 +356,13 @@ struct Navigator::Impl {
     DropUncompared(control_images);
   }
 
+  // The odometry switch rule's length test: the odometry since the last switch exceeds
+  // odometry_switch_factor times the edge (I_P, I_N)'s taught length plus the margin.
+  bool OdometryPastEdge() const {
+    const double len = route.edges[size_t(prev)].length_m;
+    return len > 0 && since_switch > o.localization.odometry_switch_factor * len + o.localization.odometry_switch_margin_m;
+  }
+
   // Removes the entries of key images other than I_P, I_N, I_NN from a per-key cache.
   template <typename T>
   void DropUncompared(std::map<int, T>& cache) const {
@@ -788,11 +795,8 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   out.switch_rule = s.SwitchCriterion(m);
   s.since_switch += travelled;
   if (!*out.switch_rule && s.o.localization.odometry_switch_factor > 0 && s.switch_gated && !s.family_is_mi() &&
-      odometry && s.prev + 2 < s.n_keys()) {
-    const double len = s.route.edges[size_t(s.prev)].length_m;
-    if (len > 0 && s.since_switch > s.o.localization.odometry_switch_factor * len + s.o.localization.odometry_switch_margin_m) {
-      out.switch_rule = "odometry";
-    }
+      odometry && s.prev + 2 < s.n_keys() && s.OdometryPastEdge()) {
+    out.switch_rule = "odometry";
   }
   bool gated = false;
   if (s.switch_gated && !s.family_is_mi() && s.o.localization.min_switch_fraction > 0 && odometry) {
@@ -802,7 +806,7 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   // A criterion that holds while the gate is closed does not vote: it must hold again on
   // switch_frames frames after the gate opens (keeping the votes, room lines+points switched as
   // soon as the gate opened on the same wrong "ahead": lateral p95 6 -> 35 cm).
-  const bool by_odometry = *out.switch_rule && std::string_view(out.switch_rule) == "odometry";
+  const bool by_odometry = std::string_view(out.switch_rule) == "odometry";
   if (*out.switch_rule && !gated) {
     if (++s.switch_votes >= s.o.localization.switch_frames) {
       ++switches_;
@@ -816,12 +820,7 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
       // (One edge per switch, at most every other frame, fell behind where key images lie a frame
       // apart, facing a blank wall at the end of the corridor: the robot drove on 0.7 m past the
       // route's last key image.)
-      while (by_odometry && s.prev + 2 < s.n_keys()) {
-        const double len = s.route.edges[size_t(s.prev)].length_m;
-        if (!(len > 0 && s.since_switch > s.o.localization.odometry_switch_factor * len +
-                                              s.o.localization.odometry_switch_margin_m)) {
-          break;
-        }
+      while (by_odometry && s.prev + 2 < s.n_keys() && s.OdometryPastEdge()) {
         ++switches_;
         s.EnterSegment(s.prev + 1, true);
       }

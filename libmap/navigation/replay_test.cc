@@ -130,7 +130,8 @@ TEST_P(ReplayTeach, LocalizesEveryFrameAndPassesTheKeysInOrder) {
   std::printf("[ result ] %s: %lld frames, %zu key images, %d switches, end seen at frame %lld (last key image %lld), "
               "processing %.1f ms median, %.1f ms p95\n",
               KeyFamilyName(GetParam()), static_cast<long long>(r->summary.frames), keys.size(),
-              r->summary.key_switches, static_cast<long long>(end_frame), static_cast<long long>(keys.back()), r->summary.processing_ms_median, r->summary.processing_ms_p95);
+              r->summary.key_switches, static_cast<long long>(end_frame), static_cast<long long>(keys.back()),
+              r->summary.processing_ms_median, r->summary.processing_ms_p95);
 }
 
 std::string FamilyName(const ::testing::TestParamInfo<KeyFamily>& p) {

@@ -383,8 +383,8 @@ INSTANTIATE_TEST_SUITE_P(
 // the end on seeds 31-34 (the occlusion-robust initial localization) but runs wide in the turn,
 // p95 12.6-26 cm: the rotation the MI law estimates there is off by up to 0.2 rad; on seed 4 it is
 // lost in the turn. room_corridor MI passes on seeds 12, 21, 31 (2.5-9.6 cm, in CI) and fails on
-// 22, 32, 33, 34 (p95 12.9-47 cm). Corridor MI passes on seeds 8 and 22 (in CI). They stay failing here, not loosened, until the navigation core meets
-// the targets.
+// 22, 32, 33, 34 (p95 12.9-47 cm). Corridor MI passes on seeds 8 and 22 (in CI). They stay
+// failing here, not loosened, until the navigation core meets the targets.
 INSTANTIATE_TEST_SUITE_P(
     DISABLED_KnownFailures, ClosedLoop,
     ::testing::Values(LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 1.3, 2},
