@@ -38,6 +38,10 @@ doors:
   - {wall: hall.1, at: 3.5, material: door}
   - {wall: hall.5, at: 3.0, material: door}
   - {wall: hall.2, at: 3.0, material: door}
+  # Along the first leg's last 3 m (its north wall) and in the second turn (the north wall of the
+  # last leg): the camera saw only plain walls there.
+  - {wall: hall.6, at: 1.2, material: door}
+  - {wall: hall.4, at: 5.5, material: door}
 decals:
   - {wall: room.0, at: 3.0, bottom: 0.9, width: 1.6, height: 1.1, material: whiteboard}
   - {wall: room.3, at: 2.5, bottom: 1.1, width: 0.7, height: 0.9, material: poster_a}
@@ -46,6 +50,12 @@ decals:
   - {wall: hall.6, at: 3.0, bottom: 1.1, width: 0.6, height: 0.8, material: poster_b}
   - {wall: hall.4, at: 3.0, bottom: 1.0, width: 1.0, height: 0.8, material: notice}
   - {wall: hall.3, at: 1.0, bottom: 1.0, width: 0.7, height: 1.0, material: poster_a}
+  # The ends of the first and second legs, which the robot faces from far off and while it turns:
+  # low enough to be in the camera's view (0.45 m high) up to the turn. Without them the camera saw
+  # a blank wall ahead for the last 3 m of each leg and every family was lost there.
+  - {wall: hall.1, at: 1.0, bottom: 0.45, width: 1.0, height: 0.6, material: notice}
+  - {wall: hall.4, at: 7.0, bottom: 0.5, width: 0.8, height: 0.7, material: poster_b}
+  - {wall: hall.0, at: 6.4, bottom: 0.2, width: 0.9, height: 0.6, material: radiator}
 boxes:
   - {center: [2.5, 3.8], size: [1.6, 0.8, 0.75], material: wood}
   - {center: [5.5, 4.5], size: [0.6, 0.6, 1.4], material: corridor_wall}

@@ -363,6 +363,14 @@ struct Navigator::Impl {
     return len > 0 && since_switch > o.localization.odometry_switch_factor * len + o.localization.odometry_switch_margin_m;
   }
 
+  // Whether the switch just made (by the odometry rule, or not) moves on once more: see Step.
+  bool CatchUp(bool by_odometry, double travelled) const {
+    if (family_is_mi() || !switch_gated || prev + 2 >= n_keys()) return false;
+    const double len = route.edges[size_t(prev)].length_m;
+    if (!(len > 0) || since_switch <= len) return false;
+    return by_odometry || len < o.localization.switch_frames * travelled;
+  }
+
   // Removes the entries of key images other than I_P, I_N, I_NN from a per-key cache.
   template <typename T>
   void DropUncompared(std::map<int, T>& cache) const {
@@ -816,11 +824,15 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
       s.last_switch_by_low_mi = s.family_is_mi() && std::string_view(out.switch_rule) == "mi-low";
       out.switched = true;
       s.EnterSegment(s.prev + 1, true);
-      // The odometry rule catches up over every edge the robot is past by the rule's length.
-      // (One edge per switch, at most every other frame, fell behind where key images lie a frame
-      // apart, facing a blank wall at the end of the corridor: the robot drove on 0.7 m past the
-      // route's last key image.)
-      while (by_odometry && s.prev + 2 < s.n_keys() && s.OdometryPastEdge()) {
+      // Catching up: the robot is now since_switch past the new I_P (the odometry since the switch
+      // before, plus what that one came late); while that exceeds the new edge's taught length it
+      // is past I_N as well, and it switches on. After an odometry switch always (one edge per
+      // switch, at most every other frame, fell behind key images a frame apart facing a blank
+      // wall: the robot drove on 0.7 m past the route's end); after an image switch where the
+      // edge is shorter than the robot goes in switch_frames frames, which no image rule can keep
+      // up with (room_corridor, the first turn facing plain walls, key images 2 cm apart: the
+      // switches fell 0.2 m behind, the path's curvature came late and the robot was lost there).
+      while (s.CatchUp(by_odometry, travelled)) {
         ++switches_;
         s.EnterSegment(s.prev + 1, true);
       }

@@ -90,9 +90,12 @@ struct LocalizationOptions {
   // filling the view left 0-8 features and no criterion held for 6 s: the robot, still servoing
   // on an I_N it had passed 0.6 m before, drove straight on where the path turned (simulator
   // room, 1 m off). Not after an initial localization (the place within the edge is unknown),
-  // nor for MI (its rule switches late by design). It switches over as many edges as the
-  // odometry is past that way: facing a blank wall select-keys makes every frame a key image, and
-  // one switch every other frame fell behind.
+  // nor for MI (its rule switches late by design). After an odometry switch the navigator
+  // passes every further edge the odometry is past (by the edge's length, without factor or
+  // margin), and after an image switch too where the edge is shorter than the robot goes in
+  // `switch_frames` frames: facing a blank wall select-keys makes every frame a key image, and
+  // one switch every other frame fell behind (corridor: 0.7 m past the end; room_corridor: 0.2 m
+  // behind in its first turn, then lost).
   double odometry_switch_factor = 1.5;
   double odometry_switch_margin_m = 0.15;
   // Lost: the features shared with I_N and I_NN both fall under these for `lost_seconds`.

@@ -160,8 +160,8 @@ INSTANTIATE_TEST_SUITE_P(Families, NavigatorFamilies,
                            return n == "lines+points" ? std::string("LinesPoints") : n == "lines" ? std::string("Lines") : std::string("Mi");
                          });
 
-// Where the view shows nothing (a blank wall), the odometry rule switches, over every edge the
-// odometry is past by the rule's length at once: one edge per switch fell behind short edges.
+// Where the view shows nothing (a blank wall), the odometry rule switches, and on at once over
+// every edge the odometry is past: one edge per switch fell behind short edges.
 TEST(Navigator, OdometryRuleCatchesUpOverShortEdges) {
   const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kLines);
   const auto route = Load(t.map);
@@ -194,14 +194,15 @@ TEST(Navigator, OdometryRuleCatchesUpOverShortEdges) {
   EXPECT_EQ(last.switch_rule, std::string("odometry"));
   ASSERT_GE(last.prev, prev + 2) << "one edge per switch";
   EXPECT_EQ((*nav)->key_switches() - switches, last.prev - prev);
-  // It stops where the rule stops holding: the robot (the key images' odometry frame starts at the
-  // teach start, the path runs along +x there) at most the rule's length past I_P.
+  // It stops at the edge the robot is on: the robot (the key images' odometry frame starts at the
+  // teach start, the path runs along +x there) past I_P by less than the edge's length (and the
+  // odometry is the truth here; 5 cm for where the image switch before it came).
   const double robot_x = pose.x - t.truth[0].pose.x;
   const NavKey& kp = route->keys[size_t(last.prev)];
   ASSERT_TRUE(kp.odometry);
   const double len = route->edges[size_t(last.prev)].length_m;
   EXPECT_LT(kp.odometry->x, robot_x);
-  EXPECT_LT(robot_x - kp.odometry->x, o.localization.odometry_switch_factor * len + o.localization.odometry_switch_margin_m + 0.05)
+  EXPECT_LT(robot_x - kp.odometry->x, len + 0.05)
       << "I_P at " << kp.odometry->x << " m, the robot at " << robot_x << " m";
 }
 
