@@ -48,8 +48,13 @@ StatusOr<EssentialRansacResult> EstimateEssentialRansac(const std::vector<cv::Po
   cv::Mat mask;
   const ScopedOpenCvRngSeed seeded;
   // Normalized coordinates: identity intrinsics, threshold scaled from pixels.
-  cv::Mat e = cv::findEssentialMat(na, nb, 1.0, cv::Point2d(0, 0), cv::RANSAC, options.confidence,
-                                   options.threshold_px / focal, mask);
+  cv::Mat e;
+  try {
+    e = cv::findEssentialMat(na, nb, 1.0, cv::Point2d(0, 0), options.usac ? cv::USAC_FAST : cv::RANSAC,
+                             options.confidence, options.threshold_px / focal, 1000, mask);
+  } catch (const cv::Exception& x) {
+    return FailedPrecondition("essential RANSAC on " + std::to_string(a.size()) + " correspondences: " + x.what());
+  }
   if (e.rows < 3 || e.cols != 3 || mask.empty()) {
     return FailedPrecondition("essential RANSAC: no essential matrix fits " + std::to_string(a.size()) +
                               " correspondences");
@@ -58,9 +63,21 @@ StatusOr<EssentialRansacResult> EstimateEssentialRansac(const std::vector<cv::Po
   for (int r = 0; r < 3; ++r) {
     for (int c = 0; c < 3; ++c) result.essential(r, c) = e.at<double>(r, c);  // first solution
   }
-  result.inlier_mask.assign(mask.ptr<uint8_t>(), mask.ptr<uint8_t>() + a.size());
-  for (uint8_t m : result.inlier_mask) result.num_inliers += m ? 1 : 0;
-  for (auto& m : result.inlier_mask) m = m ? 1 : 0;
+  // The inliers are the correspondences within the threshold of the estimate by the Sampson
+  // distance, whichever sampler found it (USAC's own mask is stricter: 79 inliers of 95 where
+  // RANSAC's held 83 and this test 81, on the lines+points benchmark's tracks).
+  const double thr = options.threshold_px / focal;
+  result.inlier_mask.assign(a.size(), 0);
+  for (size_t i = 0; i < a.size(); ++i) {
+    const Eigen::Vector3d xa(na[i].x, na[i].y, 1.0), xb(nb[i].x, nb[i].y, 1.0);
+    const Eigen::Vector3d ea = result.essential * xa, eb = result.essential.transpose() * xb;
+    const double r = xb.dot(ea);
+    const double d = ea.x() * ea.x() + ea.y() * ea.y() + eb.x() * eb.x() + eb.y() * eb.y();
+    if (d > 0 && r * r <= thr * thr * d) {
+      result.inlier_mask[i] = 1;
+      ++result.num_inliers;
+    }
+  }
   return result;
 }
 

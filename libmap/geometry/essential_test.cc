@@ -54,15 +54,55 @@ TEST(EssentialTest, RansacSeparatesOutliers) {
     b.emplace_back(pb.x() + noise(rng), pb.y() + noise(rng));
     outlier.push_back(out);
   }
-  auto r = EstimateEssentialRansac(a, b, TestCamera());
-  ASSERT_TRUE(r.ok()) << r.status().ToString();
-  int tp = 0, fp = 0;
-  for (size_t i = 0; i < a.size(); ++i) {
-    if (r->inlier_mask[i]) (outlier[i] ? fp : tp)++;
+  for (bool usac : {true, false}) {
+    SCOPED_TRACE(usac ? "USAC" : "RANSAC");
+    EssentialRansacOptions o;
+    o.usac = usac;
+    auto r = EstimateEssentialRansac(a, b, TestCamera(), o);
+    ASSERT_TRUE(r.ok()) << r.status().ToString();
+    int tp = 0, fp = 0;
+    for (size_t i = 0; i < a.size(); ++i) {
+      if (r->inlier_mask[i]) (outlier[i] ? fp : tp)++;
+    }
+    EXPECT_GT(static_cast<double>(tp) / 180.0, 0.95);
+    EXPECT_LT(static_cast<double>(fp) / (tp + fp), 0.05);
+    EXPECT_EQ(r->num_inliers, tp + fp);
+    // The same input gives the same answer (no global random state).
+    auto again = EstimateEssentialRansac(a, b, TestCamera(), o);
+    ASSERT_TRUE(again.ok());
+    EXPECT_EQ(again->inlier_mask, r->inlier_mask);
   }
-  EXPECT_GT(static_cast<double>(tp) / 180.0, 0.95);
-  EXPECT_LT(static_cast<double>(fp) / (tp + fp), 0.05);
-  EXPECT_EQ(r->num_inliers, tp + fp);
+}
+
+// A handful of correspondences, or all of them the same point: an answer or a clear error, never
+// an exception out of OpenCV.
+TEST(EssentialTest, FewOrDegenerateCorrespondences) {
+  const auto cams = testing::ThreeCameras();
+  std::vector<cv::Point2f> a, b;
+  for (int i = 0; i < 7; ++i) {
+    const Eigen::Vector3d x(-2.0 + 0.7 * i, 1.5 - 0.45 * i, 5.0 + 0.9 * i);
+    const Eigen::Vector2d pa = cams[0].Project(x), pb = cams[2].Project(x);
+    a.emplace_back(pa.x(), pa.y());
+    b.emplace_back(pb.x(), pb.y());
+  }
+  for (bool usac : {true, false}) {
+    EssentialRansacOptions o;
+    o.usac = usac;
+    for (size_t n = 5; n <= a.size(); ++n) {
+      const std::vector<cv::Point2f> an(a.begin(), a.begin() + long(n)), bn(b.begin(), b.begin() + long(n));
+      auto r = EstimateEssentialRansac(an, bn, TestCamera(), o);
+      if (r.ok()) {
+        EXPECT_EQ(r->inlier_mask.size(), n);
+      } else {
+        EXPECT_EQ(r.status().code(), StatusCode::kFailedPrecondition) << r.status().ToString();
+      }
+    }
+    const std::vector<cv::Point2f> same(20, cv::Point2f(320, 240));
+    auto r = EstimateEssentialRansac(same, same, TestCamera(), o);
+    if (!r.ok()) {
+      EXPECT_EQ(r.status().code(), StatusCode::kFailedPrecondition) << r.status().ToString();
+    }
+  }
 }
 
 TEST(EssentialTest, RejectsBadInput) {
