@@ -364,8 +364,10 @@ struct Navigator::Impl {
   }
 
   // Whether the switch just made (by the odometry rule, or not) moves on once more: see Step.
+  // Right after a switch since_switch is only what that switch came late, 0 when the edge it left
+  // was entered by an initial localization (EnterSegment carries nothing then).
   bool CatchUp(bool by_odometry, double travelled) const {
-    if (family_is_mi() || !switch_gated || prev + 2 >= n_keys()) return false;
+    if (family_is_mi() || prev + 2 >= n_keys()) return false;
     const double len = route.edges[size_t(prev)].length_m;
     if (!(len > 0) || since_switch <= len) return false;
     return by_odometry || len < o.localization.switch_frames * travelled;
