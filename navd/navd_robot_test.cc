@@ -125,6 +125,7 @@ class NavdRobotTest : public ::testing::Test {
 
 // The robot got VEL 0, RVEL 0, ENABLE 0 after its last non-zero VEL, and the link was closed.
 void ExpectStoppedAtTheEnd(const FakeRobot& fake) {
+  EXPECT_TRUE(fake.WaitForClose(1000));  // navd has exited; the fake may not have read CLOSE yet
   const auto r = fake.received();
   int last_moving = -1;
   for (size_t i = 0; i < r.size(); ++i) {
@@ -334,11 +335,7 @@ TEST_F(NavdRobotTest, RunDrivesTheRouteToItsEndWithTheFakeRobot) {
 
   // Velocity packets at >= 2 Hz while it drove, then VEL 0, RVEL 0, ENABLE 0 and CLOSE (the
   // fake reads on its own thread: give it a moment for the last bytes navd wrote).
-  for (int i = 0; i < 100; ++i) {
-    const auto got = fake.received();
-    if (!got.empty() && IsInt(got.back().packet, Command::kClose, 1)) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
+  EXPECT_TRUE(fake.WaitForClose(1000));
   std::vector<Clock::time_point> vel;
   Clock::time_point first_moving{}, last_moving{};
   for (const auto& x : fake.received()) {

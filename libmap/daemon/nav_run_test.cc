@@ -394,13 +394,7 @@ TEST_F(NavRunTest, ServeModeRunsWhatTheOperatorAsksForUntilASignal) {
   ASSERT_TRUE(runs.ok());
   EXPECT_EQ(runs->size(), 2u);
   // Disconnected: the last packet is CLOSE.
-  for (int i = 0; i < 100; ++i) {
-    const auto got = fake.received();
-    if (!got.empty() && IsCommand(got.back().packet, Command::kClose)) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  ASSERT_FALSE(fake.received().empty());
-  EXPECT_TRUE(IsCommand(fake.received().back().packet, Command::kClose));
+  EXPECT_TRUE(fake.WaitForClose(1000));
 }
 
 }  // namespace

@@ -185,7 +185,9 @@ TEST_F(RecordRobotTest, KeysThroughAPipeRecordAnImportableTeachRun) {
   EXPECT_GT(result->seconds, 0.3);  // 7 periods of 50 ms
   EXPECT_TRUE(result->stops.empty());
 
-  // The robot was driven at 0.12 m/s, then stopped and disabled, then the link closed.
+  // The robot was driven at 0.12 m/s, then stopped and disabled, then the link closed. CLOSE is
+  // on the wire when RunRecordCommand returns, but the fake's thread may not have read it yet.
+  EXPECT_TRUE(fake_->WaitForClose(1000));
   auto r = fake_->received();
   bool drove = false;
   for (const auto& x : r) drove = drove || IsInt(x.packet, Command::kVel, 120);

@@ -137,6 +137,19 @@ std::vector<FakeRobot::Received> FakeRobot::received() const {
   return received_;
 }
 
+bool FakeRobot::WaitForClose(int timeout_ms) const {
+  const auto until = Clock::now() + std::chrono::milliseconds(timeout_ms);
+  for (;;) {
+    {
+      std::lock_guard lock(mutex_);
+      if (!received_.empty() && received_.back().packet.id == static_cast<uint8_t>(Command::kClose))
+        return true;
+    }
+    if (Clock::now() >= until) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+}
+
 Clock::time_point FakeRobot::last_sip_sent() const {
   std::lock_guard lock(mutex_);
   return last_sip_;

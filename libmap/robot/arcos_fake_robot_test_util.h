@@ -60,6 +60,9 @@ class FakeRobot {
   void SetStallBits(uint16_t bits);   // STALL_AND_BUMPERS of the next SIPs
 
   std::vector<Received> received() const;
+  // Waits until the last packet received is CLOSE, at most timeout_ms; false if it never came.
+  // A driver's Disconnect() returns once CLOSE is written, before this thread has read it.
+  bool WaitForClose(int timeout_ms) const;
   std::chrono::steady_clock::time_point last_sip_sent() const;
   double x_mm() const;  // the fake's own odometry, mm in its frame
   int sessions() const;
