@@ -333,7 +333,7 @@ struct Navigator::Impl {
     // excess to the next edge: the gate on the next switch then does not add to the delay.
     double carried = 0;
     if (by_switch && switch_gated && p > 0) {
-      const double left = route.edges[size_t(p - 1)].length_m;
+      const double left = SwitchSpan(p - 1);
       if (left > 0) carried = std::max(0.0, since_switch - left);
     }
     prev = p;
@@ -361,6 +361,16 @@ struct Navigator::Impl {
   bool OdometryPastEdge() const {
     const double len = route.edges[size_t(prev)].length_m;
     return len > 0 && since_switch > o.localization.odometry_switch_factor * len + o.localization.odometry_switch_margin_m;
+  }
+
+  // The odometry the robot is expected to cover from a switch onto edge p to the next switch: the
+  // edge's taught length where the rules switch at I_N's place (lines, lines+points). MI's rule
+  // switches about halfway to I_NN, so from the middle of edge p to the middle of edge p + 1.
+  double SwitchSpan(int p) const {
+    const double len = route.edges[size_t(p)].length_m;
+    if (!family_is_mi() || len <= 0 || size_t(p + 1) >= route.edges.size()) return len;
+    const double next = route.edges[size_t(p + 1)].length_m;
+    return next > 0 ? 0.5 * (len + next) : len;
   }
 
   // Whether the switch just made (by the odometry rule, or not) moves on once more: see Step.
@@ -809,8 +819,8 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
     out.switch_rule = "odometry";
   }
   bool gated = false;
-  if (s.switch_gated && !s.family_is_mi() && s.o.localization.min_switch_fraction > 0 && odometry) {
-    const double len = s.route.edges[size_t(s.prev)].length_m;
+  if (s.switch_gated && s.o.localization.min_switch_fraction > 0 && odometry) {
+    const double len = s.SwitchSpan(s.prev);
     gated = len > 0 && s.since_switch < std::min(s.o.localization.min_switch_fraction * len, s.o.localization.max_switch_wait_m);
   }
   // A criterion that holds while the gate is closed does not vote: it must hold again on
@@ -909,6 +919,20 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
     const double len = s.route.edges[size_t(s.prev)].length_m;
     if (kp.odometry && kn.odometry && len > 0.02) {
       feedforward = s.last_v * std::remainder(kn.odometry->theta - kp.odometry->theta, 2 * M_PI) / len;
+      // MI's rule keeps (I_P, I_N) from about the middle of that edge to the middle of the next
+      // (it switches halfway to I_NN): the path under the robot is the second half of the one and
+      // the first half of the other, and their mean curvature is fed forward. With the first
+      // edge's alone the turn came late by half an edge and the law, rotation-only, steered
+      // towards key images behind the robot (room_corridor MI, 3 of 7 seeds 40-95 cm wide;
+      // with the mean and MI's switch gate, min_switch_fraction: 7 of 7 reach the end, 6 within
+      // 10 cm; with the mean alone 5).
+      if (s.family_is_mi() && s.prev + 2 < s.n_keys()) {
+        const NavKey& knn = s.route.keys[size_t(s.prev + 2)];
+        const double next = s.route.edges[size_t(s.prev + 1)].length_m;
+        if (knn.odometry && next > 0.02) {
+          feedforward = 0.5 * (feedforward + s.last_v * std::remainder(knn.odometry->theta - kn.odometry->theta, 2 * M_PI) / next);
+        }
+      }
     }
   }
   out.omega_feedforward = feedforward;

@@ -70,13 +70,14 @@ struct LocalizationOptions {
   // ahead of I_N's place" replaces the three-view rule (lines+points key images lie too far apart
   // for lines to match between them; see navigator.cc).
   int min_pose_points = 25;
-  // vmap rule (lines, lines+points): after a switch, the next switch waits until the robot's
-  // odometry has covered this fraction of the taught edge it switched onto (the key images'
-  // odometry distance); 0 = off. Not for MI, whose rule switches late by design (about halfway to
-  // I_NN): gated, room_corridor MI went from 6.7 to 12.5 cm lateral p95 (seed 12; after the fix
-  // of the iterated MI warp the gate made seed 12 better, 38 -> 16 cm, and seeds 4 and 22 worse:
-  // left off until MI's switching is made robust to walkers).
-  // Without odometry (robot or map) it has no effect, nor after an initial localization (the
+  // vmap rule: after a switch, the next switch waits until the robot's odometry has covered this
+  // fraction of the distance to the next switch's expected place: the taught length of the edge
+  // it switched onto (the key images' odometry distance), or for MI, whose rule switches about
+  // halfway to I_NN, half of that edge and half of the next; 0 = off. With the MI curvature
+  // feed-forward (see curvature_feedforward) the gate keeps MI's rule from racing ahead where
+  // the view matches little (room, light 0.7, normalized MI 0.1-0.3 for metres: the low rule
+  // switched 17 teach frames ahead of the robot and the next turn came early; MI cases within
+  // 10 cm, 8 -> 9 of 14 with the gate). Without odometry (robot or map) it has no effect, nor after an initial localization (the
   // place within the edge is unknown). A criterion that held at the first frames of an edge is
   // noise: in the room, lines+points switched twice within 4 cm (KLT had locked I_NN's corners
   // wrongly while it was far ahead) and cut the corner by 0.4 m.
@@ -128,7 +129,9 @@ struct NavigatorOptions {
   int law_min_three_view = 8;
   VelocityOptions velocity;
   // vmap extension: add the taught path's curvature between I_P and I_N (from the key images'
-  // odometry) times v to the law's omega. Without odometry in the map it has no effect.
+  // odometry) times v to the law's omega; for MI the mean of that edge's and the next's (its
+  // rule holds (I_P, I_N) from the middle of the one to the middle of the other). Without
+  // odometry in the map it has no effect.
   bool curvature_feedforward = true;
   Status Validate() const;
 };

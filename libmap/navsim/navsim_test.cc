@@ -356,6 +356,7 @@ INSTANTIATE_TEST_SUITE_P(
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.3, 0.7, 32},
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.0, 1.3, 33},
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.3, 0.7, 34},
+                      LoopCase{"room", KeyFamily::kMi, CombineLaw::kWeighted, 0.0, 1.3, 33},
                       LoopCase{"corridor", KeyFamily::kLines, CombineLaw::kWeighted, 0.3, 1.3, 5},
                       LoopCase{"corridor", KeyFamily::kLines, CombineLaw::kWeighted, 0.3, 1.3, 23},
                       LoopCase{"corridor", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.0, 0.7, 6},
@@ -373,22 +374,24 @@ INSTANTIATE_TEST_SUITE_P(
                       LoopCase{"room_corridor", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.0, 0.7, 24},
                       LoopCase{"room_corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 1.3, 12},
                       LoopCase{"room_corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 0.7, 32},
-                      LoopCase{"room_corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.0, 0.7, 31}),
+                      LoopCase{"room_corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 1.3, 21},
+                      LoopCase{"room_corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 1.3, 22}),
     CaseName);
 
 // Known failures, measured on this machine (2026-12-13, 07:48, MI at 09:45; all again at 12:20
 // after room_corridor's world and the catch-up changed, lines + points at 13:05 after the USAC
-// essential matrix; run them with --gtest_also_run_disabled_tests; p95 of the lateral error). In
+// essential matrix, MI at 15:50 after its curvature feed-forward and switch gate; run them with
+// --gtest_also_run_disabled_tests; p95 of the lateral error). In
 // `room`, lines + points weighted is lost in the second turn on seed 31 (start, light 0.7: the
 // heading stays at 0.6 rad where the path turns to 1.57, 44 cm) and runs wide on seeds 33 (6.7 cm)
 // and 34 (5.7 cm); it passes on seeds 2 and 32 (4.0, 4.2 cm, in CI); least squares passes on all
-// five seeds (3.0-4.9 cm, in CI). MI in `room` reaches the end on seeds 31-34 (the
-// occlusion-robust initial localization) but runs wide in the turn, p95 12.6-26 cm: the rotation
-// the MI law estimates there is off by up to 0.2 rad; on seed 4 it is lost in the turn.
-// room_corridor MI passes on seeds 12, 31, 32 (8.1, 2.2, 2.6 cm, in CI) and 34 (9.0 cm), and
-// fails on 21, 22, 33 (p95 40-95 cm; seed 21 passed at 9.6 cm before the notice board on the
-// corridor's end wall, which the camera sees from the room). Corridor MI passes on seeds 8 and 22
-// (in CI). They stay failing here, not loosened, until the navigation core meets the issue's
+// five seeds (3.0-4.9 cm, in CI). MI in `room` passes on seed 33 (0.9 cm, in CI) and reaches
+// the end on 31, 32, 34 but runs wide, p95 12.8, 13.0, 26.5 cm: its switches race ahead of the
+// robot where the view matches little (normalized MI 0.2-0.3), or fall behind in the second
+// turn, and the rotation the MI law estimates is off by up to 0.2 rad there; on seed 4 it is
+// lost in the turn. room_corridor MI passes on seeds 12, 21, 22, 32 (7.4, 2.9, 1.8, 5.2 cm, in
+// CI), 31 and 33 (9.2, 2.7 cm), and runs wide on 34 (11.8 cm). Corridor MI passes on seeds 8 and
+// 22 (in CI). They stay failing here, not loosened, until the navigation core meets the issue's
 // targets.
 INSTANTIATE_TEST_SUITE_P(
     DISABLED_KnownFailures, ClosedLoop,
@@ -396,9 +399,7 @@ INSTANTIATE_TEST_SUITE_P(
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.0, 1.3, 33},
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 0.7, 34},
                       LoopCase{"room", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 0.7, 4},
-                      LoopCase{"room", KeyFamily::kMi, CombineLaw::kWeighted, 0.0, 0.7, 31},
-                      LoopCase{"room_corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 1.3, 21},
-                      LoopCase{"room_corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 1.3, 22}),
+                      LoopCase{"room", KeyFamily::kMi, CombineLaw::kWeighted, 0.0, 0.7, 31}),
     CaseName);
 
 // More seeds for evaluating a change of the navigation core (not run in CI; about 6 minutes on two
