@@ -206,6 +206,90 @@ TEST(Navigator, OdometryRuleCatchesUpOverShortEdges) {
       << "I_P at " << kp.odometry->x << " m, the robot at " << robot_x << " m";
 }
 
+// The taught path's curvature over edge k: the key images' odometry heading change over its length.
+double EdgeCurvature(const NavRoute& route, size_t k) {
+  return std::remainder(route.keys[k + 1].odometry->theta - route.keys[k].odometry->theta, 2 * M_PI) /
+         route.edges[k].length_m;
+}
+
+// The curvature fed forward: (I_P, I_N)'s for lines; for MI, whose rule holds (I_P, I_N) from the
+// middle of that edge to the middle of the next, the mean of the two edges'.
+TEST(Navigator, CurvatureFeedForwardOfEachFamily) {
+  for (const KeyFamily family : {KeyFamily::kLines, KeyFamily::kMi}) {
+    SCOPED_TRACE(KeyFamilyName(family));
+    const auto t = testing::MakeTeachMap(ShortRoom(), family);
+    const auto route = Load(t.map);
+    ASSERT_TRUE(route);
+    ASSERT_GE(route->keys.size(), 4u);
+    // The segment whose two edges bend the most differently (the test tells the rules apart).
+    size_t k = 0;
+    for (size_t j = 0; j + 2 < route->keys.size(); ++j) {
+      const auto d = [&](size_t i) { return std::abs(EdgeCurvature(*route, i) - EdgeCurvature(*route, i + 1)); };
+      if (route->edges[j].length_m > 0.02 && route->edges[j + 1].length_m > 0.02 && d(j) > d(k)) k = j;
+    }
+    const double first = EdgeCurvature(*route, k), mean = 0.5 * (first + EdgeCurvature(*route, k + 1));
+    ASSERT_GT(std::abs(first - mean), 1e-3) << "the teach run's edges all bend alike";
+    auto nav = Navigator::Create(route);
+    ASSERT_TRUE(nav.ok());
+    ASSERT_TRUE((*nav)->StartAt(int(k)).ok());
+    // The feed-forward is the curvature times the speed commanded on the frame before.
+    const int64_t f = route->keys[k].frame_index;
+    auto a = (*nav)->Step(TeachFrame(t, f), 0.0, t.truth[size_t(f)].pose);
+    ASSERT_TRUE(a.ok()) << a.status().ToString();
+    auto b = (*nav)->Step(TeachFrame(t, f + 1), 1.0 / 15, t.truth[size_t(f + 1)].pose);
+    ASSERT_TRUE(b.ok()) << b.status().ToString();
+    ASSERT_EQ(b->state, NavState::kLocalized);
+    ASSERT_EQ(b->prev, int(k)) << "it switched: the segment changed under the test";
+    ASSERT_GT(a->v, 0.0);
+    EXPECT_NEAR(b->omega_feedforward, a->v * (family == KeyFamily::kMi ? mean : first), 1e-9);
+  }
+}
+
+// MI's switches wait for the odometry (min_switch_fraction of the way to the next switch's place,
+// halfway to I_NN): teach frames shown while the odometry stands still do not move I_P on after a
+// switch, and once the odometry moves with them it switches again.
+TEST(Navigator, MiSwitchesWaitForTheOdometry) {
+  const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kMi);
+  const auto route = Load(t.map);
+  ASSERT_TRUE(route);
+  ASSERT_GE(route->keys.size(), 5u);
+  auto nav = Navigator::Create(route);
+  ASSERT_TRUE(nav.ok());
+  // Teach frames with their odometry until the first switch (the gate is not armed after the
+  // initial localization, which sets the place within the edge unknown).
+  int64_t i = 0;
+  int prev = -1;
+  for (; i < 120; ++i) {
+    auto step = (*nav)->Step(TeachFrame(t, i), double(i) / 15.0, t.truth[size_t(i)].pose);
+    ASSERT_TRUE(step.ok()) << step.status().ToString();
+    ASSERT_EQ(step->state, NavState::kLocalized) << "frame " << i;
+    if (prev >= 0 && step->switched) {
+      prev = step->prev;
+      break;
+    }
+    prev = step->prev;
+  }
+  ASSERT_LT(i, 120) << "no switch";
+  ASSERT_LT(prev + 3, int(route->keys.size()));
+  // The frames up to I_NN's and on to the key image after it, the odometry frozen at the switch.
+  const Pose2 frozen = t.truth[size_t(i)].pose;
+  const int64_t to = route->keys[size_t(prev + 2)].frame_index;
+  int64_t j = i + 1;
+  for (; j <= to; ++j) {
+    auto step = (*nav)->Step(TeachFrame(t, j), double(j) / 15.0, frozen);
+    ASSERT_TRUE(step.ok()) << step.status().ToString();
+    ASSERT_EQ(step->prev, prev) << "frame " << j << " switched (rule " << step->switch_rule << ") with no odometry";
+  }
+  // The odometry catches up with the frames: it switches on.
+  bool switched = false;
+  for (int k = 0; k < 3 && !switched; ++k, ++j) {
+    auto step = (*nav)->Step(TeachFrame(t, j), double(j) / 15.0, t.truth[size_t(j)].pose);
+    ASSERT_TRUE(step.ok()) << step.status().ToString();
+    switched = step->prev > prev;
+  }
+  EXPECT_TRUE(switched);
+}
+
 TEST(Navigator, RefusesAWrongSizedImageAndAMissingRoute) {
   const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kLines);
   auto store = MapStore::Open(t.map);
