@@ -77,10 +77,10 @@ struct LocalizationOptions {
   // feed-forward (see curvature_feedforward) the gate keeps MI's rule from racing ahead where
   // the view matches little (room, light 0.7, normalized MI 0.1-0.3 for metres: the low rule
   // switched 17 teach frames ahead of the robot and the next turn came early; MI cases within
-  // 10 cm, 8 -> 9 of 14 with the gate). Without odometry (robot or map) it has no effect, nor after an initial localization (the
-  // place within the edge is unknown). A criterion that held at the first frames of an edge is
-  // noise: in the room, lines+points switched twice within 4 cm (KLT had locked I_NN's corners
-  // wrongly while it was far ahead) and cut the corner by 0.4 m.
+  // 10 cm, 8 -> 9 of 14 with the gate). Without odometry (robot or map) it has no effect, nor
+  // after an initial localization (the place within the edge is unknown). A criterion that held
+  // at the first frames of an edge is noise: in the room, lines+points switched twice within 4 cm
+  // (KLT had locked I_NN's corners wrongly while it was far ahead) and cut the corner by 0.4 m.
   double min_switch_fraction = 0.5;
   // ... but never more than this distance (m). A switch that came late (the odometry in the edge
   // it left exceeded that edge's length) counts the excess as already covered.
