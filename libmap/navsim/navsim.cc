@@ -293,6 +293,7 @@ Status SimRunOptions::Validate() const {
   if (!(light_gain > 0 && light_gain < 10)) return InvalidArgument("--light: the gain must be in (0, 10)");
   if (!(fps > 0 && fps <= 100)) return InvalidArgument("fps must be in (0, 100]");
   if (!(max_seconds >= 0)) return InvalidArgument("max seconds must be >= 0");
+  if (!(stall_seconds >= 0 && std::isfinite(stall_seconds))) return InvalidArgument("stall seconds must be >= 0");
   VMAP_RETURN_IF_ERROR(route_options.Validate());
   return navigator.Validate();
 }
@@ -419,6 +420,8 @@ StatusOr<SimRunSummary> RunNavSim(const SimRunOptions& o, const SimRunProgressFn
   Pose2 previous = start;
   NavState state = NavState::kLocalized;
   std::string final_reason;
+  std::optional<double> stalled_since;
+  std::string stalled;  // the failure when the wheels stalled too long
   for (int64_t k = 0;; ++k) {
     if (cancel && cancel->load()) {
       cancelled = true;
@@ -426,6 +429,17 @@ StatusOr<SimRunSummary> RunNavSim(const SimRunOptions& o, const SimRunProgressFn
     }
     const double t = robot.time();
     if (t > max_seconds + 1e-9) break;
+    if (!robot.stalled()) {
+      stalled_since.reset();
+    } else if (!stalled_since) {
+      stalled_since = t;
+    } else if (o.stall_seconds > 0 && t - *stalled_since >= o.stall_seconds - 1e-9) {
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "the wheels stalled for %.1f s at (%.2f, %.2f): the robot is against an obstacle",
+                    t - *stalled_since, robot.ground_truth().x, robot.ground_truth().y);
+      stalled = buf;
+      break;
+    }
     sim::FrameEffects fx;
     fx.gain = sim::LightGainAt(light, t);
     fx.offset = light.offset;
@@ -493,6 +507,8 @@ StatusOr<SimRunSummary> RunNavSim(const SimRunOptions& o, const SimRunProgressFn
   summary.rate_hz = step_seconds > 0 ? double(summary.frames) / step_seconds : 0.0;
   if (cancelled) {
     summary.failure = "cancelled";
+  } else if (!stalled.empty()) {
+    summary.failure = stalled;
   } else if (state == NavState::kFailed) {
     summary.failure = "navigation failed" + (final_reason.empty() ? "" : ": " + final_reason);
   } else if (!summary.reached_end) {

@@ -37,6 +37,10 @@ struct SimRunOptions {
   bool occluders = false;              // people walking across the route during the run
   double fps = 15.0;                   // camera rate; the controller runs at every frame
   double max_seconds = 0.0;            // 0: 3 x the taught path length / v_turn, at least 60 s
+  // The run fails when the wheels stall this long without a break (the robot pushes against a
+  // wall, a box or a person: the wheels spin and the odometry runs on while the robot stands);
+  // 0 = never. On the real robot the safety supervisor holds it on a stall until the operator.
+  double stall_seconds = 3.0;
   // The teach run's ground truth (frame,timestamp,x,y,theta CSV in the world frame). Empty: the
   // groundtruth.csv next to the teach sequence's source folder, else the teach odometry placed at
   // the world path's start pose.

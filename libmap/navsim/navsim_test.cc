@@ -206,6 +206,49 @@ TEST(RunNavSimReport, FailedAndCancelledRunsWriteTheReport) {
   EXPECT_EQ(c["summary"]["frames"], 5);
 }
 
+// A low box on the path, below the camera's view once the robot is near (15 cm high, the camera
+// at 45 cm): the robot drives into it and the wheels stall while the odometry runs on. The run
+// fails on the stall (stall_seconds) instead of pushing until max_seconds.
+TEST(RunNavSimReport, AStallEndsTheRun) {
+  const TeachMaps maps = Teach("room");
+  ASSERT_FALSE(maps.maps.empty());
+  const fs::path dir = TestDir();
+  auto text = ReadFileBytes(WorldFile("room"));
+  ASSERT_TRUE(text.ok());
+  std::string world(text->begin(), text->end());
+  const std::string boxes = "boxes:\n";
+  const size_t at = world.find(boxes);
+  ASSERT_NE(at, std::string::npos);
+  world.insert(at + boxes.size(), "  - {center: [2.9, 1.2], size: [0.3, 0.8, 0.15], material: wood}\n");
+  {
+    std::ofstream out(dir / "room_box.yaml");
+    out << world;
+  }
+  SimRunOptions o;
+  o.map_path = maps.Find(KeyFamily::kLines)->map;
+  o.world_file = dir / "room_box.yaml";
+  o.route = "teach";
+  o.fps = kTeachFps;
+  o.max_seconds = 40;
+  auto r = RunNavSim(o);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_FALSE(r->success);
+  EXPECT_NE(r->failure.find("the wheels stalled for 3."), std::string::npos) << r->failure;
+  EXPECT_LT(r->sim_seconds, 20.0);
+  // It stands against the box (its 0.25 m radius from the box's face at x = 2.75).
+  ASSERT_FALSE(r->log.empty());
+  EXPECT_NEAR(r->log.back().truth.x, 2.5, 0.05);
+  // Never: it pushes on until the time limit.
+  o.stall_seconds = 0;
+  o.max_seconds = 14;
+  r = RunNavSim(o);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_FALSE(r->success);
+  EXPECT_NE(r->failure.find("did not reach the end within 14 s"), std::string::npos) << r->failure;
+  o.stall_seconds = -1;
+  EXPECT_FALSE(RunNavSim(o).ok());
+}
+
 // The bench table on a small scale: one world, a 5 s teach run, one start and one condition: a
 // row per family and law, the columns `navd bench-sim` prints, the teach runs summarized.
 TEST(BenchSim, OneRowPerFamilyAndLaw) {

@@ -72,6 +72,8 @@ class SimPioneer final : public Robot {
   double time() const { return time_; }
   const Pose2& ground_truth() const { return truth_; }
   const Pose2& odometry() const { return odometry_; }
+  // The wheels stalled on the last step: the robot pushed against an obstacle (it may still turn).
+  bool stalled() const { return left_stall_ || right_stall_; }
   // Actual velocities (after limits and ramps).
   double v() const { return v_; }
   double omega() const { return omega_; }
