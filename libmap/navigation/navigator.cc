@@ -373,6 +373,26 @@ struct Navigator::Impl {
     return next > 0 ? 0.5 * (len + next) : len;
   }
 
+  // The taught path's curvature from key image p on: the heading change of the key images'
+  // odometry over the path length, from p to p + 1, or on to the first key image more than
+  // kMinCurvatureSpan m from p (facing plain walls select-keys makes every teach frame a key
+  // image, 2 cm apart at 15 frames/s: edges that short carry no usable heading change, and the
+  // turn into room_corridor's corridor got no feed-forward at all). nullopt without odometry.
+  std::optional<double> PathCurvature(int p) const {
+    constexpr double kMinCurvatureSpan = 0.02;
+    const NavKey& a = route.keys[size_t(p)];
+    if (!a.odometry) return std::nullopt;
+    double len = 0;
+    for (int q = p; q + 1 < n_keys(); ++q) {
+      const NavKey& b = route.keys[size_t(q + 1)];
+      const double e = route.edges[size_t(q)].length_m;
+      if (!b.odometry || !(e >= 0)) return std::nullopt;
+      len += e;
+      if (len > kMinCurvatureSpan) return std::remainder(b.odometry->theta - a.odometry->theta, 2 * M_PI) / len;
+    }
+    return std::nullopt;
+  }
+
   // Whether the switch just made (by the odometry rule, or not) moves on once more: see Step.
   // Right after a switch since_switch is only what that switch came late, 0 when the edge it left
   // was entered by an initial localization (EnterSegment carries nothing then).
@@ -912,27 +932,24 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   // key images' odometry over the edge's length) times the forward speed, so that the law corrects
   // around the turn the path makes instead of lagging behind it (a proportional law on a turning
   // reference lags by omega / lambda). In the simulator's room, lines: lateral p95 9 -> 4 cm.
+  // Over edges of 2 cm or less it spans on to the next key images (PathCurvature): the full-size
+  // room_corridor MI runs then pass the turn into the corridor (they drove into its wall there,
+  // 13-15 m along, with no feed-forward over the one-frame edges of that turn; now 19-20 m).
   double feedforward = 0;
   if (s.o.curvature_feedforward) {
-    const NavKey& kp = s.route.keys[size_t(s.prev)];
-    const NavKey& kn = s.route.keys[size_t(s.prev + 1)];
-    const double len = s.route.edges[size_t(s.prev)].length_m;
-    if (kp.odometry && kn.odometry && len > 0.02) {
-      feedforward = s.last_v * std::remainder(kn.odometry->theta - kp.odometry->theta, 2 * M_PI) / len;
-      // MI's rule keeps (I_P, I_N) from about the middle of that edge to the middle of the next
-      // (it switches halfway to I_NN): the path under the robot is the second half of the one and
-      // the first half of the other, and their mean curvature is fed forward. With the first
-      // edge's alone the turn came late by half an edge and the law, rotation-only, steered
-      // towards key images behind the robot (room_corridor MI, 3 of 7 seeds 40-95 cm wide;
-      // with the mean and MI's switch gate, min_switch_fraction: 7 of 7 reach the end, 6 within
-      // 10 cm; with the mean alone 5).
+    // MI's rule keeps (I_P, I_N) from about the middle of that edge to the middle of the next (it
+    // switches halfway to I_NN): the path under the robot is the second half of the one and the
+    // first half of the other, and their mean curvature is fed forward. With the first edge's
+    // alone the turn came late by half an edge and the law, rotation-only, steered towards key
+    // images behind the robot (room_corridor MI, 3 of 7 seeds 40-95 cm wide; with the mean and
+    // MI's switch gate, min_switch_fraction: 7 of 7 reach the end, 6 within 10 cm; with the mean
+    // alone 5).
+    if (const auto k = s.PathCurvature(s.prev)) {
+      double curvature = *k;
       if (s.family_is_mi() && s.prev + 2 < s.n_keys()) {
-        const NavKey& knn = s.route.keys[size_t(s.prev + 2)];
-        const double next = s.route.edges[size_t(s.prev + 1)].length_m;
-        if (knn.odometry && next > 0.02) {
-          feedforward = 0.5 * (feedforward + s.last_v * std::remainder(knn.odometry->theta - kn.odometry->theta, 2 * M_PI) / next);
-        }
+        if (const auto k2 = s.PathCurvature(s.prev + 1)) curvature = 0.5 * (curvature + *k2);
       }
+      feedforward = s.last_v * curvature;
     }
   }
   out.omega_feedforward = feedforward;

@@ -245,6 +245,33 @@ TEST(Navigator, CurvatureFeedForwardOfEachFamily) {
   }
 }
 
+// An edge of 2 cm or less (facing plain walls every teach frame becomes a key image) carries no
+// usable heading change: the curvature then spans on to the next key image.
+TEST(Navigator, CurvatureSpansEdgesOfTwoCentimetresOrLess) {
+  const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kLines);
+  const auto loaded = Load(t.map);
+  ASSERT_TRUE(loaded);
+  ASSERT_GE(loaded->keys.size(), 5u);
+  auto route = std::make_shared<NavRoute>(*loaded);
+  const size_t k = 1;
+  // Edge k made 1.5 cm long, edge k + 1 as it is, with a heading change over both.
+  route->edges[k].length_m = 0.015;
+  route->keys[k + 1].odometry->theta = route->keys[k].odometry->theta + 0.001;
+  route->keys[k + 2].odometry->theta = route->keys[k].odometry->theta + 0.05;
+  const double expected = 0.05 / (0.015 + route->edges[k + 1].length_m);
+  auto nav = Navigator::Create(route);
+  ASSERT_TRUE(nav.ok());
+  ASSERT_TRUE((*nav)->StartAt(int(k)).ok());
+  const int64_t f = route->keys[k].frame_index;
+  auto a = (*nav)->Step(TeachFrame(t, f), 0.0, t.truth[size_t(f)].pose);
+  ASSERT_TRUE(a.ok()) << a.status().ToString();
+  auto b = (*nav)->Step(TeachFrame(t, f + 1), 1.0 / 15, t.truth[size_t(f + 1)].pose);
+  ASSERT_TRUE(b.ok()) << b.status().ToString();
+  ASSERT_EQ(b->prev, int(k)) << "it switched: the segment changed under the test";
+  ASSERT_GT(a->v, 0.0);
+  EXPECT_NEAR(b->omega_feedforward, a->v * expected, 1e-9);
+}
+
 // MI's switches wait for the odometry (min_switch_fraction of the way to the next switch's place,
 // halfway to I_NN): teach frames shown while the odometry stands still do not move I_P on after a
 // switch, and once the odometry moves with them it switches again.
