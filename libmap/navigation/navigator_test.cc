@@ -4,6 +4,8 @@
 #include "libmap/navigation/navigator.h"
 
 #include <cmath>
+#include <optional>
+#include <utility>
 
 #include <gtest/gtest.h>
 
@@ -212,6 +214,28 @@ double EdgeCurvature(const NavRoute& route, size_t k) {
          route.edges[k].length_m;
 }
 
+// Starts a navigator at segment k and steps it on the teach frames of key image k and the one
+// after; returns the speed commanded on the first and the feed-forward of the second (the
+// feed-forward is the curvature times the speed commanded on the frame before). Fails the test
+// when the segment changed under it.
+std::optional<std::pair<double, double>> FeedForwardAt(std::shared_ptr<const NavRoute> route,
+                                                       const testing::TeachMap& t, size_t k) {
+  auto nav = Navigator::Create(std::move(route));
+  EXPECT_TRUE(nav.ok());
+  if (!nav.ok() || !(*nav)->StartAt(int(k)).ok()) return std::nullopt;
+  const int64_t f = (*nav)->route().keys[k].frame_index;
+  auto a = (*nav)->Step(TeachFrame(t, f), 0.0, t.truth[size_t(f)].pose);
+  EXPECT_TRUE(a.ok()) << a.status().ToString();
+  if (!a.ok()) return std::nullopt;
+  auto b = (*nav)->Step(TeachFrame(t, f + 1), 1.0 / 15, t.truth[size_t(f + 1)].pose);
+  EXPECT_TRUE(b.ok()) << b.status().ToString();
+  if (!b.ok()) return std::nullopt;
+  EXPECT_EQ(b->state, NavState::kLocalized);
+  EXPECT_EQ(b->prev, int(k)) << "it switched: the segment changed under the test";
+  EXPECT_GT(a->v, 0.0);
+  return std::make_pair(a->v, b->omega_feedforward);
+}
+
 // The curvature fed forward: (I_P, I_N)'s for lines; for MI, whose rule holds (I_P, I_N) from the
 // middle of that edge to the middle of the next, the mean of the two edges'.
 TEST(Navigator, CurvatureFeedForwardOfEachFamily) {
@@ -229,19 +253,9 @@ TEST(Navigator, CurvatureFeedForwardOfEachFamily) {
     }
     const double first = EdgeCurvature(*route, k), mean = 0.5 * (first + EdgeCurvature(*route, k + 1));
     ASSERT_GT(std::abs(first - mean), 1e-3) << "the teach run's edges all bend alike";
-    auto nav = Navigator::Create(route);
-    ASSERT_TRUE(nav.ok());
-    ASSERT_TRUE((*nav)->StartAt(int(k)).ok());
-    // The feed-forward is the curvature times the speed commanded on the frame before.
-    const int64_t f = route->keys[k].frame_index;
-    auto a = (*nav)->Step(TeachFrame(t, f), 0.0, t.truth[size_t(f)].pose);
-    ASSERT_TRUE(a.ok()) << a.status().ToString();
-    auto b = (*nav)->Step(TeachFrame(t, f + 1), 1.0 / 15, t.truth[size_t(f + 1)].pose);
-    ASSERT_TRUE(b.ok()) << b.status().ToString();
-    ASSERT_EQ(b->state, NavState::kLocalized);
-    ASSERT_EQ(b->prev, int(k)) << "it switched: the segment changed under the test";
-    ASSERT_GT(a->v, 0.0);
-    EXPECT_NEAR(b->omega_feedforward, a->v * (family == KeyFamily::kMi ? mean : first), 1e-9);
+    const auto vf = FeedForwardAt(route, t, k);
+    ASSERT_TRUE(vf);
+    EXPECT_NEAR(vf->second, vf->first * (family == KeyFamily::kMi ? mean : first), 1e-9);
   }
 }
 
@@ -259,17 +273,9 @@ TEST(Navigator, CurvatureSpansEdgesOfTwoCentimetresOrLess) {
   route->keys[k + 1].odometry->theta = route->keys[k].odometry->theta + 0.001;
   route->keys[k + 2].odometry->theta = route->keys[k].odometry->theta + 0.05;
   const double expected = 0.05 / (0.015 + route->edges[k + 1].length_m);
-  auto nav = Navigator::Create(route);
-  ASSERT_TRUE(nav.ok());
-  ASSERT_TRUE((*nav)->StartAt(int(k)).ok());
-  const int64_t f = route->keys[k].frame_index;
-  auto a = (*nav)->Step(TeachFrame(t, f), 0.0, t.truth[size_t(f)].pose);
-  ASSERT_TRUE(a.ok()) << a.status().ToString();
-  auto b = (*nav)->Step(TeachFrame(t, f + 1), 1.0 / 15, t.truth[size_t(f + 1)].pose);
-  ASSERT_TRUE(b.ok()) << b.status().ToString();
-  ASSERT_EQ(b->prev, int(k)) << "it switched: the segment changed under the test";
-  ASSERT_GT(a->v, 0.0);
-  EXPECT_NEAR(b->omega_feedforward, a->v * expected, 1e-9);
+  const auto vf = FeedForwardAt(route, t, k);
+  ASSERT_TRUE(vf);
+  EXPECT_NEAR(vf->second, vf->first * expected, 1e-9);
 }
 
 // MI's switches wait for the odometry (min_switch_fraction of the way to the next switch's place,
