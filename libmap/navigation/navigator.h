@@ -130,8 +130,9 @@ struct NavigatorOptions {
   VelocityOptions velocity;
   // vmap extension: add the taught path's curvature between I_P and I_N (from the key images'
   // odometry) times v to the law's omega; for MI the mean of that edge's and the next's (its
-  // rule holds (I_P, I_N) from the middle of the one to the middle of the other). Without
-  // odometry in the map it has no effect.
+  // rule holds (I_P, I_N) from the middle of the one to the middle of the other). An edge of
+  // 2 cm or less is measured on to the next key images. Without odometry in the map it has no
+  // effect.
   bool curvature_feedforward = true;
   Status Validate() const;
 };
