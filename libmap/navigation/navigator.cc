@@ -946,7 +946,8 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
     // alone 5).
     if (const auto k = s.PathCurvature(s.prev)) {
       double curvature = *k;
-      if (s.family_is_mi() && s.prev + 2 < s.n_keys()) {
+      if (s.family_is_mi()) {
+        // nullopt on the last edge (no I_NN): the first edge's curvature alone.
         if (const auto k2 = s.PathCurvature(s.prev + 1)) curvature = 0.5 * (curvature + *k2);
       }
       feedforward = s.last_v * curvature;
