@@ -46,12 +46,16 @@ Status LocalizationOptions::Validate() const {
   if (!(odometry_switch_factor >= 0 && odometry_switch_margin_m >= 0)) {
     return InvalidArgument("odometry_switch_factor and odometry_switch_margin_m must be >= 0");
   }
+  if (!(expansion_gain >= 0 && expansion_gain <= 1)) return InvalidArgument("expansion_gain must be in [0, 1]");
+  if (!(expansion_veto >= 0 && expansion_veto <= 1)) return InvalidArgument("expansion_veto must be in [0, 1]");
+  if (!(expansion_trust_m >= 0)) return InvalidArgument("expansion_trust_m must be >= 0");
   return Status::Ok();
 }
 
 Status NavigatorOptions::Validate() const {
   VMAP_RETURN_IF_ERROR(localization.Validate());
   VMAP_RETURN_IF_ERROR(weights.Validate());
+  if (!(lead_compensation >= 0 && lead_compensation <= 1)) return InvalidArgument("lead_compensation must be in [0, 1]");
   return velocity.Validate();
 }
 
@@ -124,6 +128,9 @@ struct Navigator::Impl {
   // Odometry covered since the last switch, and whether the next switch waits for it.
   double since_switch = 0;
   bool switch_gated = false;
+  // Odometry driven since the view's expansion last measured the place along the edge.
+  double since_anchor = std::numeric_limits<double>::infinity();
+  bool Anchored() const { return o.localization.expansion_gain > 0 && since_anchor <= o.localization.expansion_trust_m; }
   std::optional<Pose2> last_odometry;
   bool end_segment_armed = false;
   // KLT predictions per key image (route position): where its corners were last seen in I_a.
@@ -338,6 +345,7 @@ struct Navigator::Impl {
     }
     prev = p;
     if (!by_switch) last_switch_by_low_mi = false;
+    if (!by_switch) since_anchor = std::numeric_limits<double>::infinity();
     since_switch = carried;
     switch_gated = by_switch;
     switch_votes = 0;
@@ -391,6 +399,26 @@ struct Navigator::Impl {
       if (len > kMinCurvatureSpan) return std::remainder(b.odometry->theta - a.odometry->theta, 2 * M_PI) / len;
     }
     return std::nullopt;
+  }
+
+  // What the law gives on the taught path at the robot's place (since_switch along the edge
+  // (I_P, I_N)): see NavigatorOptions::lead_compensation. nullopt without the key images' odometry.
+  std::optional<double> LawLead() const {
+    const NavKey& kp = route.keys[size_t(prev)];
+    const NavKey& kn = route.keys[size_t(prev + 1)];
+    const double len = route.edges[size_t(prev)].length_m;
+    if (!kp.odometry || !kn.odometry || !(len > 0)) return std::nullopt;
+    const double f = std::clamp(since_switch / len, 0.0, 1.0);
+    const double dn = std::remainder(kn.odometry->theta - kp.odometry->theta, 2 * M_PI);
+    const double here = kp.odometry->theta + f * dn;
+    double lead = o.weights.lambda * std::remainder(kn.odometry->theta - here, 2 * M_PI);
+    if (prev + 2 < n_keys()) {
+      const NavKey& knn = route.keys[size_t(prev + 2)];
+      if (!knn.odometry) return std::nullopt;
+      const double wn = o.weights.h1 / (o.weights.h1 + o.weights.h2);
+      lead = wn * lead + (1 - wn) * o.weights.lambda * std::remainder(knn.odometry->theta - here, 2 * M_PI);
+    }
+    return lead;
   }
 
   // Whether the switch just made (by the odometry rule, or not) moves on once more: see Step.
@@ -511,7 +539,62 @@ struct Navigator::Impl {
     return n > 0 && c.at<double>(2) / n > 0.5;
   }
 
+  // The robot's place along the edge (I_P, I_N) by the view's expansion: 0 at I_P's place, 1 at
+  // I_N's, above 1 past it. Two near-vertical lines at depth Z lie D / Z apart in the image, so
+  // 1/d falls linearly as the camera drives towards them, and (1/d_P - 1/d_a) / (1/d_P - 1/d_N)
+  // is the fraction of the edge driven whatever D and Z are. d is measured between the lines'
+  // bearings, which a rotation of the robot shifts alike (image abscissae put I_a 1-1.3 edges
+  // ahead in a turn of the room where it was 0-1 behind); a sideways step changes the distances
+  // of lines at different depths on a side wall (0.14 m off the corridor's path: 0.1 m along it). The median over the pairs of lines seen in I_P, I_a
+  // and I_N whose distance changes by kMinExpansion at least between I_P and I_N (far ones say
+  // little); nullopt below kMinPairs such pairs or when they disagree (median absolute deviation
+  // over kMaxDeviation: an edge of a turn, a few lines mismatched).
+  std::optional<double> EdgeFraction(const std::vector<Joined>& three, const NavKey& kn, const NavKey& kp,
+                                     const Current& c) const {
+    constexpr double kMaxTilt = 0.17;       // |sin| of a line's angle to the image's vertical
+    constexpr double kMinDistance = 0.02;   // normalized image units (about 10 px)
+    constexpr double kMinExpansion = 0.02;  // |d_N / d_P - 1|
+    constexpr size_t kMinPairs = 8;
+    constexpr double kMaxDeviation = 0.2;
+    struct Vertical {
+      double n, p, a;  // bearing (rad) of the line at the principal row in I_N, I_P, I_a
+    };
+    auto abscissa = [&](const LineSegment2& seg) -> std::optional<double> {
+      const PolarLine l = Polar(seg);
+      const double cs = std::cos(l.theta);
+      if (std::abs(std::sin(l.theta)) > kMaxTilt || std::abs(cs) < 1e-6) return std::nullopt;
+      return std::atan(l.rho / cs);
+    };
+    std::vector<Vertical> v;
+    for (const auto& j : three) {
+      const auto xn = abscissa(kn.lines.segments[size_t(j.key)]);
+      const auto xp = abscissa(kp.lines.segments[size_t(j.other)]);
+      const auto xa = abscissa(c.lines.segments[size_t(j.a)]);
+      if (xn && xp && xa) v.push_back({*xn, *xp, *xa});
+    }
+    std::vector<double> f;
+    for (size_t i = 0; i < v.size(); ++i) {
+      for (size_t k = i + 1; k < v.size(); ++k) {
+        const double dn = v[i].n - v[k].n, dp = v[i].p - v[k].p, da = v[i].a - v[k].a;
+        // The same order in all three views, and far enough apart to measure.
+        if (!(dn * dp > 0 && dn * da > 0)) continue;
+        if (std::abs(dn) < kMinDistance || std::abs(dp) < kMinDistance || std::abs(da) < kMinDistance) continue;
+        if (std::abs(dn / dp - 1) < kMinExpansion) continue;
+        const double ip = 1 / std::abs(dp), in = 1 / std::abs(dn), ia = 1 / std::abs(da);
+        f.push_back((ip - ia) / (ip - in));
+      }
+    }
+    if (f.size() < kMinPairs) return std::nullopt;
+    std::nth_element(f.begin(), f.begin() + f.size() / 2, f.end());
+    const double median = f[f.size() / 2];
+    for (double& x : f) x = std::abs(x - median);
+    std::nth_element(f.begin(), f.begin() + f.size() / 2, f.end());
+    if (f[f.size() / 2] > kMaxDeviation) return std::nullopt;
+    return median;
+  }
+
   struct Measure {
+    std::optional<double> edge_fraction;  // EdgeFraction (lines families)
     // Switching quantities (6.2.3.1, 7.2.2.1).
     int three_next = 0;   // n(I_a, I_N, I_NN)
     int three_prev = 0;   // n(I_P, I_a, I_N)
@@ -536,7 +619,9 @@ struct Navigator::Impl {
     m.two_n = int(n_a.size());
     m.two_p = int(p_a.size());
     // n(I_P, I_a, I_N): lines of I_N matched in I_P (precomputed) and in I_a.
-    m.three_prev = int(Verify(Join(route.edges[size_t(p)].lines_backward, n_a), kn.lines, kp.lines, c.lines).size());
+    const std::vector<Joined> three_p = Verify(Join(route.edges[size_t(p)].lines_backward, n_a), kn.lines, kp.lines, c.lines);
+    m.three_prev = int(three_p.size());
+    m.edge_fraction = EdgeFraction(three_p, kn, kp, c);
     std::vector<std::pair<PolarLine, PolarLine>> to_n, to_nn;
     if (has_nn) {
       const NavKey& knn = route.keys[size_t(nn)];
@@ -834,6 +919,31 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   // Successive localization: switch after `switch_frames` consecutive frames meet a criterion.
   out.switch_rule = s.SwitchCriterion(m);
   s.since_switch += travelled;
+  // The view's expansion (see NavigatorOptions::expansion_gain).
+  s.since_anchor += travelled;
+  const double edge_len = s.route.edges[size_t(s.prev)].length_m;
+  const auto& lo = s.o.localization;
+  if (m.edge_fraction && odometry && edge_len > 0 && lo.expansion_gain > 0) {
+    const double place = *m.edge_fraction * edge_len;
+    if (!s.switch_gated || !s.Anchored()) {
+      // After an initial localization, or long without a measure: the place is known now.
+      s.since_switch = place;
+      s.switch_gated = true;
+    } else {
+      s.since_switch += lo.expansion_gain * (place - s.since_switch);
+    }
+    s.since_anchor = 0;
+  }
+  if (s.Anchored() && edge_len > 0 && s.prev + 2 < s.n_keys()) {
+    // The veto in metres: on edges of a few centimetres (facing a wall near the route's end, in
+    // turns) the image rules must keep up with the key images.
+    constexpr double kMinVetoM = 0.03;
+    if (lo.expansion_veto > 0 && edge_len - s.since_switch > std::max((1 - lo.expansion_veto) * edge_len, kMinVetoM)) {
+      out.switch_rule = "";
+    } else if (!*out.switch_rule && s.since_switch > edge_len) {
+      out.switch_rule = "odometry";
+    }
+  }
   if (!*out.switch_rule && s.o.localization.odometry_switch_factor > 0 && s.switch_gated && !s.family_is_mi() &&
       odometry && s.prev + 2 < s.n_keys() && s.OdometryPastEdge()) {
     out.switch_rule = "odometry";
@@ -882,6 +992,7 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   out.shared_nn = m.two_nn;
   out.mi_n = m.mi_n;
   out.mi_nn = m.mi_nn;
+  out.edge_fraction = m.edge_fraction;
 
   // Lost: the similarity to I_N and I_NN collapsed for lost_seconds.
   if (s.Collapsed(m)) {
@@ -926,7 +1037,10 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
     }
   }
 
-  const double omega = m.law ? m.law->omega : 0.0;
+  double omega = m.law ? m.law->omega : 0.0;
+  if (s.o.lead_compensation > 0 && m.law && !s.family_is_mi() && odometry && s.Anchored()) {
+    if (const auto lead = s.LawLead()) omega -= s.o.lead_compensation * *lead;
+  }
   out.omega_law = omega;
   // vmap extension: the taught path's curvature between I_P and I_N (the heading change of the
   // key images' odometry over the edge's length) times the forward speed, so that the law corrects

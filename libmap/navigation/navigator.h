@@ -99,6 +99,23 @@ struct LocalizationOptions {
   // behind in its first turn, then lost).
   double odometry_switch_factor = 1.5;
   double odometry_switch_margin_m = 0.15;
+  // vmap rules (lines, lines+points): the robot's place along the edge (I_P, I_N) measured by the
+  // view's expansion (NavStep::edge_fraction: the distances between near-vertical lines seen in
+  // I_P, I_a and I_N; 1-2 cm median error on the simulator's teach frames). Where it is measured,
+  // the odometry since the last switch is pulled towards it by `expansion_gain` per frame (0 =
+  // off: none of these rules); after an initial localization the place within the edge is known
+  // from then on. For `expansion_trust_m` of odometry after such a measure the place is trusted:
+  // - a switch waits while the place is more than (1 - expansion_veto) of the edge (and 3 cm)
+  //   short of I_N (0 = no veto);
+  // - once the place is past I_N the switch is made by odometry (rule "odometry", without
+  //   odometry_switch_factor and margin), and on over every edge the odometry is past.
+  // Down the full-size corridor the three-view rule switched 0.15-0.3 m before I_N's place, the
+  // odometry rule carried that on, the turn at the corridor's end came 0.24 m early and the robot
+  // cut it and ran 0.15 m wide for 20 m (lines, light 1.3: p95 13.0 -> 3.2 cm with these rules
+  // and lead_compensation).
+  double expansion_gain = 0.5;
+  double expansion_veto = 0.75;
+  double expansion_trust_m = 3.0;
   // Lost: the features shared with I_N and I_NN both fall under these for `lost_seconds`.
   int lost_max_shared = 6;            // lines (+ points)
   double lost_mi_ratio = 0.1;         // MI: normalized MI with both under this
@@ -134,6 +151,16 @@ struct NavigatorOptions {
   // 2 cm or less is measured on to the next key images. Without odometry in the map it has no
   // effect.
   bool curvature_feedforward = true;
+  // vmap extension (lines, lines+points), where the place along the edge is known (see
+  // LocalizationOptions::expansion_gain): subtract this fraction of what the law gives on the
+  // taught path at that place, lambda (w_N (theta_N - theta) + w_NN (theta_NN - theta)), theta
+  // the key images' odometry heading interpolated there; 0 = off. The law steers for I_N and
+  // I_NN, ahead of the robot: on a turn it turns early by the distance to them and cuts the
+  // corner, which switches that came late used to hide. All of it (1) left the robot's heading
+  // lagging in room_corridor's turns (the law's look-ahead also made up for the lag of the
+  // robot's response): 18 room_corridor CI cases 2.5-6.1 cm; half of it: all within 2.5 cm
+  // (before these rules 1.0-4.1 cm).
+  double lead_compensation = 0.5;
   Status Validate() const;
 };
 
@@ -164,7 +191,8 @@ struct NavStep {
   double omega_feedforward = 0.0;  // rad/s of the path-curvature feed-forward (NavigatorOptions)
   bool switched = false;      // I_P, I_N moved forward on this frame
   // The criterion that held on this frame (whether or not it switched yet): "" none,
-  // "three-view", "two-view", "ahead" (lines+points pose), "mi-higher", "mi-low", "odometry".
+  // "three-view", "two-view", "ahead" (lines+points pose), "mi-higher", "mi-low", "odometry"
+  // (the odometry past the edge; see LocalizationOptions::odometry_switch_factor, expansion_gain).
   const char* switch_rule = "";
   bool relocalized = false;   // initial localization ran (again) and succeeded on this frame
   int lines = 0;              // lines used by the law (three-view set, or two-view)
@@ -173,6 +201,9 @@ struct NavStep {
   int shared_nn = 0;          // with I_NN
   double mi_n = 0.0;          // MI families: normalized MI with I_N / I_NN
   double mi_nn = 0.0;
+  // Lines families: the place along (I_P, I_N) by the view's expansion, 0 at I_P, 1 at I_N
+  // (measured before this frame's switch); nullopt when too few lines tell.
+  std::optional<double> edge_fraction;
   double ms = 0.0;            // processing time of this frame (measurement + localization + control)
   std::string reason;         // why a final state was entered
 };

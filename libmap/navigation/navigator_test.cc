@@ -3,9 +3,11 @@
 // frames in order (an open-loop replay of the teach run itself).
 #include "libmap/navigation/navigator.h"
 
+#include <algorithm>
 #include <cmath>
 #include <optional>
 #include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -321,6 +323,67 @@ TEST(Navigator, MiSwitchesWaitForTheOdometry) {
     switched = step->prev > prev;
   }
   EXPECT_TRUE(switched);
+}
+
+// The place along (I_P, I_N) by the view's expansion follows the teach frames between the two
+// key images: the true fraction is the frame's distance from I_P's place over the edge's.
+TEST(Navigator, EdgeFractionFollowsTheTeachFrames) {
+  const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kLines);
+  const auto route = Load(t.map);
+  ASSERT_TRUE(route);
+  auto nav = Navigator::Create(route);
+  ASSERT_TRUE(nav.ok());
+  std::vector<double> error;
+  int prev = -1;
+  const int64_t frames = route->keys.back().frame_index + 1;
+  for (int64_t i = 0; i < frames; ++i) {
+    auto step = (*nav)->Step(TeachFrame(t, i), double(i) / 15.0, t.truth[size_t(i)].pose);
+    ASSERT_TRUE(step.ok()) << step.status().ToString();
+    if (step->state != NavState::kLocalized) break;
+    // Measured against the pair held before this frame's switch.
+    if (step->edge_fraction && prev >= 0 && !step->switched) {
+      const Pose2& a = t.truth[size_t(route->keys[size_t(prev)].frame_index)].pose;
+      const Pose2& b = t.truth[size_t(route->keys[size_t(prev + 1)].frame_index)].pose;
+      const Pose2& x = t.truth[size_t(i)].pose;
+      const double len = std::hypot(b.x - a.x, b.y - a.y);
+      const double along = ((x.x - a.x) * (b.x - a.x) + (x.y - a.y) * (b.y - a.y)) / (len * len);
+      error.push_back(std::abs(*step->edge_fraction - along) * len);
+    }
+    prev = step->prev;
+  }
+  ASSERT_GE(error.size(), 20u);
+  std::sort(error.begin(), error.end());
+  EXPECT_LT(error[error.size() / 2], 0.02) << "median error (m) over " << error.size() << " frames";
+  EXPECT_LT(error[error.size() * 9 / 10], 0.06) << "90th percentile (m)";
+}
+
+// The law steers for I_N and I_NN, ahead of the robot: where the path turns, what it gives on
+// the taught path turns with it, and lead_compensation takes that out (the teach frames: the
+// compensated law turns less into the turn on nearly every turning frame once the place along
+// the edge is known).
+TEST(Navigator, LeadCompensationTakesOutTheLawsLookAheadInTurns) {
+  const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kLines);
+  const auto route = Load(t.map);
+  ASSERT_TRUE(route);
+  NavigatorOptions off, on;
+  off.lead_compensation = 0;
+  on.lead_compensation = 1;
+  auto a = Navigator::Create(route, off), b = Navigator::Create(route, on);
+  ASSERT_TRUE(a.ok() && b.ok());
+  int turning = 0, into_turn = 0;
+  const int64_t frames = route->keys.back().frame_index + 1;
+  for (int64_t i = 0; i < frames; ++i) {
+    auto sa = (*a)->Step(TeachFrame(t, i), double(i) / 15.0, t.truth[size_t(i)].pose);
+    auto sb = (*b)->Step(TeachFrame(t, i), double(i) / 15.0, t.truth[size_t(i)].pose);
+    ASSERT_TRUE(sa.ok() && sb.ok());
+    if (sa->state != NavState::kLocalized || sb->state != NavState::kLocalized) break;
+    const double taken = sa->omega_law - sb->omega_law;
+    if (sa->prev != sb->prev || std::abs(sa->omega_feedforward) < 0.02 || std::abs(taken) < 1e-6) continue;
+    ++turning;
+    if (taken * sa->omega_feedforward > 0) ++into_turn;
+  }
+  ASSERT_GE(turning, 10);
+  EXPECT_GE(into_turn, 0.9 * turning) << into_turn << " of " << turning << " turning frames";
 }
 
 TEST(Navigator, RefusesAWrongSizedImageAndAMissingRoute) {

@@ -569,6 +569,7 @@ nlohmann::json ToJson(const SimRunSummary& s, bool with_frames) {
                         {"points", f.step.points},
                         {"mi_n", f.step.mi_n},
                         {"mi_nn", f.step.mi_nn},
+                        {"edge_fraction", f.step.edge_fraction ? nlohmann::json(*f.step.edge_fraction) : nlohmann::json()},
                         {"lateral_error_m", f.lateral_error},
                         {"ms", f.step.ms}});
     }
