@@ -67,6 +67,8 @@ std::set<std::string> RunOnlyKeys() {
           "lines-law",
           "robust-mi",
           "robust-mi-initial",
+          "expansion-gain",
+          "lead-compensation",
           "cruise-speed",
           "turn-speed",
           "servo-gain",
@@ -221,7 +223,7 @@ namespace {
 // The navigation keys `navd replay` shares with `navd run`.
 bool ReplayKey(const std::string& key) {
   return key == "db" || key == "route" || key == "features" || key == "law" || key == "lines-law" || key == "robust-mi" ||
-         key == "robust-mi-initial" ||
+         key == "robust-mi-initial" || key == "expansion-gain" || key == "lead-compensation" ||
          key == "cruise-speed" || key == "turn-speed" || key == "servo-gain" ||
          key == "servo-max-omega" || key == "lost-seconds" || key == "relocalize-seconds";
 }

@@ -139,6 +139,14 @@ std::vector<ConfigKey> MakeKeys() {
   k.push_back(Bool("robust-mi-initial",
                    "navd run, MI: initial localization scores key images by occlusion-robust MI (tiles; on by default)",
                    [](NavdConfig& c) -> bool& { return c.navigator.localization.robust_mi_initial; }));
+  k.push_back(Number("expansion-gain",
+                     "navd run, lines families: pull of the place along the edge measured by the view's expansion "
+                     "(0 = off: the thesis's switching rules and the odometry rule alone)",
+                     [](NavdConfig& c) -> double& { return c.navigator.localization.expansion_gain; }));
+  k.push_back(Number("lead-compensation",
+                     "navd run, lines families: fraction of the law's look-ahead taken out where the place along the "
+                     "edge is known (0 = off)",
+                     [](NavdConfig& c) -> double& { return c.navigator.lead_compensation; }));
   k.push_back(Number("cruise-speed", "navd run: forward speed, m/s",
                      [](NavdConfig& c) -> double& { return c.navigator.velocity.v_cruise; }));
   k.push_back(Number("turn-speed", "navd run: forward speed while turning, m/s",

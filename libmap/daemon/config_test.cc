@@ -25,6 +25,8 @@ law: least-squares
 lines-law: centroid
 robust-mi: yes
 robust-mi-initial: no
+expansion-gain: 0.3
+lead-compensation: 0
 cruise-speed: 0.2
 turn-speed: 0.1
 servo-gain: 0.8
@@ -80,6 +82,8 @@ TEST(ConfigTest, EveryKeyIsParsed) {
   EXPECT_EQ(c.navigator.weights.lines_form, LinesLawForm::kCentroid);
   EXPECT_TRUE(c.navigator.localization.robust_mi);
   EXPECT_FALSE(c.navigator.localization.robust_mi_initial);
+  EXPECT_DOUBLE_EQ(c.navigator.localization.expansion_gain, 0.3);
+  EXPECT_DOUBLE_EQ(c.navigator.lead_compensation, 0.0);
   EXPECT_DOUBLE_EQ(c.navigator.velocity.v_cruise, 0.2);
   EXPECT_DOUBLE_EQ(c.navigator.velocity.v_turn, 0.1);
   EXPECT_DOUBLE_EQ(c.navigator.weights.lambda, 0.8);

@@ -545,10 +545,11 @@ struct Navigator::Impl {
   // is the fraction of the edge driven whatever D and Z are. d is measured between the lines'
   // bearings, which a rotation of the robot shifts alike (image abscissae put I_a 1-1.3 edges
   // ahead in a turn of the room where it was 0-1 behind); a sideways step changes the distances
-  // of lines at different depths on a side wall (0.14 m off the corridor's path: 0.1 m along it). The median over the pairs of lines seen in I_P, I_a
-  // and I_N whose distance changes by kMinExpansion at least between I_P and I_N (far ones say
-  // little); nullopt below kMinPairs such pairs or when they disagree (median absolute deviation
-  // over kMaxDeviation: an edge of a turn, a few lines mismatched).
+  // of lines at different depths on a side wall (0.14 m off the corridor's path: 0.1 m along
+  // it). The median over the pairs of lines seen in I_P, I_a and I_N whose distance changes by
+  // kMinExpansion at least between I_P and I_N (far ones say little); nullopt below kMinPairs
+  // such pairs or when they disagree (median absolute deviation over kMaxDeviation: an edge of a
+  // turn, a few lines mismatched).
   std::optional<double> EdgeFraction(const std::vector<Joined>& three, const NavKey& kn, const NavKey& kp,
                                      const Current& c) const {
     constexpr double kMaxTilt = 0.17;       // |sin| of a line's angle to the image's vertical
@@ -559,7 +560,7 @@ struct Navigator::Impl {
     struct Vertical {
       double n, p, a;  // bearing (rad) of the line at the principal row in I_N, I_P, I_a
     };
-    auto abscissa = [&](const LineSegment2& seg) -> std::optional<double> {
+    auto bearing = [&](const LineSegment2& seg) -> std::optional<double> {
       const PolarLine l = Polar(seg);
       const double cs = std::cos(l.theta);
       if (std::abs(std::sin(l.theta)) > kMaxTilt || std::abs(cs) < 1e-6) return std::nullopt;
@@ -567,9 +568,9 @@ struct Navigator::Impl {
     };
     std::vector<Vertical> v;
     for (const auto& j : three) {
-      const auto xn = abscissa(kn.lines.segments[size_t(j.key)]);
-      const auto xp = abscissa(kp.lines.segments[size_t(j.other)]);
-      const auto xa = abscissa(c.lines.segments[size_t(j.a)]);
+      const auto xn = bearing(kn.lines.segments[size_t(j.key)]);
+      const auto xp = bearing(kp.lines.segments[size_t(j.other)]);
+      const auto xa = bearing(c.lines.segments[size_t(j.a)]);
       if (xn && xp && xa) v.push_back({*xn, *xp, *xa});
     }
     std::vector<double> f;
@@ -919,7 +920,7 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   // Successive localization: switch after `switch_frames` consecutive frames meet a criterion.
   out.switch_rule = s.SwitchCriterion(m);
   s.since_switch += travelled;
-  // The view's expansion (see NavigatorOptions::expansion_gain).
+  // The place along the edge by the view's expansion (see LocalizationOptions::expansion_gain).
   s.since_anchor += travelled;
   const double edge_len = s.route.edges[size_t(s.prev)].length_m;
   const auto& lo = s.o.localization;
@@ -940,7 +941,7 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
     constexpr double kMinVetoM = 0.03;
     if (lo.expansion_veto > 0 && edge_len - s.since_switch > std::max((1 - lo.expansion_veto) * edge_len, kMinVetoM)) {
       out.switch_rule = "";
-    } else if (!*out.switch_rule && s.since_switch > edge_len) {
+    } else if (!*out.switch_rule && odometry && s.since_switch > edge_len) {
       out.switch_rule = "odometry";
     }
   }

@@ -187,7 +187,7 @@ struct NavStep {
   int prev = -1, next = -1;   // route positions of I_P and I_N (-1 when not localized)
   double v = 0.0;             // m/s to command
   double omega = 0.0;         // rad/s to command (after limits and filter)
-  double omega_law = 0.0;     // rad/s as the law gave it
+  double omega_law = 0.0;     // rad/s as the law gave it, less NavigatorOptions::lead_compensation
   double omega_feedforward = 0.0;  // rad/s of the path-curvature feed-forward (NavigatorOptions)
   bool switched = false;      // I_P, I_N moved forward on this frame
   // The criterion that held on this frame (whether or not it switched yet): "" none,
