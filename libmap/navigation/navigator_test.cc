@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <optional>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -384,6 +385,28 @@ TEST(Navigator, LeadCompensationTakesOutTheLawsLookAheadInTurns) {
   }
   ASSERT_GE(turning, 10);
   EXPECT_GE(into_turn, 0.9 * turning) << into_turn << " of " << turning << " turning frames";
+}
+
+// The place-along-the-edge options out of range are refused, naming the option.
+TEST(Navigator, RefusesExpansionOptionsOutOfRange) {
+  EXPECT_TRUE(NavigatorOptions{}.Validate().ok());
+  auto refused = [](const NavigatorOptions& o, const std::string& name) {
+    const Status s = o.Validate();
+    EXPECT_FALSE(s.ok()) << name;
+    EXPECT_NE(s.message().find(name), std::string::npos) << s.message();
+  };
+  NavigatorOptions o;
+  o.lead_compensation = 1.5;
+  refused(o, "lead_compensation");
+  o = {};
+  o.localization.expansion_gain = -0.1;
+  refused(o, "expansion_gain");
+  o = {};
+  o.localization.expansion_veto = 2;
+  refused(o, "expansion_veto");
+  o = {};
+  o.localization.expansion_trust_m = -1;
+  refused(o, "expansion_trust_m");
 }
 
 TEST(Navigator, RefusesAWrongSizedImageAndAMissingRoute) {
