@@ -43,14 +43,13 @@ double Guard(double j, double eps) {
   return j >= 0 ? eps : -eps;
 }
 
-// Weights of the two error terms when one side may have no features: the present side gets all.
+}  // namespace
+
 std::pair<double, double> SideWeights(bool have_n, bool have_nn, double h1, double h2) {
   if (have_n && have_nn) return {h1 / (h1 + h2), h2 / (h1 + h2)};
   if (have_n) return {1.0, 0.0};
   return {0.0, 1.0};
 }
-
-}  // namespace
 
 namespace {
 

@@ -9,6 +9,7 @@
 
 #include <optional>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -80,6 +81,10 @@ struct LawTerm {
   double jacobian = 0.0;  // J_omega
   int count = 0;       // features that entered the law
 };
+
+// The weights (w_N, w_NN) of the errors to I_N and I_NN: (h1, h2) normalized to sum 1, or all of
+// it on the one side that has features.
+std::pair<double, double> SideWeights(bool have_n, bool have_nn, double h1, double h2);
 
 // (6.13): omega = -lambda / (J_a +- eps) (h1 (X_a - X_N) + h2 (X_a - X_NN)), X the centroid of
 // the foot-point abscissae (LinesLawForm::kCentroid), or its robust per-line form (kRobust, the

@@ -365,10 +365,14 @@ struct Navigator::Impl {
   }
 
   // The odometry switch rule's length test: the odometry since the last switch exceeds
-  // odometry_switch_factor times the edge (I_P, I_N)'s taught length plus the margin.
+  // odometry_switch_factor times the edge (I_P, I_N)'s taught length plus the margin (factor 0:
+  // the rule is off), or, where the place along the edge is trusted (Anchored), the length itself.
   bool OdometryPastEdge() const {
     const double len = route.edges[size_t(prev)].length_m;
-    return len > 0 && since_switch > o.localization.odometry_switch_factor * len + o.localization.odometry_switch_margin_m;
+    if (!(len > 0)) return false;
+    if (Anchored()) return since_switch > len;
+    return o.localization.odometry_switch_factor > 0 &&
+           since_switch > o.localization.odometry_switch_factor * len + o.localization.odometry_switch_margin_m;
   }
 
   // The odometry the robot is expected to cover from a switch onto edge p to the next switch: the
@@ -415,8 +419,8 @@ struct Navigator::Impl {
     if (prev + 2 < n_keys()) {
       const NavKey& knn = route.keys[size_t(prev + 2)];
       if (!knn.odometry) return std::nullopt;
-      const double wn = o.weights.h1 / (o.weights.h1 + o.weights.h2);
-      lead = wn * lead + (1 - wn) * o.weights.lambda * std::remainder(knn.odometry->theta - here, 2 * M_PI);
+      const auto [wn, wnn] = SideWeights(true, true, o.weights.h1, o.weights.h2);
+      lead = wn * lead + wnn * o.weights.lambda * std::remainder(knn.odometry->theta - here, 2 * M_PI);
     }
     return lead;
   }
@@ -935,18 +939,16 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
     }
     s.since_anchor = 0;
   }
-  if (s.Anchored() && edge_len > 0 && s.prev + 2 < s.n_keys()) {
-    // The veto in metres: on edges of a few centimetres (facing a wall near the route's end, in
-    // turns) the image rules must keep up with the key images.
-    constexpr double kMinVetoM = 0.03;
-    if (lo.expansion_veto > 0 && edge_len - s.since_switch > std::max((1 - lo.expansion_veto) * edge_len, kMinVetoM)) {
-      out.switch_rule = "";
-    } else if (!*out.switch_rule && odometry && s.since_switch > edge_len) {
-      out.switch_rule = "odometry";
-    }
+  // The veto in metres: on edges of a few centimetres (facing a wall near the route's end, in
+  // turns) the image rules must keep up with the key images.
+  constexpr double kMinVetoM = 0.03;
+  if (s.Anchored() && lo.expansion_veto > 0 && edge_len > 0 && s.prev + 2 < s.n_keys() &&
+      edge_len - s.since_switch > std::max((1 - lo.expansion_veto) * edge_len, kMinVetoM)) {
+    out.switch_rule = "";
   }
-  if (!*out.switch_rule && s.o.localization.odometry_switch_factor > 0 && s.switch_gated && !s.family_is_mi() &&
-      odometry && s.prev + 2 < s.n_keys() && s.OdometryPastEdge()) {
+  // (Anchored implies switch_gated and a lines family: only MeasureLines measures the place.)
+  if (!*out.switch_rule && s.switch_gated && !s.family_is_mi() && odometry && s.prev + 2 < s.n_keys() &&
+      s.OdometryPastEdge()) {
     out.switch_rule = "odometry";
   }
   bool gated = false;
