@@ -130,13 +130,18 @@ struct Navigator::Impl {
   bool switch_gated = false;
   // Odometry driven since the view's expansion last measured the place along the edge.
   double since_anchor = std::numeric_limits<double>::infinity();
-  bool Anchored() const { return o.localization.expansion_gain > 0 && since_anchor <= o.localization.expansion_trust_m; }
+  bool Anchored() const {
+    const double trust = family_is_mi() ? 2 * o.localization.expansion_trust_m : o.localization.expansion_trust_m;
+    return o.localization.expansion_gain > 0 && since_anchor <= trust;
+  }
   std::optional<Pose2> last_odometry;
   bool end_segment_armed = false;
   // KLT predictions per key image (route position): where its corners were last seen in I_a.
   std::map<int, std::vector<cv::Point2f>> predicted;
   // MI: key images at the control level (route position), see ControlImage.
   std::map<int, cv::Mat> control_images;
+  // MI: the zoom from key image k to k + 1 (EdgeZoom), nullopt where it is not measured.
+  std::map<int, std::optional<double>> edge_zooms;
 
   Impl(const NavRoute& r, const NavigatorOptions& options)
       : route(r), o(options), shaper(options.velocity), fx(r.camera.fx), fy(r.camera.fy), cx(r.camera.cx), cy(r.camera.cy),
@@ -147,6 +152,10 @@ struct Navigator::Impl {
 
   int n_keys() const { return int(route.keys.size()); }
   bool family_is_mi() const { return route.family == KeyFamily::kMi; }
+  // MI's image rule switches about halfway to I_NN: it holds (I_P, I_N) from the middle of an
+  // edge to the middle of the next. Where the place along the edge is known (Anchored), MI
+  // switches at I_N's place, as the other families do.
+  bool MiHalfway() const { return family_is_mi() && !Anchored(); }
 
   // The current image prepared once for every comparison.
   struct Current {
@@ -342,6 +351,10 @@ struct Navigator::Impl {
     if (by_switch && switch_gated && p > 0) {
       const double left = SwitchSpan(p - 1);
       if (left > 0) carried = std::max(0.0, since_switch - left);
+      // MI, where the place is known: an image rule that switched before I_N's place keeps the
+      // robot that far behind the new I_P (with the early part dropped, MI's early switches in
+      // the turns, where nothing is measured, added up: 22 teach frames ahead in room's second turn).
+      if (left > 0 && family_is_mi() && Anchored()) carried = std::max(-left, since_switch - left);
     }
     prev = p;
     if (!by_switch) last_switch_by_low_mi = false;
@@ -371,6 +384,9 @@ struct Navigator::Impl {
     const double len = route.edges[size_t(prev)].length_m;
     if (!(len > 0)) return false;
     if (Anchored()) return since_switch > len;
+    // MI's switches race ahead where the view matches little: the fallback pushed on from them
+    // (room MI 0-2 of 5 runs succeeded with it at 1 and 1.5 switch spans).
+    if (family_is_mi()) return false;
     return o.localization.odometry_switch_factor > 0 &&
            since_switch > o.localization.odometry_switch_factor * len + o.localization.odometry_switch_margin_m;
   }
@@ -380,7 +396,7 @@ struct Navigator::Impl {
   // switches about halfway to I_NN, so from the middle of edge p to the middle of edge p + 1.
   double SwitchSpan(int p) const {
     const double len = route.edges[size_t(p)].length_m;
-    if (!family_is_mi() || len <= 0 || size_t(p + 1) >= route.edges.size()) return len;
+    if (!MiHalfway() || len <= 0 || size_t(p + 1) >= route.edges.size()) return len;
     const double next = route.edges[size_t(p + 1)].length_m;
     return next > 0 ? 0.5 * (len + next) : len;
   }
@@ -429,7 +445,7 @@ struct Navigator::Impl {
   // Right after a switch since_switch is only what that switch came late, 0 when the edge it left
   // was entered by an initial localization (EnterSegment carries nothing then).
   bool CatchUp(bool by_odometry, double travelled) const {
-    if (family_is_mi() || prev + 2 >= n_keys()) return false;
+    if (MiHalfway() || prev + 2 >= n_keys()) return false;
     const double len = route.edges[size_t(prev)].length_m;
     if (!(len > 0) || since_switch <= len) return false;
     return by_odometry || len < o.localization.switch_frames * travelled;
@@ -704,10 +720,65 @@ struct Navigator::Impl {
     return k;
   }
 
+  // The zoom of the view from key image k to k + 1 at the control level (RegisterMiZoom after a
+  // registration of the shift between them), made once per edge; nullopt where the zoom has no
+  // peak inside the searched range.
+  std::optional<double> EdgeZoom(int k) {
+    auto it = edge_zooms.find(k);
+    if (it != edge_zooms.end()) return it->second;
+    std::optional<double> z;
+    const NavKey& a = route.keys[size_t(k)];
+    const NavKey& b = route.keys[size_t(k + 1)];
+    auto r = RegisterMi(a.mi_image, b.mi_image, RegistrationOptions(false));
+    if (r.ok()) {
+      cv::Mat ca, cb;
+      cv::pyrDown(a.mi_image, ca);
+      cv::pyrDown(b.mi_image, cb);
+      z = ControlZoom(ca, cb, 0.5 * r->shift);
+    }
+    return edge_zooms.emplace(k, z).first->second;
+  }
+
+  // RegisterMiZoom of two control-level images about the principal point; nullopt without a peak.
+  std::optional<double> ControlZoom(const cv::Mat& moving, const cv::Mat& reference, const Eigen::Vector2d& shift) const {
+    const Camera cam = MiCamera(2 * route.mi_downscale);
+    MiZoomOptions zo;
+    auto z = RegisterMiZoom(moving, reference, Eigen::Vector2d(cam.cx, cam.cy), shift, zo);
+    if (!z.ok() || z->at_bound || !(z->curvature > 0)) return std::nullopt;
+    return z->zoom;
+  }
+
+  // MI's place along the edge (I_P, I_N) from the view's zoom (see RegisterMiZoom): facing a
+  // plane at depth Z_N from I_N, the zoom from I_a to I_N is 1 + (L - x) / Z_N and from I_P to
+  // I_N 1 + L / Z_N, so x / L = 1 - (z_aN - 1) / (z_PN - 1), whatever Z_N. nullopt where the
+  // edge's own zoom is under kMinEdgeZoom (a turn on the spot, or a far scene).
+  std::optional<double> MiEdgeFraction(std::optional<double> z_an, double mi_n) {
+    // Below these the zoom is noise: a view that barely registers (a walker, low light), an edge
+    // whose view turns (the rotation's image motion is no zoom), one that hardly expands.
+    constexpr double kMinMi = 0.5;
+    if (!z_an || mi_n < kMinMi) return std::nullopt;
+    const auto z_pn = MiEdgeZoomUsable();
+    if (!z_pn) return std::nullopt;
+    return 1 - (*z_an - 1) / (*z_pn - 1);
+  }
+  // The zoom of the edge (I_P, I_N) where it is at least min_zoom - 1 and the edge turns by
+  // max_turn rad at most (by the key images' odometry, where they have it).
+  std::optional<double> MiEdgeZoomUsable(double min_zoom = 0.02, double max_turn = 0.05) {
+    const NavKey& kp = route.keys[size_t(prev)];
+    const NavKey& kn = route.keys[size_t(prev + 1)];
+    if (kp.odometry && kn.odometry && std::abs(std::remainder(kn.odometry->theta - kp.odometry->theta, 2 * M_PI)) > max_turn) {
+      return std::nullopt;
+    }
+    const auto z_pn = EdgeZoom(prev);
+    if (!z_pn || *z_pn - 1 < min_zoom) return std::nullopt;
+    return z_pn;
+  }
+
   Measure MeasureMi(const Current& c) {
     Measure m;
     const int nx = prev + 1, nn = prev + 2;
     const Camera cam_control = MiCamera(2 * route.mi_downscale);
+    std::optional<double> z_an;
     auto term = [&](int k, double* normalized) -> std::optional<MiTerm> {
       const NavKey& key = route.keys[size_t(k)];
       auto r = RegisterMi(c.mi_image, key.mi_image, RegistrationOptions(true));
@@ -727,6 +798,9 @@ struct Navigator::Impl {
       // (L = p*, H = -1), so that the law's output is lambda (h1 p*_N + h2 p*_NN).
       cv::Mat ca;
       cv::pyrDown(c.mi_image, ca);
+      if (k == nx && r.ok() && o.localization.expansion_gain > 0 && MiEdgeZoomUsable()) {
+        z_an = ControlZoom(ca, ControlImage(k), 0.5 * r->shift);
+      }
       auto p = IteratedMiRotation(ca, ControlImage(k), cam_control, mask);
       if (!p) return std::nullopt;
       return MiTerm{*p, -1.0};
@@ -735,6 +809,7 @@ struct Navigator::Impl {
     std::optional<MiTerm> tnn;
     if (nn < n_keys()) tnn = term(nn, &m.mi_nn);
     m.law = MiLaw(tn, tnn, o.weights);
+    m.edge_fraction = MiEdgeFraction(z_an, m.mi_n);
     return m;
   }
 
@@ -928,6 +1003,12 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   s.since_anchor += travelled;
   const double edge_len = s.route.edges[size_t(s.prev)].length_m;
   const auto& lo = s.o.localization;
+  // MI's zoom is noisier than the lines' expansion (a walker, the texture of one wall drawing
+  // the MI peak): where the place is already known, a measure far from it is left out.
+  if (m.edge_fraction && s.family_is_mi() && s.switch_gated && s.Anchored() &&
+      std::abs(*m.edge_fraction * edge_len - s.since_switch) > 0.25 * edge_len + 0.03) {
+    m.edge_fraction.reset();
+  }
   if (m.edge_fraction && odometry && edge_len > 0 && lo.expansion_gain > 0) {
     const double place = *m.edge_fraction * edge_len;
     if (!s.switch_gated || !s.Anchored()) {
@@ -946,8 +1027,8 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
       edge_len - s.since_switch > std::max((1 - lo.expansion_veto) * edge_len, kMinVetoM)) {
     out.switch_rule = "";
   }
-  // (Anchored implies switch_gated and a lines family: only MeasureLines measures the place.)
-  if (!*out.switch_rule && s.switch_gated && !s.family_is_mi() && odometry && s.prev + 2 < s.n_keys() &&
+  // (Anchored implies switch_gated: a place measured after an initial localization gates.)
+  if (!*out.switch_rule && s.switch_gated && odometry && s.prev + 2 < s.n_keys() &&
       s.OdometryPastEdge()) {
     out.switch_rule = "odometry";
   }
@@ -1032,6 +1113,12 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
       const int shared_last = out.switched ? m.two_nn : m.two_n;
       const bool at_last = s.family_is_mi() ? mi_last >= 0.9 : features > 0 && shared_last >= 0.7 * features;
       end = s.end_remaining <= 0 || at_last;
+      if (s.family_is_mi() && s.Anchored()) {
+        // MI normalized by I_a's own is above 1 on most frames in low light (room, light 0.7: the
+        // run ended 0.8 m short on the switch onto the last edge): where the place along the
+        // edge is known, it says when the robot is at the last key image's place.
+        end = s.since_switch >= s.route.edges[size_t(s.prev)].length_m;
+      }
     }
     if (end) {
       finish(NavState::kEnd, "end of route");
@@ -1041,6 +1128,9 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   }
 
   double omega = m.law ? m.law->omega : 0.0;
+  // Not for MI: with its place known, taking half of the look-ahead out failed a room_corridor
+  // CI case (18 cm) and a full-size room run (1.1 m wide in the first turn, where MI's rotation
+  // lags the turn): MI's law needs its look-ahead.
   if (s.o.lead_compensation > 0 && m.law && !s.family_is_mi() && odometry && s.Anchored()) {
     if (const auto lead = s.LawLead()) omega -= s.o.lead_compensation * *lead;
   }
@@ -1063,7 +1153,7 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
     // alone 5).
     if (const auto k = s.PathCurvature(s.prev)) {
       double curvature = *k;
-      if (s.family_is_mi()) {
+      if (s.MiHalfway()) {
         // nullopt on the last edge (no I_NN): the first edge's curvature alone.
         if (const auto k2 = s.PathCurvature(s.prev + 1)) curvature = 0.5 * (curvature + *k2);
       }

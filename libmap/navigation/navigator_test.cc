@@ -283,13 +283,17 @@ TEST(Navigator, CurvatureSpansEdgesOfTwoCentimetresOrLess) {
 
 // MI's switches wait for the odometry (min_switch_fraction of the way to the next switch's place,
 // halfway to I_NN): teach frames shown while the odometry stands still do not move I_P on after a
-// switch, and once the odometry moves with them it switches again.
+// switch, and once the odometry moves with them it switches again. This is the rule without the
+// place along the edge (expansion_gain 0): with it, the view's zoom moves the place on as the
+// frames do, and the switches follow it.
 TEST(Navigator, MiSwitchesWaitForTheOdometry) {
   const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kMi);
   const auto route = Load(t.map);
   ASSERT_TRUE(route);
   ASSERT_GE(route->keys.size(), 5u);
-  auto nav = Navigator::Create(route);
+  NavigatorOptions options;
+  options.localization.expansion_gain = 0;
+  auto nav = Navigator::Create(route, options);
   ASSERT_TRUE(nav.ok());
   // Teach frames with their odometry until the first switch (the gate is not armed after the
   // initial localization, which sets the place within the edge unknown).
@@ -356,6 +360,38 @@ TEST(Navigator, EdgeFractionFollowsTheTeachFrames) {
   std::sort(error.begin(), error.end());
   EXPECT_LT(error[error.size() / 2], 0.02) << "median error (m) over " << error.size() << " frames";
   EXPECT_LT(error[error.size() * 9 / 10], 0.06) << "90th percentile (m)";
+}
+
+// MI maps keep no lines: the place along the edge is measured by the zoom of the view towards
+// I_N (RegisterMiZoom) against the zoom of the edge itself. Over the short room teach run's
+// frames, on the edges where it is measured (straight ones), it follows the true place.
+TEST(Navigator, MiEdgeFractionFollowsTheTeachFrames) {
+  const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kMi);
+  const auto route = Load(t.map);
+  ASSERT_TRUE(route);
+  auto nav = Navigator::Create(route);
+  ASSERT_TRUE(nav.ok());
+  std::vector<double> error;
+  int prev = -1;
+  const int64_t frames = route->keys.back().frame_index + 1;
+  for (int64_t i = 0; i < frames; ++i) {
+    auto step = (*nav)->Step(TeachFrame(t, i), double(i) / 15.0, t.truth[size_t(i)].pose);
+    ASSERT_TRUE(step.ok()) << step.status().ToString();
+    if (step->state != NavState::kLocalized) break;
+    if (step->edge_fraction && prev >= 0 && !step->switched) {
+      const Pose2& a = t.truth[size_t(route->keys[size_t(prev)].frame_index)].pose;
+      const Pose2& b = t.truth[size_t(route->keys[size_t(prev + 1)].frame_index)].pose;
+      const Pose2& x = t.truth[size_t(i)].pose;
+      const double len = std::hypot(b.x - a.x, b.y - a.y);
+      const double along = ((x.x - a.x) * (b.x - a.x) + (x.y - a.y) * (b.y - a.y)) / (len * len);
+      error.push_back(std::abs(*step->edge_fraction - along) * len);
+    }
+    prev = step->prev;
+  }
+  ASSERT_GE(error.size(), 20u);
+  std::sort(error.begin(), error.end());
+  EXPECT_LT(error[error.size() / 2], 0.03) << "median error (m) over " << error.size() << " frames";
+  EXPECT_LT(error[error.size() * 9 / 10], 0.10) << "90th percentile (m)";
 }
 
 // The law steers for I_N and I_NN, ahead of the robot: where the path turns, what it gives on

@@ -540,6 +540,121 @@ StatusOr<MiRegistration> RegisterMi(const cv::Mat& moving, const cv::Mat& refere
   return out;
 }
 
+Status MiZoomOptions::Validate() const {
+  if (bins < 2 || bins > 256) return InvalidArgument("MI zoom: bins must be in [2, 256]");
+  if (!std::isfinite(centre_log_zoom) || std::abs(centre_log_zoom) > 1.0) return InvalidArgument("MI zoom: centre_log_zoom must be in [-1, 1]");
+  if (!(half_range >= 0 && half_range <= 0.7)) return InvalidArgument("MI zoom: half_range must be in [0, 0.7]");
+  if (!(coarse_step > 0 && coarse_step <= 0.2)) return InvalidArgument("MI zoom: coarse_step must be in (0, 0.2]");
+  if (half_range / coarse_step > 200) return InvalidArgument("MI zoom: more than 401 grid points");
+  if (coarse_levels < 0 || coarse_levels > 4) return InvalidArgument("MI zoom: coarse_levels must be in 0..4");
+  if (refinements < 0 || refinements > 8) return InvalidArgument("MI zoom: refinements must be in 0..8");
+  return Status::Ok();
+}
+
+StatusOr<MiZoom> RegisterMiZoom(const cv::Mat& moving, const cv::Mat& reference, const Eigen::Vector2d& centre,
+                                const Eigen::Vector2d& shift, const MiZoomOptions& options) {
+  VMAP_RETURN_IF_ERROR(options.Validate());
+  VMAP_RETURN_IF_ERROR(CheckPair(moving, reference, cv::Mat()));
+  if (!centre.allFinite() || !shift.allFinite()) return InvalidArgument("MI zoom: centre or shift is not finite");
+  const int steps = static_cast<int>(std::lround(options.half_range / options.coarse_step));
+  const double lo = options.centre_log_zoom - steps * options.coarse_step;
+  const double hi = options.centre_log_zoom + steps * options.coarse_step;
+  // Refinements stay within one coarse step of the grid: the domain is fixed for that range.
+  const double z_min = std::exp(lo - options.coarse_step);
+  const MiOptions mi_options{options.bins};
+  struct Level {
+    cv::Mat mv, rf, rf_domain;
+    cv::Rect domain;
+    Eigen::Vector2d c, t;
+  };
+  auto make_level = [&](const cv::Mat& mv, const cv::Mat& rf, double scale) -> StatusOr<Level> {
+    Level l{mv, rf, {}, {}, (centre.array() + 0.5) * scale - 0.5, shift * scale};
+    const double src_c[2] = {l.c.x() + l.t.x(), l.c.y() + l.t.y()};
+    const int size[2] = {mv.cols, mv.rows};
+    int lo_px[2], hi_px[2];
+    for (int a = 0; a < 2; ++a) {
+      const double cc = a == 0 ? l.c.x() : l.c.y();
+      if (!(cc >= 1 && cc <= size[a] - 2 && src_c[a] >= 1 && src_c[a] <= size[a] - 2)) {
+        return InvalidArgument("MI zoom: the centre, or the centre plus the shift, is outside the image");
+      }
+      // x - c within [-(src_c - 1) z_min, (size - 2 - src_c) z_min]: sources 1 px inside.
+      lo_px[a] = std::max(1, static_cast<int>(std::ceil(cc - (src_c[a] - 1) * z_min)));
+      hi_px[a] = std::min(size[a] - 2, static_cast<int>(std::floor(cc + (size[a] - 2 - src_c[a]) * z_min)));
+      if (hi_px[a] - lo_px[a] < 8) return FailedPrecondition("MI zoom: the compared domain is empty (centre or shift outside the image)");
+    }
+    l.domain = cv::Rect(lo_px[0], lo_px[1], hi_px[0] - lo_px[0] + 1, hi_px[1] - lo_px[1] + 1);
+    l.rf_domain = l.rf(l.domain);
+    return l;
+  };
+  auto mi_at = [&](const Level& l, double u) -> StatusOr<double> {
+    const double iz = std::exp(-u);
+    // dst(x') = mv(M x'), x = x' + domain corner, source c + (x - c) / z + t.
+    const double ox = l.c.x() + l.t.x() + (l.domain.x - l.c.x()) * iz;
+    const double oy = l.c.y() + l.t.y() + (l.domain.y - l.c.y()) * iz;
+    const cv::Matx23d m(iz, 0, ox, 0, iz, oy);
+    cv::Mat w;
+    cv::warpAffine(l.mv, w, m, l.domain.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
+    VMAP_ASSIGN_OR_RETURN(MiDerivatives d, Accumulate(w, nullptr, nullptr, 0, l.rf_domain, mi_options.bins, cv::Mat(),
+                                                      mi_options.simd));
+    return d.value;
+  };
+  const cv::Mat mv0 = ToFloatGray(moving), rf0 = ToFloatGray(reference);
+  VMAP_ASSIGN_OR_RETURN(Level full, make_level(mv0, rf0, 1.0));
+  Level coarse_storage;
+  const Level* coarse = &full;
+  if (options.coarse_levels > 0) {
+    cv::Mat a = mv0, b = rf0;
+    int done = 0;
+    for (; done < options.coarse_levels && a.cols >= 64 && a.rows >= 64; ++done) {
+      cv::Mat a2, b2;
+      cv::pyrDown(a, a2);
+      cv::pyrDown(b, b2);
+      a = a2;
+      b = b2;
+    }
+    if (done > 0) {
+      VMAP_ASSIGN_OR_RETURN(coarse_storage, make_level(a, b, std::ldexp(1.0, -done)));
+      coarse = &coarse_storage;
+    }
+  }
+  MiZoom out;
+  double best_u = options.centre_log_zoom, best = -1;
+  int best_i = 0;
+  for (int i = -steps; i <= steps; ++i) {
+    const double u = options.centre_log_zoom + i * options.coarse_step;
+    VMAP_ASSIGN_OR_RETURN(double v, mi_at(*coarse, u));
+    if (v > best) {
+      best = v;
+      best_u = u;
+      best_i = i;
+    }
+  }
+  out.at_bound = steps > 0 && std::abs(best_i) == steps;
+  double u0 = best_u, h = options.coarse_step;
+  VMAP_ASSIGN_OR_RETURN(double f0, mi_at(full, u0));
+  for (int r = 0; r < options.refinements; ++r) {
+    VMAP_ASSIGN_OR_RETURN(double fm, mi_at(full, u0 - h));
+    VMAP_ASSIGN_OR_RETURN(double fp, mi_at(full, u0 + h));
+    const double second = fm - 2 * f0 + fp;
+    out.curvature = -second / (h * h);
+    double u = u0;
+    if (second < 0) {
+      u = u0 + std::clamp(0.5 * h * (fm - fp) / second, -h, h);
+    } else {
+      u = fp > fm ? u0 + h : u0 - h;  // not a peak: towards the higher side
+    }
+    u = std::clamp(u, lo - options.coarse_step, hi + options.coarse_step);
+    if (u != u0) {
+      VMAP_ASSIGN_OR_RETURN(f0, mi_at(full, u));
+      u0 = u;
+    }
+    h *= 0.5;
+  }
+  out.zoom = std::exp(u0);
+  out.mi = f0;
+  return out;
+}
+
 Status RobustMiOptions::Validate() const {
   if (bins < 2 || bins > 256) return InvalidArgument("robust MI: bins must be in [2, 256]");
   if (tiles_x < 1 || tiles_y < 1 || tiles_x > 64 || tiles_y > 64) return InvalidArgument("robust MI: tiles must be in [1, 64]");

@@ -87,6 +87,32 @@ StatusOr<MiRegistration> RegisterMi(const cv::Mat& moving, const cv::Mat& refere
                                     const MiRegistrationOptions& options = {},
                                     const Eigen::Vector2d& initial_shift = Eigen::Vector2d::Zero());
 
+// The zoom between two views along the optical axis (a vmap extension of ch. 5: where the key
+// images are (how far along the edge the robot is) from the view's expansion, for MI maps, which
+// keep no features). Model: reference(x) = moving(c + (x - c) / z + shift), c the principal
+// point; z > 1 when the reference was taken nearer the scene. For a camera driving at a plane
+// at depth Z, z = Z_moving / Z_reference. MI is evaluated at every log z of a grid on a level
+// reduced `coarse_levels` times (the same compared domain for every z: the reference's pixels
+// whose sources stay inside the moving image at the grid's smallest z), then the best grid point
+// is refined on the full level by parabolas through it and its neighbours, halving the step.
+struct MiZoomOptions {
+  int bins = 8;
+  double centre_log_zoom = 0.0;  // the grid's centre (a prediction)
+  double half_range = 0.2;       // log z in centre +- half_range
+  double coarse_step = 0.02;     // the grid's step in log z
+  int coarse_levels = 1;         // pyrDown levels for the grid (0: the given level)
+  int refinements = 2;           // parabola steps on the given level
+  Status Validate() const;
+};
+struct MiZoom {
+  double zoom = 1.0;     // z
+  double mi = 0.0;       // MI at z on the given level
+  double curvature = 0;  // -d2 MI / d(log z)^2 at the optimum by the last parabola (> 0: a peak)
+  bool at_bound = false; // the grid's best was at an end of its range (the optimum may lie beyond)
+};
+StatusOr<MiZoom> RegisterMiZoom(const cv::Mat& moving, const cv::Mat& reference, const Eigen::Vector2d& centre,
+                                const Eigen::Vector2d& shift = Eigen::Vector2d::Zero(), const MiZoomOptions& options = {});
+
 // Normalized MI robust to occluders (a vmap extension of ch. 5: the thesis's global MI drops from
 // 0.95 to 0.1 when a person walks close in front of the camera, and initial localization then
 // preferred a key image 5 m away whose dark door matched the person). The registered pair (moving

@@ -347,5 +347,59 @@ TEST(OcclusionRobustMi, BadInputIsRefused) {
   EXPECT_FALSE(bad.Validate().ok());
 }
 
+// A 160x120 view of a textured plane from a camera zoomed by z about c and shifted: view(x) =
+// scene(c + (x - c) / z + t), the scene a larger texture.
+cv::Mat ZoomedView(const cv::Mat& scene, double z, const Eigen::Vector2d& c, const Eigen::Vector2d& t) {
+  const double iz = 1.0 / z;
+  const Eigen::Vector2d o = Eigen::Vector2d(80, 60);  // where the view's c lies in the scene, minus c
+  const cv::Matx23d m(iz, 0, o.x() + c.x() + t.x() - c.x() * iz, 0, iz, o.y() + c.y() + t.y() - c.y() * iz);
+  cv::Mat view;
+  cv::warpAffine(scene, view, m, cv::Size(160, 120), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REFLECT);
+  return view;
+}
+
+TEST(MiZoom, RecoversAKnownZoom) {
+  const cv::Mat scene = Textured(4);  // 320x240
+  const Eigen::Vector2d c(78.3, 61.2);
+  const cv::Mat moving = ZoomedView(scene, 1.0, c, Eigen::Vector2d::Zero());
+  for (double z : {0.88, 0.95, 1.0, 1.03, 1.07, 1.16}) {
+    // The reference seen from nearer (z > 1) and turned a little (a shift the caller knows).
+    const Eigen::Vector2d t(2.5, -1.0);
+    const cv::Mat reference = ZoomedView(scene, z, c, t);
+    auto r = RegisterMiZoom(moving, reference, c, t);
+    ASSERT_TRUE(r.ok()) << r.status().message();
+    EXPECT_NEAR(std::log(r->zoom), std::log(z), 0.003) << z;
+    EXPECT_GT(r->curvature, 0) << z;
+    EXPECT_FALSE(r->at_bound) << z;
+  }
+  // Outside the grid's range the optimum is at its end, and says so.
+  MiZoomOptions narrow;
+  narrow.half_range = 0.04;
+  auto r = RegisterMiZoom(moving, ZoomedView(scene, 1.16, c, Eigen::Vector2d::Zero()), c, Eigen::Vector2d::Zero(), narrow);
+  ASSERT_TRUE(r.ok());
+  EXPECT_TRUE(r->at_bound);
+  // Centred on a prediction, a narrow grid finds it.
+  narrow.centre_log_zoom = std::log(1.15);
+  r = RegisterMiZoom(moving, ZoomedView(scene, 1.16, c, Eigen::Vector2d::Zero()), c, Eigen::Vector2d::Zero(), narrow);
+  ASSERT_TRUE(r.ok());
+  EXPECT_NEAR(std::log(r->zoom), std::log(1.16), 0.003);
+  EXPECT_FALSE(r->at_bound);
+}
+
+TEST(MiZoom, BadInputIsRefused) {
+  const cv::Mat a = Textured(1);
+  const Eigen::Vector2d c(160, 120);
+  EXPECT_FALSE(RegisterMiZoom(a, cv::Mat(), c).ok());
+  EXPECT_FALSE(RegisterMiZoom(a, a(cv::Rect(0, 0, 100, 100)).clone(), c).ok());
+  EXPECT_FALSE(RegisterMiZoom(a, a, Eigen::Vector2d(NAN, 0)).ok());
+  EXPECT_FALSE(RegisterMiZoom(a, a, Eigen::Vector2d(-50, 120)).ok());  // no domain
+  MiZoomOptions bad;
+  bad.coarse_step = 0;
+  EXPECT_FALSE(RegisterMiZoom(a, a, c, Eigen::Vector2d::Zero(), bad).ok());
+  bad = {};
+  bad.half_range = 2;
+  EXPECT_FALSE(bad.Validate().ok());
+}
+
 }  // namespace
 }  // namespace vmap
