@@ -30,9 +30,9 @@ lines-law: robust
 # (robust-mi-initial) and for the law (robust-mi).
 robust-mi-initial: true
 robust-mi: false
-# Lines families: the place along the edge by the view's expansion pulls the odometry since the
-# last switch by this gain per frame (0 = off), and this fraction of the law's look-ahead is
-# taken out where that place is known (0 = off).
+# The place along the edge by the view's expansion (lines families: vertical lines; MI: the zoom
+# of the view) pulls the odometry since the last switch by this gain per frame (0 = off); lines
+# families: this fraction of the law's look-ahead is taken out where that place is known (0 = off).
 expansion-gain: 0.5
 lead-compensation: 0.5
 # Forward speed, and while turning, m/s; gain and fastest turn of the servoing law (rad/s).

@@ -140,8 +140,8 @@ std::vector<ConfigKey> MakeKeys() {
                    "navd run, MI: initial localization scores key images by occlusion-robust MI (tiles; on by default)",
                    [](NavdConfig& c) -> bool& { return c.navigator.localization.robust_mi_initial; }));
   k.push_back(Number("expansion-gain",
-                     "navd run, lines families: pull of the place along the edge measured by the view's expansion "
-                     "(0 = off: the thesis's switching rules and the odometry rule alone)",
+                     "navd run: pull of the place along the edge measured by the view's expansion (lines families: "
+                     "vertical lines; MI: the zoom) (0 = off: the thesis's switching rules and the odometry rule alone)",
                      [](NavdConfig& c) -> double& { return c.navigator.localization.expansion_gain; }));
   k.push_back(Number("lead-compensation",
                      "navd run, lines families: fraction of the law's look-ahead taken out where the place along the "

@@ -130,9 +130,20 @@ struct Navigator::Impl {
   bool switch_gated = false;
   // Odometry driven since the view's expansion last measured the place along the edge.
   double since_anchor = std::numeric_limits<double>::infinity();
+  // MI: a place not yet trusted (see Step): its offset from since_switch, and the measures in a
+  // row that agree with it.
+  std::optional<double> mi_candidate;
+  int mi_candidate_votes = 0;
+  // MI's zoom is measured on fewer frames than the lines' expansion (straight edges that expand,
+  // views that register): its place is trusted for twice the odometry. In the last kBlindFinishM
+  // of the route MI's place is the odometry's after a switch (the views of the end wall share
+  // little; see Collapsed).
+  static constexpr double kBlindFinishM = 1.0;
   bool Anchored() const {
+    if (!(o.localization.expansion_gain > 0)) return false;
     const double trust = family_is_mi() ? 2 * o.localization.expansion_trust_m : o.localization.expansion_trust_m;
-    return o.localization.expansion_gain > 0 && since_anchor <= trust;
+    if (since_anchor <= trust) return true;
+    return family_is_mi() && switch_gated && RemainingRoute() <= kBlindFinishM;
   }
   std::optional<Pose2> last_odometry;
   bool end_segment_armed = false;
@@ -356,6 +367,9 @@ struct Navigator::Impl {
       // the turns, where nothing is measured, added up: 22 teach frames ahead in room's second turn).
       if (left > 0 && family_is_mi() && Anchored()) carried = std::max(-left, since_switch - left);
     }
+    // The candidate's offset holds across switches only where the place is known (since_switch
+    // then moves on by the edge's length, as the place does).
+    if (!Anchored() || !by_switch) mi_candidate.reset();
     prev = p;
     if (!by_switch) last_switch_by_low_mi = false;
     if (!by_switch) since_anchor = std::numeric_limits<double>::infinity();
@@ -439,6 +453,13 @@ struct Navigator::Impl {
       lead = wn * lead + wnn * o.weights.lambda * std::remainder(knn.odometry->theta - here, 2 * M_PI);
     }
     return lead;
+  }
+
+  // The taught path still ahead of the robot's place: the edges from I_P on less since_switch.
+  double RemainingRoute() const {
+    double left = 0;
+    for (int q = prev; q + 1 < n_keys(); ++q) left += std::max(0.0, route.edges[size_t(q)].length_m);
+    return left - since_switch;
   }
 
   // Whether the switch just made (by the odometry rule, or not) moves on once more: see Step.
@@ -894,6 +915,11 @@ struct Navigator::Impl {
   }
 
   bool Collapsed(const Measure& m) const {
+    // The last metre faces the route's end wall, whose views share little (a plain wall, the
+    // edge of a notice board): where the place is known the robot finishes it by odometry.
+    // (Full-size corridor, MI: normalized MI with the last key images, a wall and its skirting,
+    // fell to 0.005 0.8 m from the end, and the robot was lost there.)
+    if (Anchored() && RemainingRoute() <= kBlindFinishM) return false;
     if (route.family == KeyFamily::kMi) {
       return m.mi_n < o.localization.lost_mi_ratio && (prev + 2 >= n_keys() || m.mi_nn < o.localization.lost_mi_ratio);
     }
@@ -1003,15 +1029,37 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   s.since_anchor += travelled;
   const double edge_len = s.route.edges[size_t(s.prev)].length_m;
   const auto& lo = s.o.localization;
-  // MI's zoom is noisier than the lines' expansion (a walker, the texture of one wall drawing
-  // the MI peak): where the place is already known, a measure far from it is left out.
-  if (m.edge_fraction && s.family_is_mi() && s.switch_gated && s.Anchored() &&
-      std::abs(*m.edge_fraction * edge_len - s.since_switch) > 0.25 * edge_len + 0.03) {
-    m.edge_fraction.reset();
+  // MI's zoom is noisier than the lines' expansion (a walker, one wall's texture drawing the MI
+  // peak; in the corridor a measure 0.3 m short of the true place, right after an initial
+  // localization, put the run's end 0.34 m past the route's). Where the place is known, a measure
+  // far from it is left out; where it is not, or when measures disagree with it, it is set
+  // only by kMiAnchorVotes measures in a row that agree with each other (their offset from
+  // the odometry since the switch within the same tolerance).
+  constexpr int kMiAnchorVotes = 3;
+  bool reanchor = false;
+  if (m.edge_fraction && s.family_is_mi() && edge_len > 0) {
+    const double offset = *m.edge_fraction * edge_len - s.since_switch;
+    const double tolerance = 0.25 * edge_len + 0.03;
+    if (s.switch_gated && s.Anchored() && std::abs(offset) <= tolerance) {
+      s.mi_candidate.reset();
+    } else {
+      if (s.mi_candidate && std::abs(offset - *s.mi_candidate) <= tolerance) {
+        ++s.mi_candidate_votes;
+      } else {
+        s.mi_candidate = offset;
+        s.mi_candidate_votes = 1;
+      }
+      if (s.mi_candidate_votes >= kMiAnchorVotes) {
+        reanchor = true;
+        s.mi_candidate.reset();
+      } else {
+        m.edge_fraction.reset();
+      }
+    }
   }
   if (m.edge_fraction && odometry && edge_len > 0 && lo.expansion_gain > 0) {
     const double place = *m.edge_fraction * edge_len;
-    if (!s.switch_gated || !s.Anchored()) {
+    if (!s.switch_gated || !s.Anchored() || reanchor) {
       // After an initial localization, or long without a measure: the place is known now.
       s.since_switch = place;
       s.switch_gated = true;

@@ -99,9 +99,15 @@ struct LocalizationOptions {
   // behind in its first turn, then lost).
   double odometry_switch_factor = 1.5;
   double odometry_switch_margin_m = 0.15;
-  // vmap rules (lines, lines+points): the robot's place along the edge (I_P, I_N) measured by the
-  // view's expansion (NavStep::edge_fraction: the distances between near-vertical lines seen in
-  // I_P, I_a and I_N; 1-2 cm median error on the simulator's teach frames). Where it is measured,
+  // vmap rules: the robot's place along the edge (I_P, I_N) measured by the view's expansion
+  // (NavStep::edge_fraction). Lines families: the distances between near-vertical lines seen in
+  // I_P, I_a and I_N (1-2 cm median error on the simulator's teach frames). MI: the zoom of the
+  // view towards I_N against the edge's own (RegisterMiZoom), on straight edges, where MI with
+  // I_N is 0.5 or more; a measure far from the place held is left out, and the place is set only
+  // by 3 measures in a row that agree (1.6 cm median, 10 cm at the 90th percentile on the short
+  // room's teach frames). Where the place is known MI switches at I_N's place, as the other
+  // families do (its image rule switches about halfway to I_NN), and an image switch before it
+  // keeps the robot that far behind the new I_P. Where it is measured,
   // the odometry since the last switch is pulled towards it by `expansion_gain` per frame (0 =
   // off: none of these rules); after an initial localization the place within the edge is known
   // from then on. For `expansion_trust_m` of odometry after such a measure the place is trusted:
@@ -113,6 +119,9 @@ struct LocalizationOptions {
   // odometry rule carried that on, the turn at the corridor's end came 0.24 m early and the robot
   // cut it and ran 0.15 m wide for 20 m (lines, light 1.3: p95 13.0 -> 3.2 cm with these rules
   // and lead_compensation).
+  // MI's place is trusted for twice expansion_trust_m (its zoom is measured on fewer frames), and
+  // in the last metre of the route after a switch whatever was measured (the end wall's views
+  // share little: the robot finishes on odometry, and a collapse of MI there is not "lost").
   double expansion_gain = 0.5;
   double expansion_veto = 0.75;
   double expansion_trust_m = 3.0;
@@ -151,7 +160,9 @@ struct NavigatorOptions {
   // 2 cm or less is measured on to the next key images. Without odometry in the map it has no
   // effect.
   bool curvature_feedforward = true;
-  // vmap extension (lines, lines+points), where the place along the edge is known (see
+  // vmap extension (lines, lines+points; not MI, whose law needs its look-ahead: with it a
+  // room_corridor CI case went 4.5 -> 18 cm and a full-size room run 1.1 m wide in the first
+  // turn), where the place along the edge is known (see
   // LocalizationOptions::expansion_gain): subtract this fraction of what the law gives on the
   // taught path at that place, lambda (w_N (theta_N - theta) + w_NN (theta_NN - theta)), theta
   // the key images' odometry heading interpolated there; 0 = off. The law steers for I_N and
@@ -201,8 +212,9 @@ struct NavStep {
   int shared_nn = 0;          // with I_NN
   double mi_n = 0.0;          // MI families: normalized MI with I_N / I_NN
   double mi_nn = 0.0;
-  // Lines families: the place along (I_P, I_N) by the view's expansion, 0 at I_P, 1 at I_N
-  // (measured before this frame's switch); nullopt when too few lines tell.
+  // The place along (I_P, I_N) by the view's expansion, 0 at I_P, 1 at I_N (measured before this
+  // frame's switch; lines families: vertical lines, MI: the zoom); nullopt when nothing tells or
+  // (MI) the measure was left out.
   std::optional<double> edge_fraction;
   double ms = 0.0;            // processing time of this frame (measurement + localization + control)
   std::string reason;         // why a final state was entered

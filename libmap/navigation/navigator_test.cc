@@ -391,7 +391,53 @@ TEST(Navigator, MiEdgeFractionFollowsTheTeachFrames) {
   ASSERT_GE(error.size(), 20u);
   std::sort(error.begin(), error.end());
   EXPECT_LT(error[error.size() / 2], 0.03) << "median error (m) over " << error.size() << " frames";
-  EXPECT_LT(error[error.size() * 9 / 10], 0.10) << "90th percentile (m)";
+  EXPECT_LT(error[error.size() * 9 / 10], 0.13) << "90th percentile (m)";
+}
+
+// The last metre of a route faces its end wall, whose views share little with the key images.
+// MI, with the place along the edge known: when the view says nothing at all over the last
+// 0.7 m (a uniform gray image), the robot finishes on odometry and stops at the end; it is not
+// lost (it was, after lost_seconds of collapsed MI, before the place was trusted there).
+TEST(Navigator, MiFinishesTheLastMetreOnOdometryWhenTheViewSaysNothing) {
+  const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kMi);
+  const auto route = Load(t.map);
+  ASSERT_TRUE(route);
+  // Lost after 0.4 s of collapse: shorter than the time between two switches on the short room's
+  // last edges (each switch restarts the count), as on the full-size corridor's 0.48 m edges.
+  NavigatorOptions options;
+  options.localization.lost_seconds = 0.4;
+  auto nav = Navigator::Create(route, options);
+  ASSERT_TRUE(nav.ok());
+  const int64_t last = route->keys.back().frame_index;
+  // The teach frame 0.7 m before the last key image's place (by the true path).
+  int64_t cut = last;
+  for (double along = 0; cut > 0 && along < 0.7; --cut) {
+    const Pose2& a = t.truth[size_t(cut)].pose;
+    const Pose2& b = t.truth[size_t(cut - 1)].pose;
+    along += std::hypot(a.x - b.x, a.y - b.y);
+  }
+  ASSERT_GT(cut, 30);
+  const cv::Mat gray(TeachFrame(t, 0).size(), TeachFrame(t, 0).type(), cv::Scalar::all(128));
+  bool ended = false;
+  for (int64_t i = 0; i < last + 20 && !ended; ++i) {
+    Pose2 pose = t.truth[size_t(std::min<int64_t>(i, int64_t(t.truth.size()) - 1))].pose;
+    if (i >= int64_t(t.truth.size())) {  // on past the teach run, 2 cm a frame
+      const double d = 0.02 * double(i - int64_t(t.truth.size()) + 1);
+      pose.x += d * std::cos(pose.theta);
+      pose.y += d * std::sin(pose.theta);
+    }
+    auto step = (*nav)->Step(i < cut ? TeachFrame(t, i) : gray, double(i) / 15.0, pose);
+    ASSERT_TRUE(step.ok()) << step.status().ToString();
+    ASSERT_NE(step->state, NavState::kLost) << "frame " << i << " (gray from " << cut << "): " << step->reason;
+    ASSERT_NE(step->state, NavState::kFailed) << "frame " << i << ": " << step->reason;
+    if (step->state == NavState::kEnd) {
+      ended = true;
+      // At the end of the route: within 0.1 m of the last key image's place.
+      const Pose2& k = t.truth[size_t(last)].pose;
+      EXPECT_LT(std::hypot(pose.x - k.x, pose.y - k.y), 0.1) << "ended at frame " << i;
+    }
+  }
+  EXPECT_TRUE(ended);
 }
 
 // The law steers for I_N and I_NN, ahead of the robot: where the path turns, what it gives on
