@@ -399,6 +399,8 @@ INSTANTIATE_TEST_SUITE_P(
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.3, 0.7, 32},
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.0, 1.3, 33},
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.3, 0.7, 34},
+                      LoopCase{"room", KeyFamily::kMi, CombineLaw::kWeighted, 0.0, 0.7, 31},
+                      LoopCase{"room", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 0.7, 34},
                       LoopCase{"corridor", KeyFamily::kLines, CombineLaw::kWeighted, 0.3, 1.3, 5},
                       LoopCase{"corridor", KeyFamily::kLines, CombineLaw::kWeighted, 0.3, 1.3, 23},
                       LoopCase{"corridor", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.0, 0.7, 6},
@@ -422,27 +424,25 @@ INSTANTIATE_TEST_SUITE_P(
 
 // Known failures, measured on this machine (2026-12-13, 07:48, MI at 09:45; all again at 12:20
 // after room_corridor's world and the catch-up changed, lines + points at 13:05 after the USAC
-// essential matrix, MI at 15:50 after its curvature feed-forward and switch gate; run them with
+// essential matrix, MI at 15:50 after its curvature feed-forward and switch gate, MI again at
+// 20:05 after its place along the edge by the view's zoom; run them with
 // --gtest_also_run_disabled_tests; p95 of the lateral error). In
 // `room`, lines + points weighted is lost in the second turn on seed 31 (start, light 0.7: the
 // heading stays at 0.6 rad where the path turns to 1.57, 44 cm) and runs wide on seeds 33 (6.7 cm)
 // and 34 (5.7 cm); it passes on seeds 2 and 32 (4.0, 4.2 cm, in CI); least squares passes on all
-// five seeds (3.0-4.9 cm, in CI). MI in `room` is 0.9 cm wide on seed 33 (MoreSeeds) but is
-// lost once there and relocalizes, which makes 25 key switches over 26 key images (the test
-// allows 24); it reaches the end on 31, 32, 34 but runs wide, p95 12.8, 13.0, 26.5 cm: its switches race ahead of the
-// robot where the view matches little (normalized MI 0.2-0.3), or fall behind in the second
-// turn, and the rotation the MI law estimates is off by up to 0.2 rad there; on seed 4 it is
-// lost in the turn. room_corridor MI passes on seeds 12, 21, 22, 32 (7.4, 2.9, 1.8, 5.2 cm, in
-// CI), 31 and 33 (9.2, 2.7 cm), and runs wide on 34 (11.8 cm). Corridor MI passes on seeds 8 and
-// 22 (in CI). They stay failing here, not loosened, until the navigation core meets the issue's
+// five seeds (3.0-4.9 cm, in CI). MI in `room` passes on seeds 31 and 34 (5.4, 6.6 cm, in CI;
+// 12.8 and 26.5 cm before its place along the edge), runs wide on 32 (11.6 cm), is 8.6 cm wide
+// on 33 but lost once there and relocalizes, which makes 25 key switches over 26 key images (the
+// test allows 24), and on seed 4 it is lost in the turn. room_corridor MI passes on seeds 12,
+// 21, 22, 32 (7.4, 3.0, 1.9, 2.4 cm, in CI), 33 and 34 (2.7, 5.0 cm), and runs wide on 31
+// (17.0 cm; 9.2 before). Corridor MI passes on seeds 8 and 22 (in CI). They stay failing here, not loosened, until the navigation core meets the issue's
 // targets.
 INSTANTIATE_TEST_SUITE_P(
     DISABLED_KnownFailures, ClosedLoop,
     ::testing::Values(LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.0, 0.7, 31},
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.0, 1.3, 33},
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 0.7, 34},
-                      LoopCase{"room", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 0.7, 4},
-                      LoopCase{"room", KeyFamily::kMi, CombineLaw::kWeighted, 0.0, 0.7, 31}),
+                      LoopCase{"room", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 0.7, 4}),
     CaseName);
 
 // More seeds for evaluating a change of the navigation core (not run in CI; about 6 minutes on two
