@@ -330,21 +330,24 @@ TEST(Navigator, MiSwitchesWaitForTheOdometry) {
   EXPECT_TRUE(switched);
 }
 
-// The place along (I_P, I_N) by the view's expansion follows the teach frames between the two
-// key images: the true fraction is the frame's distance from I_P's place over the edge's.
-TEST(Navigator, EdgeFractionFollowsTheTeachFrames) {
-  const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kLines);
-  const auto route = Load(t.map);
-  ASSERT_TRUE(route);
-  auto nav = Navigator::Create(route);
-  ASSERT_TRUE(nav.ok());
+// The error (m) of the place along (I_P, I_N) against the teach frames between the two key
+// images, on the frames that measure it: the true fraction is the frame's distance from I_P's
+// place over the edge's. Sorted.
+std::vector<double> EdgeFractionErrors(KeyFamily family) {
   std::vector<double> error;
+  const auto t = testing::MakeTeachMap(ShortRoom(), family);
+  const auto route = Load(t.map);
+  EXPECT_TRUE(route);
+  if (!route) return error;
+  auto nav = Navigator::Create(route);
+  EXPECT_TRUE(nav.ok());
+  if (!nav.ok()) return error;
   int prev = -1;
   const int64_t frames = route->keys.back().frame_index + 1;
   for (int64_t i = 0; i < frames; ++i) {
     auto step = (*nav)->Step(TeachFrame(t, i), double(i) / 15.0, t.truth[size_t(i)].pose);
-    ASSERT_TRUE(step.ok()) << step.status().ToString();
-    if (step->state != NavState::kLocalized) break;
+    EXPECT_TRUE(step.ok()) << step.status().ToString();
+    if (!step.ok() || step->state != NavState::kLocalized) break;
     // Measured against the pair held before this frame's switch.
     if (step->edge_fraction && prev >= 0 && !step->switched) {
       const Pose2& a = t.truth[size_t(route->keys[size_t(prev)].frame_index)].pose;
@@ -356,40 +359,23 @@ TEST(Navigator, EdgeFractionFollowsTheTeachFrames) {
     }
     prev = step->prev;
   }
-  ASSERT_GE(error.size(), 20u);
   std::sort(error.begin(), error.end());
+  return error;
+}
+
+// Lines: the expansion of near-vertical lines between I_P, I_a and I_N.
+TEST(Navigator, EdgeFractionFollowsTheTeachFrames) {
+  const std::vector<double> error = EdgeFractionErrors(KeyFamily::kLines);
+  ASSERT_GE(error.size(), 20u);
   EXPECT_LT(error[error.size() / 2], 0.02) << "median error (m) over " << error.size() << " frames";
   EXPECT_LT(error[error.size() * 9 / 10], 0.06) << "90th percentile (m)";
 }
 
-// MI maps keep no lines: the place along the edge is measured by the zoom of the view towards
-// I_N (RegisterMiZoom) against the zoom of the edge itself. Over the short room teach run's
-// frames, on the edges where it is measured (straight ones), it follows the true place.
+// MI maps keep no lines: the zoom of the view towards I_N (RegisterMiZoom) against the zoom of
+// the edge itself, on the edges where it is measured (straight ones) and kept (the gate).
 TEST(Navigator, MiEdgeFractionFollowsTheTeachFrames) {
-  const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kMi);
-  const auto route = Load(t.map);
-  ASSERT_TRUE(route);
-  auto nav = Navigator::Create(route);
-  ASSERT_TRUE(nav.ok());
-  std::vector<double> error;
-  int prev = -1;
-  const int64_t frames = route->keys.back().frame_index + 1;
-  for (int64_t i = 0; i < frames; ++i) {
-    auto step = (*nav)->Step(TeachFrame(t, i), double(i) / 15.0, t.truth[size_t(i)].pose);
-    ASSERT_TRUE(step.ok()) << step.status().ToString();
-    if (step->state != NavState::kLocalized) break;
-    if (step->edge_fraction && prev >= 0 && !step->switched) {
-      const Pose2& a = t.truth[size_t(route->keys[size_t(prev)].frame_index)].pose;
-      const Pose2& b = t.truth[size_t(route->keys[size_t(prev + 1)].frame_index)].pose;
-      const Pose2& x = t.truth[size_t(i)].pose;
-      const double len = std::hypot(b.x - a.x, b.y - a.y);
-      const double along = ((x.x - a.x) * (b.x - a.x) + (x.y - a.y) * (b.y - a.y)) / (len * len);
-      error.push_back(std::abs(*step->edge_fraction - along) * len);
-    }
-    prev = step->prev;
-  }
+  const std::vector<double> error = EdgeFractionErrors(KeyFamily::kMi);
   ASSERT_GE(error.size(), 20u);
-  std::sort(error.begin(), error.end());
   EXPECT_LT(error[error.size() / 2], 0.03) << "median error (m) over " << error.size() << " frames";
   EXPECT_LT(error[error.size() * 9 / 10], 0.13) << "90th percentile (m)";
 }
