@@ -772,7 +772,7 @@ struct Navigator::Impl {
   // MI's place along the edge (I_P, I_N) from the view's zoom (see RegisterMiZoom): facing a
   // plane at depth Z_N from I_N, the zoom from I_a to I_N is 1 + (L - x) / Z_N and from I_P to
   // I_N 1 + L / Z_N, so x / L = 1 - (z_aN - 1) / (z_PN - 1), whatever Z_N. nullopt where the
-  // edge's own zoom is under kMinEdgeZoom (a turn on the spot, or a far scene).
+  // edge is not usable (MiEdgeZoomUsable: it turns, or hardly expands) or MI with I_N is low.
   std::optional<double> MiEdgeFraction(std::optional<double> z_an, double mi_n) {
     // Below these the zoom is noise: a view that barely registers (a walker, low light), an edge
     // whose view turns (the rotation's image motion is no zoom), one that hardly expands.

@@ -121,7 +121,8 @@ struct LocalizationOptions {
   // and lead_compensation).
   // MI's place is trusted for twice expansion_trust_m (its zoom is measured on fewer frames), and
   // in the last metre of the route after a switch whatever was measured (the end wall's views
-  // share little: the robot finishes on odometry, and a collapse of MI there is not "lost").
+  // share little: the robot finishes on odometry). In that last metre a collapse of the
+  // similarity is not "lost" for any family whose place is known.
   double expansion_gain = 0.5;
   double expansion_veto = 0.75;
   double expansion_trust_m = 3.0;
