@@ -1029,18 +1029,24 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   s.since_anchor += travelled;
   const double edge_len = s.route.edges[size_t(s.prev)].length_m;
   const auto& lo = s.o.localization;
-  // MI's zoom is noisier than the lines' expansion (a walker, one wall's texture drawing the MI
-  // peak; in the corridor a measure 0.3 m short of the true place, right after an initial
-  // localization, put the run's end 0.34 m past the route's). Where the place is known, a measure
-  // far from it is left out; where it is not, or when measures disagree with it, it is set
-  // only by kMiAnchorVotes measures in a row that agree with each other (their offset from
-  // the odometry since the switch within the same tolerance).
+  // MI's zoom is noisier than the lines' expansion, and biased in places (a walker, one wall's
+  // texture drawing the MI peak; the full-size corridor's measures ran 0.2-0.5 m ahead of the
+  // true place, and the end wall's too). Where the place is known, a measure more than
+  // kMiGate of the edge (plus 2 cm) from it is left out, and the odometry carries the place until
+  // its trust runs out (with a gate of a quarter of the edge plus 3 cm and re-anchoring on three
+  // measures that agree, biased measures crept the place ahead and full-size runs stopped
+  // 0.5-1.6 m short or drove into the corridor's wall). Where the place is not known it is set
+  // only by kMiAnchorVotes measures in a row that agree with each other (their offset from the
+  // odometry since the switch within the same tolerance; one measure 0.3 m short right after an
+  // initial localization had put the corridor's run end 0.34 m past the route's).
   constexpr int kMiAnchorVotes = 3;
+  constexpr double kMiGate = 0.15, kMiGateM = 0.02;
   bool reanchor = false;
   if (m.edge_fraction && s.family_is_mi() && edge_len > 0) {
     const double offset = *m.edge_fraction * edge_len - s.since_switch;
-    const double tolerance = 0.25 * edge_len + 0.03;
-    if (s.switch_gated && s.Anchored() && std::abs(offset) <= tolerance) {
+    const double tolerance = kMiGate * edge_len + kMiGateM;
+    if (s.switch_gated && s.Anchored()) {
+      if (std::abs(offset) > tolerance) m.edge_fraction.reset();
       s.mi_candidate.reset();
     } else {
       if (s.mi_candidate && std::abs(offset - *s.mi_candidate) <= tolerance) {

@@ -103,9 +103,10 @@ struct LocalizationOptions {
   // (NavStep::edge_fraction). Lines families: the distances between near-vertical lines seen in
   // I_P, I_a and I_N (1-2 cm median error on the simulator's teach frames). MI: the zoom of the
   // view towards I_N against the edge's own (RegisterMiZoom), on straight edges, where MI with
-  // I_N is 0.5 or more; a measure far from the place held is left out, and the place is set only
-  // by 3 measures in a row that agree (1.6 cm median, 10 cm at the 90th percentile on the short
-  // room's teach frames). Where the place is known MI switches at I_N's place, as the other
+  // I_N is 0.5 or more. Where the place is known a measure more than 15 % of the edge (plus 2 cm)
+  // from it is left out, and the odometry carries the place until its trust runs out; where it
+  // is not, it is set only by 3 measures in a row that agree (1.4 cm median, 5 cm at the 90th
+  // percentile on the short room's teach frames). Where the place is known MI switches at I_N's place, as the other
   // families do (its image rule switches about halfway to I_NN), and an image switch before it
   // keeps the robot that far behind the new I_P. Where it is measured,
   // the odometry since the last switch is pulled towards it by `expansion_gain` per frame (0 =

@@ -376,8 +376,8 @@ TEST(Navigator, EdgeFractionFollowsTheTeachFrames) {
 TEST(Navigator, MiEdgeFractionFollowsTheTeachFrames) {
   const std::vector<double> error = EdgeFractionErrors(KeyFamily::kMi);
   ASSERT_GE(error.size(), 20u);
-  EXPECT_LT(error[error.size() / 2], 0.03) << "median error (m) over " << error.size() << " frames";
-  EXPECT_LT(error[error.size() * 9 / 10], 0.13) << "90th percentile (m)";
+  EXPECT_LT(error[error.size() / 2], 0.025) << "median error (m) over " << error.size() << " frames";
+  EXPECT_LT(error[error.size() * 9 / 10], 0.08) << "90th percentile (m)";
 }
 
 // The last metre of a route faces its end wall, whose views share little with the key images.
