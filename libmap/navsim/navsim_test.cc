@@ -425,7 +425,7 @@ INSTANTIATE_TEST_SUITE_P(
 // Known failures, measured on this machine (2026-12-13, 07:48, MI at 09:45; all again at 12:20
 // after room_corridor's world and the catch-up changed, lines + points at 13:05 after the USAC
 // essential matrix, MI at 15:50 after its curvature feed-forward and switch gate, MI again at
-// 20:05 after its place along the edge by the view's zoom; run them with
+// 20:05 and 20:58 after its place along the edge by the view's zoom; run them with
 // --gtest_also_run_disabled_tests; p95 of the lateral error). In
 // `room`, lines + points weighted is lost in the second turn on seed 31 (start, light 0.7: the
 // heading stays at 0.6 rad where the path turns to 1.57, 44 cm) and runs wide on seeds 33 (6.7 cm)
@@ -434,8 +434,8 @@ INSTANTIATE_TEST_SUITE_P(
 // 12.8 and 26.5 cm before its place along the edge), runs wide on 32 (11.6 cm), is 8.6 cm wide
 // on 33 but lost once there and relocalizes, which makes 25 key switches over 26 key images (the
 // test allows 24), and on seed 4 it is lost in the turn. room_corridor MI passes on seeds 12,
-// 21, 22, 32 (7.4, 3.0, 1.9, 2.4 cm, in CI), 33 and 34 (2.7, 5.0 cm), and runs wide on 31
-// (17.0 cm; 9.2 before). Corridor MI passes on seeds 8 and 22 (in CI). They stay failing here, not loosened, until the navigation core meets the issue's
+// 21, 22, 32 (7.4, 3.0, 2.0, 2.4 cm, in CI), 31, 33 and 34 (5.5, 2.7, 5.0 cm). Corridor MI
+// passes on seeds 8 and 22 (in CI). They stay failing here, not loosened, until the navigation core meets the issue's
 // targets.
 INSTANTIATE_TEST_SUITE_P(
     DISABLED_KnownFailures, ClosedLoop,
