@@ -1,7 +1,8 @@
 // Mutual information between two images (thesis ch. 5, eqs. 5.1-5.21; [DM12], [DM13]): the value
 // with N_c histogram bins and a cubic B-spline Parzen window, its gradient and Hessian with
-// respect to a 2D image translation and to the robot's rotation, and multi-scale Newton
-// registration over a 2D translation (5.8-5.9).
+// respect to a 2D image translation and to the robot's rotation, multi-scale Newton
+// registration over a 2D translation (5.8-5.9), and (vmap) the zoom between two views along the
+// optical axis (RegisterMiZoom: where along an edge MI maps are, from the view's expansion).
 //
 // Images: 8-bit (gray or BGR) or CV_32F gray in [0, 255], same size. "Moving" is the image whose
 // pixels move with the parameters (the current image I), "reference" is fixed (the key image
