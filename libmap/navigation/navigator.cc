@@ -743,7 +743,7 @@ struct Navigator::Impl {
 
   // The zoom of the view from key image k to k + 1 at the control level (RegisterMiZoom after a
   // registration of the shift between them), made once per edge; nullopt where the zoom has no
-  // peak inside the searched range.
+  // peak inside the searched range. Called for k = I_P only (ControlImage keeps I_P to I_NN).
   std::optional<double> EdgeZoom(int k) {
     auto it = edge_zooms.find(k);
     if (it != edge_zooms.end()) return it->second;
@@ -751,12 +751,7 @@ struct Navigator::Impl {
     const NavKey& a = route.keys[size_t(k)];
     const NavKey& b = route.keys[size_t(k + 1)];
     auto r = RegisterMi(a.mi_image, b.mi_image, RegistrationOptions(false));
-    if (r.ok()) {
-      cv::Mat ca, cb;
-      cv::pyrDown(a.mi_image, ca);
-      cv::pyrDown(b.mi_image, cb);
-      z = ControlZoom(ca, cb, 0.5 * r->shift);
-    }
+    if (r.ok()) z = ControlZoom(ControlImage(k), ControlImage(k + 1), 0.5 * r->shift);
     return edge_zooms.emplace(k, z).first->second;
   }
 
@@ -771,19 +766,13 @@ struct Navigator::Impl {
 
   // MI's place along the edge (I_P, I_N) from the view's zoom (see RegisterMiZoom): facing a
   // plane at depth Z_N from I_N, the zoom from I_a to I_N is 1 + (L - x) / Z_N and from I_P to
-  // I_N 1 + L / Z_N, so x / L = 1 - (z_aN - 1) / (z_PN - 1), whatever Z_N. nullopt where the
-  // edge is not usable (MiEdgeZoomUsable: it turns, or hardly expands) or MI with I_N is low.
-  std::optional<double> MiEdgeFraction(std::optional<double> z_an, double mi_n) {
-    // Below these the zoom is noise: a view that barely registers (a walker, low light), an edge
-    // whose view turns (the rotation's image motion is no zoom), one that hardly expands.
-    constexpr double kMinMi = 0.5;
-    if (!z_an || mi_n < kMinMi) return std::nullopt;
-    const auto z_pn = MiEdgeZoomUsable();
-    if (!z_pn) return std::nullopt;
-    return 1 - (*z_an - 1) / (*z_pn - 1);
-  }
+  // I_N 1 + L / Z_N, so x / L = 1 - (z_aN - 1) / (z_PN - 1), whatever Z_N. MeasureMi measures
+  // z_aN only where the edge is usable (MiEdgeZoomUsable) and MI with I_N is kMinZoomMi or more.
+  static constexpr double kMinZoomMi = 0.5;  // below it the zoom is noise (a walker, low light)
+  static double MiEdgeFraction(double z_an, double z_pn) { return 1 - (z_an - 1) / (z_pn - 1); }
   // The zoom of the edge (I_P, I_N) where it is at least min_zoom - 1 and the edge turns by
-  // max_turn rad at most (by the key images' odometry, where they have it).
+  // max_turn rad at most (by the key images' odometry, where they have it): an edge whose view
+  // turns (the rotation's image motion is no zoom), or one that hardly expands, tells nothing.
   std::optional<double> MiEdgeZoomUsable(double min_zoom = 0.02, double max_turn = 0.05) {
     const NavKey& kp = route.keys[size_t(prev)];
     const NavKey& kn = route.keys[size_t(prev + 1)];
@@ -799,7 +788,12 @@ struct Navigator::Impl {
     Measure m;
     const int nx = prev + 1, nn = prev + 2;
     const Camera cam_control = MiCamera(2 * route.mi_downscale);
-    std::optional<double> z_an;
+    // The current image at the control level, for the rotation and the zoom.
+    cv::Mat ca;
+    cv::pyrDown(c.mi_image, ca);
+    // The edge's zoom where the place along it can be measured, and the view's zoom towards I_N.
+    std::optional<double> z_pn, z_an;
+    if (o.localization.expansion_gain > 0) z_pn = MiEdgeZoomUsable();
     auto term = [&](int k, double* normalized) -> std::optional<MiTerm> {
       const NavKey& key = route.keys[size_t(k)];
       auto r = RegisterMi(c.mi_image, key.mi_image, RegistrationOptions(true));
@@ -817,11 +811,7 @@ struct Navigator::Impl {
       // step from far away falls short by a factor of 3-5 (the MI is not quadratic there); the
       // converged rotation p* is passed to the law as the quadratic model with its maximum at p*
       // (L = p*, H = -1), so that the law's output is lambda (h1 p*_N + h2 p*_NN).
-      cv::Mat ca;
-      cv::pyrDown(c.mi_image, ca);
-      if (k == nx && r.ok() && o.localization.expansion_gain > 0 && MiEdgeZoomUsable()) {
-        z_an = ControlZoom(ca, ControlImage(k), 0.5 * r->shift);
-      }
+      if (k == nx && r.ok() && z_pn && *normalized >= kMinZoomMi) z_an = ControlZoom(ca, ControlImage(k), 0.5 * r->shift);
       auto p = IteratedMiRotation(ca, ControlImage(k), cam_control, mask);
       if (!p) return std::nullopt;
       return MiTerm{*p, -1.0};
@@ -830,7 +820,7 @@ struct Navigator::Impl {
     std::optional<MiTerm> tnn;
     if (nn < n_keys()) tnn = term(nn, &m.mi_nn);
     m.law = MiLaw(tn, tnn, o.weights);
-    m.edge_fraction = MiEdgeFraction(z_an, m.mi_n);
+    if (z_an) m.edge_fraction = MiEdgeFraction(*z_an, *z_pn);
     return m;
   }
 
@@ -1041,7 +1031,6 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   // initial localization had put the corridor's run end 0.34 m past the route's).
   constexpr int kMiAnchorVotes = 3;
   constexpr double kMiGate = 0.15, kMiGateM = 0.02;
-  bool reanchor = false;
   if (m.edge_fraction && s.family_is_mi() && edge_len > 0) {
     const double offset = *m.edge_fraction * edge_len - s.since_switch;
     const double tolerance = kMiGate * edge_len + kMiGateM;
@@ -1055,8 +1044,8 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
         s.mi_candidate = offset;
         s.mi_candidate_votes = 1;
       }
+      // Once they agree the place is set from the measure (below: it was not known).
       if (s.mi_candidate_votes >= kMiAnchorVotes) {
-        reanchor = true;
         s.mi_candidate.reset();
       } else {
         m.edge_fraction.reset();
@@ -1065,7 +1054,7 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   }
   if (m.edge_fraction && odometry && edge_len > 0 && lo.expansion_gain > 0) {
     const double place = *m.edge_fraction * edge_len;
-    if (!s.switch_gated || !s.Anchored() || reanchor) {
+    if (!s.switch_gated || !s.Anchored()) {
       // After an initial localization, or long without a measure: the place is known now.
       s.since_switch = place;
       s.switch_gated = true;
