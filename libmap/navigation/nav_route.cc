@@ -6,6 +6,7 @@
 
 #include "libmap/core/image_io.h"
 #include "libmap/core/matrix_blob.h"
+#include "libmap/similarity/mutual_information.h"
 
 namespace vmap {
 
@@ -94,6 +95,7 @@ StatusOr<std::shared_ptr<const NavRoute>> LoadNavRoute(MapStore& store, const st
   VMAP_ASSIGN_OR_RETURN(route->mapped_family, ParseKeyFamily(rec->family));
   route->family = options.family.value_or(route->mapped_family);
   route->mi_downscale = options.mi_downscale;
+  route->mi_gain_normalized = options.mi_gain_normalize;
 
   // Key image records of every sequence, by id (a route may later cross sequences).
   VMAP_ASSIGN_OR_RETURN(auto sequences, store.ListSequences());
@@ -149,6 +151,10 @@ StatusOr<std::shared_ptr<const NavRoute>> LoadNavRoute(MapStore& store, const st
         k.mi_image = img;
       } else {
         cv::resize(img, k.mi_image, cv::Size(), 1.0 / options.mi_downscale, 1.0 / options.mi_downscale, cv::INTER_AREA);
+      }
+      k.mi_score_image = k.mi_image;
+      if (options.mi_gain_normalize) {
+        VMAP_ASSIGN_OR_RETURN(k.mi_image, NormalizeMiGain(k.mi_image));
       }
     }
     VMAP_ASSIGN_OR_RETURN(auto features, store.GetFeatures(id));

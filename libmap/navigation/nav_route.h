@@ -29,7 +29,9 @@ struct NavKey {
   int64_t frame_index = 0;          // index in the teach sequence of its source frame
   std::optional<Pose2> odometry;    // teach odometry of that frame
   cv::Mat gray;                     // 8-bit, full size
-  cv::Mat mi_image;                 // gray reduced by NavRouteOptions::mi_downscale (MI)
+  cv::Mat mi_image;                 // gray reduced by NavRouteOptions::mi_downscale (MI), then
+                                    // NormalizeMiGain with mi_gain_normalize
+  cv::Mat mi_score_image;           // the same before NormalizeMiGain (initial localization)
   cv::Mat thumbnail;                // CV_32F, zero mean, unit norm: the global descriptor of the shortlist
   DetectedLines lines;              // lines families
   std::vector<cv::Point2f> corners; // lines+points: FAST corners tracked at navigation time
@@ -52,6 +54,7 @@ struct NavRoute {
   std::string sequence;      // the teach sequence's name ("" when the route has none)
   Camera camera;             // intrinsics of the key images
   int mi_downscale = 2;
+  bool mi_gain_normalized = false;  // NavRouteOptions::mi_gain_normalize
   std::vector<NavKey> keys;  // in driving order
   std::vector<NavEdge> edges;  // edges[k]: keys[k] -> keys[k + 1]; size keys - 1
 };
@@ -59,6 +62,15 @@ struct NavRoute {
 struct NavRouteOptions {
   std::optional<KeyFamily> family;  // default: the family the route was mapped with
   int mi_downscale = 2;             // MI on images reduced by this factor
+  // MI: the images of the law, the zoom and the switching rules (each key image's and each
+  // current one) are scaled so that their BrightLevel is 255 (NormalizeMiGain), which takes out a
+  // global light gain before MI's fixed bins (5.7). Initial localization scores the images as
+  // they are: on teach frames (the same light) the scaled images localized one frame of 14 two
+  // key images off. Measured on the full-size MI runs (13 December, light 0.7 and 1.3 from two
+  // starts in three worlds; see the README). A stretch of both ends (an offset too), and the
+  // current image put on each key image's grey scale (the ratio of their BrightLevels), were
+  // worse in CI's closed-loop cases (room_corridor seed 22: 21 cm where this gives 4.5 cm).
+  bool mi_gain_normalize = true;
   int max_corners = 300;            // FAST corners per key image tracked at navigation time
   int max_orb = 1000;               // ORB points per key image for initial localization
   Status Validate() const;

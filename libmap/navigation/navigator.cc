@@ -170,10 +170,15 @@ struct Navigator::Impl {
 
   // The current image prepared once for every comparison.
   struct Current {
-    cv::Mat gray, mi_image;
+    cv::Mat gray;
     DetectedLines lines;
     std::optional<TrackingImage> tracking;
+    // MI: the reduced image (mi_image: through NormalizeMiGain where the route's are) and its
+    // self-MI; mi_score the reduced image as it is, for initial localization (see
+    // NavRouteOptions::mi_gain_normalize), and its self-MI.
+    cv::Mat mi_image, mi_score;
     double mi_self = 0;
+    mutable double mi_score_self = -1;  // < 0: not computed yet (Score computes it)
   };
 
   StatusOr<Current> Prepare(const cv::Mat& image) {
@@ -192,11 +197,16 @@ struct Navigator::Impl {
     }
     if (route.family == KeyFamily::kMi) {
       if (route.mi_downscale == 1) {
-        c.mi_image = c.gray;
+        c.mi_score = c.gray;
       } else {
-        cv::resize(c.gray, c.mi_image, cv::Size(), 1.0 / route.mi_downscale, 1.0 / route.mi_downscale, cv::INTER_AREA);
+        cv::resize(c.gray, c.mi_score, cv::Size(), 1.0 / route.mi_downscale, 1.0 / route.mi_downscale, cv::INTER_AREA);
+      }
+      c.mi_image = c.mi_score;
+      if (route.mi_gain_normalized) {
+        VMAP_ASSIGN_OR_RETURN(c.mi_image, NormalizeMiGain(c.mi_score));
       }
       VMAP_ASSIGN_OR_RETURN(c.mi_self, MutualInformation(c.mi_image, c.mi_image));
+      if (!route.mi_gain_normalized) c.mi_score_self = c.mi_self;
       return c;
     }
     VMAP_ASSIGN_OR_RETURN(c.lines, detector->Detect(c.gray));
@@ -226,13 +236,17 @@ struct Navigator::Impl {
   double Score(const Current& c, int k) {
     const NavKey& key = route.keys[size_t(k)];
     if (route.family == KeyFamily::kMi) {
-      auto r = RegisterMi(c.mi_image, key.mi_image, RegistrationOptions(false));
-      if (!r.ok() || c.mi_self <= 0) return 0;
+      if (c.mi_score_self < 0) {
+        auto self = MutualInformation(c.mi_score, c.mi_score);
+        c.mi_score_self = self.ok() ? *self : 0.0;
+      }
+      auto r = RegisterMi(c.mi_score, key.mi_score_image, RegistrationOptions(false));
+      if (!r.ok() || c.mi_score_self <= 0) return 0;
       if (o.localization.robust_mi_initial) {
-        auto robust = OcclusionRobustMi(c.mi_image, key.mi_image, r->shift);
+        auto robust = OcclusionRobustMi(c.mi_score, key.mi_score_image, r->shift);
         return robust.ok() ? robust->ratio : 0.0;
       }
-      return r->mi / c.mi_self;
+      return r->mi / c.mi_score_self;
     }
     const std::vector<LineMatch> lines = MatchLines(c.lines, key.lines);
     double s = double(lines.size());
@@ -1076,7 +1090,12 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
     out.switch_rule = "odometry";
   }
   bool gated = false;
-  if (s.switch_gated && s.o.localization.min_switch_fraction > 0 && odometry) {
+  // MI's "both below epsilon" rule right after an initial localization is the view hidden, not a
+  // key image passed: the localization has just found I_P and I_N. It waits for the same
+  // odometry gate as a switch does (room MI seed 34: a walker in view at the start, the rule
+  // moved on two edges in 6 frames, 0.45 m ahead of the robot, which then cut the first turn).
+  const bool low_after_localization = !s.switch_gated && std::string_view(out.switch_rule) == "mi-low";
+  if ((s.switch_gated || low_after_localization) && s.o.localization.min_switch_fraction > 0 && odometry) {
     const double len = s.SwitchSpan(s.prev);
     gated = len > 0 && s.since_switch < std::min(s.o.localization.min_switch_fraction * len, s.o.localization.max_switch_wait_m);
   }

@@ -380,6 +380,52 @@ TEST(Navigator, MiEdgeFractionFollowsTheTeachFrames) {
   EXPECT_LT(error[error.size() * 9 / 10], 0.08) << "90th percentile (m)";
 }
 
+// Normalized MI with I_N along the teach frames, each dimmed by `gain` (a light change), first
+// frames up to the route's 40th % (the straight side and the first turn of the short room).
+std::vector<double> DimmedMiWithNext(const NavRouteOptions& ro, double gain) {
+  std::vector<double> mi;
+  const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kMi);
+  auto store = MapStore::Open(t.map);
+  EXPECT_TRUE(store.ok());
+  if (!store.ok()) return mi;
+  auto route = LoadNavRoute(**store, "teach", ro);
+  EXPECT_TRUE(route.ok());
+  if (!route.ok()) return mi;
+  auto nav = Navigator::Create(*route);
+  EXPECT_TRUE(nav.ok());
+  if (!nav.ok()) return mi;
+  const int64_t frames = (*route)->keys.back().frame_index * 4 / 10;
+  for (int64_t i = 0; i < frames; ++i) {
+    cv::Mat dim;
+    TeachFrame(t, i).convertTo(dim, CV_8U, gain);
+    auto step = (*nav)->Step(dim, double(i) / 15.0, t.truth[size_t(i)].pose);
+    EXPECT_TRUE(step.ok()) << step.status().ToString();
+    if (!step.ok() || step->state != NavState::kLocalized) break;
+    mi.push_back(step->mi_n);
+  }
+  std::sort(mi.begin(), mi.end());
+  return mi;
+}
+
+// MI's bins are fixed over 0..255: under a light gain of 0.7 the view fills fewer of them, its
+// self-MI falls and normalized MI runs above 1, so the switching rules' epsilon and "higher"
+// compare numbers of another scale. With the images' gain normalized, normalized MI with I_N
+// under light 0.7 is what it is under the teach light.
+TEST(Navigator, MiUnderADimmerLightScoresAsUnderTheTeachLight) {
+  NavRouteOptions normalized, plain;
+  plain.mi_gain_normalize = false;
+  const auto teach = DimmedMiWithNext(normalized, 1.0), dim = DimmedMiWithNext(normalized, 0.7),
+             dim_plain = DimmedMiWithNext(plain, 0.7);
+  ASSERT_GE(teach.size(), 20u);
+  ASSERT_EQ(dim.size(), teach.size());
+  ASSERT_EQ(dim_plain.size(), teach.size());
+  const auto median = [](const std::vector<double>& v) { return v[v.size() / 2]; };
+  std::printf("median normalized MI with I_N: teach light %.3f, light 0.7 %.3f (not normalized: %.3f)\n", median(teach),
+              median(dim), median(dim_plain));
+  EXPECT_NEAR(median(dim), median(teach), 0.05);
+  EXPECT_GT(std::abs(median(dim_plain) - median(teach)), 0.1);
+}
+
 // The last metre of a route faces its end wall, whose views share little with the key images.
 // MI, with the place along the edge known: when the view says nothing at all over the last
 // 0.7 m (a uniform gray image), the robot finishes on odometry and stops at the end; it is not

@@ -425,17 +425,17 @@ INSTANTIATE_TEST_SUITE_P(
 // Known failures, measured on this machine (2026-12-13, 07:48, MI at 09:45; all again at 12:20
 // after room_corridor's world and the catch-up changed, lines + points at 13:05 after the USAC
 // essential matrix, MI at 15:50 after its curvature feed-forward and switch gate, MI again at
-// 20:05 and 20:58 after its place along the edge by the view's zoom; run them with
+// 20:05 and 20:58 after its place along the edge by the view's zoom, and at 23:50 after the
+// light's gain was taken out of its images; run them with
 // --gtest_also_run_disabled_tests; p95 of the lateral error). In
 // `room`, lines + points weighted is lost in the second turn on seed 31 (start, light 0.7: the
 // heading stays at 0.6 rad where the path turns to 1.57, 44 cm) and runs wide on seeds 33 (6.7 cm)
 // and 34 (5.7 cm); it passes on seeds 2 and 32 (4.0, 4.2 cm, in CI); least squares passes on all
-// five seeds (3.0-4.9 cm, in CI). MI in `room` passes on seeds 31 and 34 (5.4, 6.6 cm, in CI;
-// 12.8 and 26.5 cm before its place along the edge), runs wide on 32 (11.6 cm), is 8.6 cm wide
-// on 33 but lost once there and relocalizes, which makes 25 key switches over 26 key images (the
-// test allows 24), and on seed 4 it is lost in the turn. room_corridor MI passes on seeds 12,
-// 21, 22, 32 (7.4, 3.0, 2.0, 2.4 cm, in CI), 31, 33 and 34 (5.5, 2.7, 5.0 cm). Corridor MI
-// passes on seeds 8 and 22 (in CI). They stay failing here, not loosened, until the navigation core meets the issue's
+// five seeds (3.0-4.9 cm, in CI). MI in `room` passes on seeds 31 and 34 (8.6, 10.0 cm, in CI;
+// 5.4 and 6.6 before the gain), 32 (8.6 cm) and 33 (5.5 cm; it relocalized once before the
+// gain); on seed 4 it stops 0.98 m short of the end (88 cm). room_corridor MI passes on all
+// seven seeds (12, 21, 22, 32 in CI: 3.0, 3.6, 4.5, 2.8 cm; 31, 33, 34: 4.1, 8.7, 7.5 cm).
+// Corridor MI passes on seeds 8 and 22 (0.3, 1.8 cm, in CI). They stay failing here, not loosened, until the navigation core meets the issue's
 // targets.
 INSTANTIATE_TEST_SUITE_P(
     DISABLED_KnownFailures, ClosedLoop,

@@ -739,4 +739,41 @@ StatusOr<RobustMi> OcclusionRobustMi(const cv::Mat& moving, const cv::Mat& refer
   return out;
 }
 
+StatusOr<int> BrightLevel(const cv::Mat& gray, double clip) {
+  if (gray.empty() || gray.type() != CV_8UC1) return InvalidArgument("BrightLevel needs a non-empty 8-bit gray image");
+  if (!(clip >= 0 && clip < 0.5)) return InvalidArgument("BrightLevel: clip must be in [0, 0.5)");
+  std::array<int64_t, 256> hist{};
+  for (int y = 0; y < gray.rows; ++y) {
+    const uint8_t* row = gray.ptr<uint8_t>(y);
+    for (int x = 0; x < gray.cols; ++x) ++hist[row[x]];
+  }
+  const int64_t cut = int64_t(std::floor(clip * double(gray.total())));
+  int hi = 255;
+  for (int64_t acc = 0; hi > 0; --hi) {
+    acc += hist[size_t(hi)];
+    if (acc > cut) break;
+  }
+  return hi;
+}
+
+StatusOr<cv::Mat> ScaleGain(const cv::Mat& gray, double gain) {
+  if (gray.empty() || gray.type() != CV_8UC1) return InvalidArgument("ScaleGain needs a non-empty 8-bit gray image");
+  if (!(gain > 0 && std::isfinite(gain))) return InvalidArgument("ScaleGain: the gain must be positive");
+  std::array<uint8_t, 256> lut;
+  for (int i = 0; i < 256; ++i) lut[size_t(i)] = uint8_t(std::clamp(int(std::lround(i * gain)), 0, 255));
+  cv::Mat out(gray.size(), CV_8UC1);
+  for (int y = 0; y < gray.rows; ++y) {
+    const uint8_t* a = gray.ptr<uint8_t>(y);
+    uint8_t* b = out.ptr<uint8_t>(y);
+    for (int x = 0; x < gray.cols; ++x) b[x] = lut[a[x]];
+  }
+  return out;
+}
+
+StatusOr<cv::Mat> NormalizeMiGain(const cv::Mat& gray) {
+  VMAP_ASSIGN_OR_RETURN(const int hi, BrightLevel(gray));
+  if (hi < 16) return gray.clone();
+  return ScaleGain(gray, 255.0 / hi);
+}
+
 }  // namespace vmap

@@ -114,6 +114,21 @@ struct MiZoom {
 StatusOr<MiZoom> RegisterMiZoom(const cv::Mat& moving, const cv::Mat& reference, const Eigen::Vector2d& centre,
                                 const Eigen::Vector2d& shift = Eigen::Vector2d::Zero(), const MiZoomOptions& options = {});
 
+// A global light gain between two views (vmap, for MI's fixed bins). MI's bins are fixed over
+// 0..255 (5.7): under a light gain of 0.7 the view fills 70 % of them, its self-MI (the
+// normalized MI's denominator) falls more than its MI with the key image, and normalized MI runs
+// far above 1 (1.45 for the same view). BrightLevel is the (1 - clip) quantile of the
+// intensities (clip of the pixels brighter); ScaleGain multiplies every pixel by `gain`
+// (saturating): the current image scaled by BrightLevel(key) / BrightLevel(current) is on the key
+// image's grey scale again.
+StatusOr<int> BrightLevel(const cv::Mat& gray, double clip = 0.005);
+StatusOr<cv::Mat> ScaleGain(const cv::Mat& gray, double gain);
+// The image scaled so that its BrightLevel is 255 (a gain only: the dark end stays at 0), what
+// navigation applies to the MI images of the law and the switching rules
+// (NavRouteOptions::mi_gain_normalize). An image whose BrightLevel is under 16 (a black view) is
+// returned as it is.
+StatusOr<cv::Mat> NormalizeMiGain(const cv::Mat& gray);
+
 // Normalized MI robust to occluders (a vmap extension of ch. 5: the thesis's global MI drops from
 // 0.95 to 0.1 when a person walks close in front of the camera, and initial localization then
 // preferred a key image 5 m away whose dark door matched the person). The registered pair (moving

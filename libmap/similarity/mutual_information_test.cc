@@ -401,5 +401,53 @@ TEST(MiZoom, BadInputIsRefused) {
   EXPECT_FALSE(bad.Validate().ok());
 }
 
+
+// A view under a global light gain (the simulator's light 0.7: each grey level times 0.7).
+cv::Mat Dimmed(const cv::Mat& a, double gain) {
+  cv::Mat out;
+  a.convertTo(out, CV_8U, gain);
+  return out;
+}
+
+TEST(MiGain, TheKeysGainIsRestoredAndNormalizedMiIsOneAgain) {
+  const cv::Mat key = Textured(5);
+  const cv::Mat dim = Dimmed(key, 0.7);
+  const int bk = *BrightLevel(key), bd = *BrightLevel(dim);
+  EXPECT_NEAR(double(bd) / bk, 0.7, 0.01);
+  auto restored = ScaleGain(dim, double(bk) / bd);
+  ASSERT_TRUE(restored.ok());
+  // The same image again, to the rounding of the two grey scales.
+  EXPECT_LE(cv::norm(*restored, key, cv::NORM_INF), 2.0);
+  // Normalized MI of the dim view with the key image, before and after. The dim view fills
+  // fewer of MI's 8 bins, so its self-MI falls more than its MI with the key does, and the ratio
+  // of the same view runs far above 1 (the full-size runs under light 0.7 showed normalized MI
+  // above 1 on most frames); on the key's grey scale it is 1 again.
+  const double before = *MutualInformation(dim, key) / *MutualInformation(dim, dim);
+  const double after = *MutualInformation(*restored, key) / *MutualInformation(*restored, *restored);
+  std::printf("normalized MI of the 0.7 view with the key: %.3f before, %.3f after\n", before, after);
+  EXPECT_GT(std::abs(before - 1), 0.2);
+  EXPECT_NEAR(after, 1.0, 0.03);
+  // Each view scaled on its own to a BrightLevel of 255: the same image again.
+  EXPECT_LE(cv::norm(*NormalizeMiGain(dim), *NormalizeMiGain(key), cv::NORM_INF), 2.0);
+  EXPECT_EQ(*BrightLevel(*NormalizeMiGain(dim)), 255);
+  // Saturation: a gain above 1 clips at 255.
+  auto bright = ScaleGain(key, 3.0);
+  double lo = 0, hi = 0;
+  cv::minMaxLoc(*bright, &lo, &hi);
+  EXPECT_EQ(hi, 255);
+}
+
+TEST(MiGain, BadInputIsRefused) {
+  EXPECT_FALSE(BrightLevel(cv::Mat()).ok());
+  EXPECT_FALSE(BrightLevel(cv::Mat(10, 10, CV_8UC3, cv::Scalar::all(0))).ok());
+  EXPECT_FALSE(BrightLevel(Textured(1), 0.5).ok());
+  EXPECT_FALSE(ScaleGain(cv::Mat(10, 10, CV_32F, cv::Scalar(0)), 1.0).ok());
+  EXPECT_FALSE(ScaleGain(Textured(1), 0.0).ok());
+  EXPECT_FALSE(ScaleGain(Textured(1), NAN).ok());
+  EXPECT_FALSE(NormalizeMiGain(cv::Mat()).ok());
+  const cv::Mat black(20, 20, CV_8U, cv::Scalar(5));
+  EXPECT_EQ(cv::norm(*NormalizeMiGain(black), black, cv::NORM_INF), 0);
+}
+
 }  // namespace
 }  // namespace vmap
