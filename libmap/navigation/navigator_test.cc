@@ -426,6 +426,44 @@ TEST(Navigator, MiUnderADimmerLightScoresAsUnderTheTeachLight) {
   EXPECT_GT(std::abs(median(dim_plain) - median(teach)), 0.1);
 }
 
+// MI's "both below epsilon" rule moves on past a key image that no longer registers. Right after
+// an initial localization it is the view hidden (a walker in front of the camera), not a key
+// image passed: it waits until the robot has driven the switch gate.
+TEST(Navigator, MiLowRuleWaitsForTheOdometryAfterAnInitialLocalization) {
+  const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kMi);
+  const auto route = Load(t.map);
+  ASSERT_TRUE(route);
+  ASSERT_GE(route->keys.size(), 6u);
+  auto nav = Navigator::Create(route);
+  ASSERT_TRUE(nav.ok());
+  const int64_t mid = (route->keys[3].frame_index + route->keys[4].frame_index) / 2;
+  Pose2 odometry = t.truth[size_t(mid)].pose;
+  auto first = (*nav)->Step(TeachFrame(t, mid), 0.0, odometry);
+  ASSERT_TRUE(first.ok());
+  ASSERT_EQ(first->state, NavState::kLocalized);
+  const int prev = first->prev;
+  const cv::Mat hidden(TeachFrame(t, mid).size(), CV_8UC1, cv::Scalar(128));
+  // Standing still behind a uniform view: the rule holds on every frame but does not switch.
+  int frame = 1;
+  for (; frame <= 4; ++frame) {
+    auto step = (*nav)->Step(hidden, frame / 15.0, odometry);
+    ASSERT_TRUE(step.ok());
+    EXPECT_STREQ(step->switch_rule, "mi-low");
+    EXPECT_FALSE(step->switched) << "frame " << frame;
+    EXPECT_EQ(step->prev, prev);
+  }
+  // Once the robot has driven past the gate (0.25 m at most), it moves on.
+  odometry.x += 0.3 * std::cos(odometry.theta);
+  odometry.y += 0.3 * std::sin(odometry.theta);
+  bool switched = false;
+  for (; frame <= 7 && !switched; ++frame) {
+    auto step = (*nav)->Step(hidden, frame / 15.0, odometry);
+    ASSERT_TRUE(step.ok());
+    switched = step->switched;
+  }
+  EXPECT_TRUE(switched);
+}
+
 // The last metre of a route faces its end wall, whose views share little with the key images.
 // MI, with the place along the edge known: when the view says nothing at all over the last
 // 0.7 m (a uniform gray image), the robot finishes on odometry and stops at the end; it is not
