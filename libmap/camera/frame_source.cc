@@ -41,7 +41,7 @@ bool ParseDouble(std::string_view text, double* out) {
 
 double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
 
-// Paces a replay: frame k is due one period after frame k-1 was delivered, never earlier, and a
+// Paces a replay: frame k is due one period after frame k-1 was handed out, never earlier, and a
 // late consumer gets the next frame at once (no bursts to catch up).
 class Pacer {
  public:
@@ -58,11 +58,11 @@ class Pacer {
     std::this_thread::sleep_until(next_due_);
     return true;
   }
-  void Delivered() {
-    const auto now = Clock::now();
-    next_due_ = std::max(next_due_ + period_, now);
-    if (next_due_ - now > period_) next_due_ = now + period_;
-  }
+  // `at`: when the frame was handed out (its timestamp). The next one is due a period later, so
+  // that no two timestamps lie closer than a period (due one period after the previous *due*
+  // time, a frame released late by the scheduler was followed by one on time: 44 ms apart at
+  // 20 frames/s on a loaded machine).
+  void Delivered(Clock::time_point at) { next_due_ = at + period_; }
   void Start() { next_due_ = Clock::now(); }
 
  private:
@@ -97,6 +97,7 @@ class DirSource final : public FrameSource {
       out.status = GrabStatus::kTimeout;
       return out;
     }
+    const auto released = Clock::now();
     if (next_ >= files_.size()) next_ = 0;  // loop
     const fs::path& file = files_[next_];
     cv::Mat image = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
@@ -106,10 +107,10 @@ class DirSource final : public FrameSource {
                              std::to_string(image.rows) + ", the folder's first image is " +
                              std::to_string(size_.width) + "x" + std::to_string(size_.height));
     }
-    pacer_.Delivered();
+    pacer_.Delivered(released);
     out.status = GrabStatus::kFrame;
     out.frame.image = std::move(image);
-    out.frame.timestamp = Seconds(Clock::now() - opened_);
+    out.frame.timestamp = Seconds(released - opened_);
     out.frame.index = delivered_++;
     out.frame.name = file.filename().string();
     ++next_;
@@ -185,11 +186,12 @@ class CaptureSource final : public FrameSource {
       out.status = GrabStatus::kEndOfStream;
       return out;
     }
-    if (!live_) pacer_.Delivered();
+    const auto released = Clock::now();
+    if (!live_) pacer_.Delivered(released);
     out.status = GrabStatus::kFrame;
     out.frame = std::move(item.frame);
     out.frame.index = delivered_++;
-    if (!live_) out.frame.timestamp = Seconds(Clock::now() - opened_);
+    if (!live_) out.frame.timestamp = Seconds(released - opened_);
     return out;
   }
 
