@@ -33,6 +33,7 @@ Status LocalizationOptions::Validate() const {
   if (switch_frames < 1) return InvalidArgument("switch_frames must be >= 1");
   if (min_three_view < 0 || min_pose_points < 8) return InvalidArgument("min_three_view must be >= 0, min_pose_points >= 8");
   if (!(mi_epsilon > 0 && mi_epsilon < 1)) return InvalidArgument("mi_epsilon must be in (0, 1)");
+  if (!(mi_higher_floor >= 0 && mi_higher_floor < 1)) return InvalidArgument("mi_higher_floor must be in [0, 1)");
   if (lost_max_shared < 0) return InvalidArgument("lost_max_shared must be >= 0");
   if (!(lost_mi_ratio >= 0 && lost_mi_ratio < 1)) return InvalidArgument("lost_mi_ratio must be in [0, 1)");
   if (!(lost_seconds > 0)) return InvalidArgument("lost_seconds must be > 0");
@@ -899,7 +900,7 @@ struct Navigator::Impl {
       // "MI with I_NN above MI with I_N" compares two numbers that mean something only when I_NN
       // registers at all: with both under epsilon (a walker filling the view) it is noise, and
       // it raced along the route (room: 3 switches in 20 frames, then lost).
-      if (m.mi_nn > m.mi_n && m.mi_nn >= eps) return "mi-higher";
+      if (m.mi_nn > m.mi_n && m.mi_nn >= std::max(eps, o.localization.mi_higher_floor)) return "mi-higher";
       return m.mi_nn < eps && m.mi_n < eps && !last_switch_by_low_mi ? "mi-low" : "";
     }
     // (6.2.3.1), (7.2.2.1). The three-view criterion needs support: with key images far apart few
@@ -1093,7 +1094,7 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   // MI's "both below epsilon" rule right after an initial localization is the view hidden, not a
   // key image passed: the localization has just found I_P and I_N. It waits for the same
   // odometry gate as a switch does (room MI seed 34: a walker in view at the start, the rule
-  // moved on two edges in 6 frames, 0.45 m ahead of the robot, which then cut the first turn).
+  // moved on an edge within 6 frames, and I_P was 0.25 m ahead of the robot).
   const bool low_after_localization = !s.switch_gated && std::string_view(out.switch_rule) == "mi-low";
   if ((s.switch_gated || low_after_localization) && s.o.localization.min_switch_fraction > 0 && odometry) {
     const double len = s.SwitchSpan(s.prev);

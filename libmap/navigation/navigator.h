@@ -38,6 +38,13 @@ struct LocalizationOptions {
   // Successive localization: a switch criterion must hold for this many consecutive frames.
   int switch_frames = 2;
   double mi_epsilon = 0.15;  // (5.2.3.1) normalized-MI switch rule
+  // MI: "MI with I_NN above MI with I_N" counts only where MI with I_NN reaches this (vmap; the
+  // thesis compares the two at any level). Below it, with a walker filling the view, the two
+  // differ by noise (0.01 between values of 0.2) and the rule raced along the route: room MI seed
+  // 4 had I_P 0.85 m ahead of the robot in 7 s and ran 0.9 m wide in the first turn. With 0.225
+  // (1.5 epsilon) all 16 MI closed-loop cases pass (15 with epsilon; with 2 epsilon room_corridor
+  // was lost on seed 31, its views there score 0.2-0.3).
+  double mi_higher_floor = 0.225;
   // MI: initial localization (and relocalization) scores key images with OcclusionRobustMi
   // (tiles far below the median, or flat, left out) instead of the normalized MI of the whole
   // image. On by default: a person standing 2 m ahead matched the dark door of the route's last

@@ -559,6 +559,9 @@ TEST(Navigator, RefusesExpansionOptionsOutOfRange) {
   o = {};
   o.localization.expansion_trust_m = -1;
   refused(o, "expansion_trust_m");
+  o = {};
+  o.localization.mi_higher_floor = 1.2;
+  refused(o, "mi_higher_floor");
 }
 
 TEST(Navigator, RefusesAWrongSizedImageAndAMissingRoute) {

@@ -401,6 +401,7 @@ INSTANTIATE_TEST_SUITE_P(
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.3, 0.7, 34},
                       LoopCase{"room", KeyFamily::kMi, CombineLaw::kWeighted, 0.0, 0.7, 31},
                       LoopCase{"room", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 0.7, 34},
+                      LoopCase{"room", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 0.7, 4},
                       LoopCase{"corridor", KeyFamily::kLines, CombineLaw::kWeighted, 0.3, 1.3, 5},
                       LoopCase{"corridor", KeyFamily::kLines, CombineLaw::kWeighted, 0.3, 1.3, 23},
                       LoopCase{"corridor", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.0, 0.7, 6},
@@ -425,24 +426,23 @@ INSTANTIATE_TEST_SUITE_P(
 // Known failures, measured on this machine (2026-12-13, 07:48, MI at 09:45; all again at 12:20
 // after room_corridor's world and the catch-up changed, lines + points at 13:05 after the USAC
 // essential matrix, MI at 15:50 after its curvature feed-forward and switch gate, MI again at
-// 20:05 and 20:58 after its place along the edge by the view's zoom, and at 23:50 after the
+// 20:05 and 20:58 after its place along the edge by the view's zoom, and at 23:55 after the
 // light's gain was taken out of its images; run them with
 // --gtest_also_run_disabled_tests; p95 of the lateral error). In
 // `room`, lines + points weighted is lost in the second turn on seed 31 (start, light 0.7: the
 // heading stays at 0.6 rad where the path turns to 1.57, 44 cm) and runs wide on seeds 33 (6.7 cm)
 // and 34 (5.7 cm); it passes on seeds 2 and 32 (4.0, 4.2 cm, in CI); least squares passes on all
-// five seeds (3.0-4.9 cm, in CI). MI in `room` passes on seeds 31 and 34 (8.6, 10.0 cm, in CI;
-// 5.4 and 6.6 before the gain), 32 (8.6 cm) and 33 (5.5 cm; it relocalized once before the
-// gain); on seed 4 it stops 0.98 m short of the end (88 cm). room_corridor MI passes on all
-// seven seeds (12, 21, 22, 32 in CI: 3.0, 3.6, 4.5, 2.8 cm; 31, 33, 34: 4.1, 8.7, 7.5 cm).
-// Corridor MI passes on seeds 8 and 22 (0.3, 1.8 cm, in CI). They stay failing here, not loosened, until the navigation core meets the issue's
+// five seeds (3.0-4.9 cm, in CI). MI in `room` passes on all five seeds: 31, 34 and 4 (7.1, 8.1,
+// 9.2 cm, in CI; seed 4 was lost until "MI higher" needed MI with I_NN of 0.225, 23:55), 32 and
+// 33 (8.6, 5.6 cm). room_corridor MI passes on all seven seeds (12, 21, 22, 32 in CI: 3.0, 3.6,
+// 6.9, 3.9 cm; 31, 33, 34: 4.1, 2.9, 9.0 cm). Corridor MI passes on seeds 8 and 22 (0.7, 1.8 cm,
+// in CI). They stay failing here, not loosened, until the navigation core meets the issue's
 // targets.
 INSTANTIATE_TEST_SUITE_P(
     DISABLED_KnownFailures, ClosedLoop,
     ::testing::Values(LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.0, 0.7, 31},
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.0, 1.3, 33},
-                      LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 0.7, 34},
-                      LoopCase{"room", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 0.7, 4}),
+                      LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 0.7, 34}),
     CaseName);
 
 // More seeds for evaluating a change of the navigation core (not run in CI; about 6 minutes on two
