@@ -241,10 +241,12 @@ struct Navigator::Impl {
         auto self = MutualInformation(c.mi_score, c.mi_score);
         c.mi_score_self = self.ok() ? *self : 0.0;
       }
-      auto r = RegisterMi(c.mi_score, key.mi_score_image, RegistrationOptions(false));
+      // A route built without LoadNavRoute may carry only mi_image.
+      const cv::Mat& scored = key.mi_score_image.empty() ? key.mi_image : key.mi_score_image;
+      auto r = RegisterMi(c.mi_score, scored, RegistrationOptions(false));
       if (!r.ok() || c.mi_score_self <= 0) return 0;
       if (o.localization.robust_mi_initial) {
-        auto robust = OcclusionRobustMi(c.mi_score, key.mi_score_image, r->shift);
+        auto robust = OcclusionRobustMi(c.mi_score, scored, r->shift);
         return robust.ok() ? robust->ratio : 0.0;
       }
       return r->mi / c.mi_score_self;
