@@ -30,15 +30,18 @@ testing::TeachSpec ShortRoom() {
   return s;
 }
 
-std::shared_ptr<const NavRoute> Load(const fs::path& map, std::optional<KeyFamily> family = std::nullopt) {
+std::shared_ptr<const NavRoute> Load(const fs::path& map, const NavRouteOptions& o) {
   auto store = MapStore::Open(map);
   EXPECT_TRUE(store.ok()) << store.status().ToString();
   if (!store.ok()) return nullptr;
-  NavRouteOptions o;
-  o.family = family;
   auto r = LoadNavRoute(**store, "teach", o);
   EXPECT_TRUE(r.ok()) << r.status().ToString();
   return r.ok() ? *r : nullptr;
+}
+std::shared_ptr<const NavRoute> Load(const fs::path& map, std::optional<KeyFamily> family = std::nullopt) {
+  NavRouteOptions o;
+  o.family = family;
+  return Load(map, o);
 }
 
 cv::Mat TeachFrame(const testing::TeachMap& t, int64_t index) {
@@ -385,16 +388,12 @@ TEST(Navigator, MiEdgeFractionFollowsTheTeachFrames) {
 std::vector<double> DimmedMiWithNext(const NavRouteOptions& ro, double gain) {
   std::vector<double> mi;
   const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kMi);
-  auto store = MapStore::Open(t.map);
-  EXPECT_TRUE(store.ok());
-  if (!store.ok()) return mi;
-  auto route = LoadNavRoute(**store, "teach", ro);
-  EXPECT_TRUE(route.ok());
-  if (!route.ok()) return mi;
-  auto nav = Navigator::Create(*route);
+  const auto route = Load(t.map, ro);
+  if (!route) return mi;
+  auto nav = Navigator::Create(route);
   EXPECT_TRUE(nav.ok());
   if (!nav.ok()) return mi;
-  const int64_t frames = (*route)->keys.back().frame_index * 4 / 10;
+  const int64_t frames = route->keys.back().frame_index * 4 / 10;
   for (int64_t i = 0; i < frames; ++i) {
     cv::Mat dim;
     TeachFrame(t, i).convertTo(dim, CV_8U, gain);

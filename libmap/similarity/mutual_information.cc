@@ -759,14 +759,10 @@ StatusOr<int> BrightLevel(const cv::Mat& gray, double clip) {
 StatusOr<cv::Mat> ScaleGain(const cv::Mat& gray, double gain) {
   if (gray.empty() || gray.type() != CV_8UC1) return InvalidArgument("ScaleGain needs a non-empty 8-bit gray image");
   if (!(gain > 0 && std::isfinite(gain))) return InvalidArgument("ScaleGain: the gain must be positive");
-  std::array<uint8_t, 256> lut;
-  for (int i = 0; i < 256; ++i) lut[size_t(i)] = uint8_t(std::clamp(int(std::lround(i * gain)), 0, 255));
-  cv::Mat out(gray.size(), CV_8UC1);
-  for (int y = 0; y < gray.rows; ++y) {
-    const uint8_t* a = gray.ptr<uint8_t>(y);
-    uint8_t* b = out.ptr<uint8_t>(y);
-    for (int x = 0; x < gray.cols; ++x) b[x] = lut[a[x]];
-  }
+  cv::Mat lut(1, 256, CV_8UC1);
+  for (int i = 0; i < 256; ++i) lut.at<uint8_t>(i) = uint8_t(std::clamp(int(std::lround(i * gain)), 0, 255));
+  cv::Mat out;
+  cv::LUT(gray, lut, out);
   return out;
 }
 
