@@ -32,9 +32,13 @@ robust-mi-initial: true
 robust-mi: false
 # The place along the edge by the view's expansion (lines families: vertical lines; MI: the zoom
 # of the view) pulls the odometry since the last switch by this gain per frame (0 = off); lines
-# families: this fraction of the law's look-ahead is taken out where that place is known (0 = off).
+# families: where that place is known, this fraction of the law's look-ahead is taken out (0 =
+# off) and the law aims lead-aim m ahead of the place instead; lines+points, then lines.
 expansion-gain: 0.5
-lead-compensation: 0.5
+lead-compensation: 1
+lead-aim: 0.04
+lead-compensation-lines: 0.5
+lead-aim-lines: 0
 # Forward speed, and while turning, m/s; gain and fastest turn of the servoing law (rad/s).
 cruise-speed: 0.15
 turn-speed: 0.08

@@ -144,9 +144,17 @@ std::vector<ConfigKey> MakeKeys() {
                      "vertical lines; MI: the zoom) (0 = off: the thesis's switching rules and the odometry rule alone)",
                      [](NavdConfig& c) -> double& { return c.navigator.localization.expansion_gain; }));
   k.push_back(Number("lead-compensation",
-                     "navd run, lines families: fraction of the law's look-ahead taken out where the place along the "
+                     "navd run, lines+points: fraction of the law's look-ahead taken out where the place along the "
                      "edge is known (0 = off)",
-                     [](NavdConfig& c) -> double& { return c.navigator.lead_compensation; }));
+                     [](NavdConfig& c) -> double& { return c.navigator.lead_lines_points.fraction; }));
+  k.push_back(Number("lead-aim",
+                     "navd run, lines+points: where the look-ahead is taken out, the law aims this far ahead of the "
+                     "robot's place on the taught path, m",
+                     [](NavdConfig& c) -> double& { return c.navigator.lead_lines_points.aim_m; }));
+  k.push_back(Number("lead-compensation-lines", "navd run, lines: as lead-compensation",
+                     [](NavdConfig& c) -> double& { return c.navigator.lead_lines.fraction; }));
+  k.push_back(Number("lead-aim-lines", "navd run, lines: as lead-aim, m",
+                     [](NavdConfig& c) -> double& { return c.navigator.lead_lines.aim_m; }));
   k.push_back(Number("cruise-speed", "navd run: forward speed, m/s",
                      [](NavdConfig& c) -> double& { return c.navigator.velocity.v_cruise; }));
   k.push_back(Number("turn-speed", "navd run: forward speed while turning, m/s",

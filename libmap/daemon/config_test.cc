@@ -27,6 +27,9 @@ robust-mi: yes
 robust-mi-initial: no
 expansion-gain: 0.3
 lead-compensation: 0
+lead-aim: 0.1
+lead-compensation-lines: 0.25
+lead-aim-lines: 0.02
 cruise-speed: 0.2
 turn-speed: 0.1
 servo-gain: 0.8
@@ -83,7 +86,10 @@ TEST(ConfigTest, EveryKeyIsParsed) {
   EXPECT_TRUE(c.navigator.localization.robust_mi);
   EXPECT_FALSE(c.navigator.localization.robust_mi_initial);
   EXPECT_DOUBLE_EQ(c.navigator.localization.expansion_gain, 0.3);
-  EXPECT_DOUBLE_EQ(c.navigator.lead_compensation, 0.0);
+  EXPECT_DOUBLE_EQ(c.navigator.lead_lines_points.fraction, 0.0);
+  EXPECT_DOUBLE_EQ(c.navigator.lead_lines_points.aim_m, 0.1);
+  EXPECT_DOUBLE_EQ(c.navigator.lead_lines.fraction, 0.25);
+  EXPECT_DOUBLE_EQ(c.navigator.lead_lines.aim_m, 0.02);
   EXPECT_DOUBLE_EQ(c.navigator.velocity.v_cruise, 0.2);
   EXPECT_DOUBLE_EQ(c.navigator.velocity.v_turn, 0.1);
   EXPECT_DOUBLE_EQ(c.navigator.weights.lambda, 0.8);

@@ -56,7 +56,10 @@ Status LocalizationOptions::Validate() const {
 Status NavigatorOptions::Validate() const {
   VMAP_RETURN_IF_ERROR(localization.Validate());
   VMAP_RETURN_IF_ERROR(weights.Validate());
-  if (!(lead_compensation >= 0 && lead_compensation <= 1)) return InvalidArgument("lead_compensation must be in [0, 1]");
+  for (const auto& [name, c] : {std::pair{"lead_lines", lead_lines}, std::pair{"lead_lines_points", lead_lines_points}}) {
+    if (!(c.fraction >= 0 && c.fraction <= 1)) return InvalidArgument(std::string(name) + ".fraction must be in [0, 1]");
+    if (!(c.aim_m >= 0 && c.aim_m <= 1)) return InvalidArgument(std::string(name) + ".aim_m must be in [0, 1] m");
+  }
   return velocity.Validate();
 }
 
@@ -453,7 +456,7 @@ struct Navigator::Impl {
   }
 
   // What the law gives on the taught path at the robot's place (since_switch along the edge
-  // (I_P, I_N)): see NavigatorOptions::lead_compensation. nullopt without the key images' odometry.
+  // (I_P, I_N)): see NavigatorOptions::lead_lines. nullopt without the key images' odometry.
   std::optional<double> LawLead() const {
     const NavKey& kp = route.keys[size_t(prev)];
     const NavKey& kn = route.keys[size_t(prev + 1)];
@@ -470,6 +473,29 @@ struct Navigator::Impl {
       lead = wn * lead + wnn * o.weights.lambda * std::remainder(knn.odometry->theta - here, 2 * M_PI);
     }
     return lead;
+  }
+
+  // The taught heading change from the robot's place (since_switch along (I_P, I_N)) to d m
+  // further along the taught path, the key images' odometry heading interpolated along each edge
+  // (an edge of no length turns all at once). nullopt without odometry.
+  std::optional<double> HeadingChangeAhead(double d) const {
+    double acc = 0, remaining = d, pos = since_switch;
+    for (int q = prev; q + 1 < n_keys() && remaining > 0; ++q, pos = 0) {
+      const NavKey& a = route.keys[size_t(q)];
+      const NavKey& b = route.keys[size_t(q + 1)];
+      if (!a.odometry || !b.odometry) return std::nullopt;
+      const double dth = std::remainder(b.odometry->theta - a.odometry->theta, 2 * M_PI);
+      const double len = route.edges[size_t(q)].length_m;
+      if (!(len > 0)) {
+        acc += dth;
+        continue;
+      }
+      const double at = std::clamp(pos, 0.0, len);
+      const double take = std::min(remaining, len - at);
+      acc += dth * take / len;
+      remaining -= take;
+    }
+    return acc;
   }
 
   // The taught path still ahead of the robot's place: the edges from I_P on less since_switch.
@@ -930,7 +956,13 @@ struct Navigator::Impl {
     if (route.family == KeyFamily::kMi) {
       return m.mi_n < o.localization.lost_mi_ratio && (prev + 2 >= n_keys() || m.mi_nn < o.localization.lost_mi_ratio);
     }
-    return std::max(m.two_n, m.two_nn) < o.localization.lost_max_shared;
+    auto features = [&](int k) {
+      const NavKey& key = route.keys[size_t(k)];
+      return int(key.lines.size()) + int(route.family == KeyFamily::kLinesPoints ? key.corners.size() : 0);
+    };
+    int richest = features(prev + 1);
+    if (prev + 2 < n_keys()) richest = std::max(richest, features(prev + 2));
+    return std::max(m.two_n, m.two_nn) < std::min(o.localization.lost_max_shared, richest / 2);
   }
 };
 
@@ -1196,8 +1228,11 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   // Not for MI: with its place known, taking half of the look-ahead out failed a room_corridor
   // CI case (18 cm) and a full-size room run (1.1 m wide in the first turn, where MI's rotation
   // lags the turn): MI's law needs its look-ahead.
-  if (s.o.lead_compensation > 0 && m.law && !s.family_is_mi() && odometry && s.Anchored()) {
-    if (const auto lead = s.LawLead()) omega -= s.o.lead_compensation * *lead;
+  const LeadCompensation& lc = s.route.family == KeyFamily::kLinesPoints ? s.o.lead_lines_points : s.o.lead_lines;
+  if (lc.fraction > 0 && m.law && !s.family_is_mi() && odometry && s.Anchored()) {
+    const auto lead = s.LawLead();
+    const auto ahead = s.HeadingChangeAhead(lc.aim_m);
+    if (lead && ahead) omega -= lc.fraction * (*lead - s.o.weights.lambda * *ahead);
   }
   out.omega_law = omega;
   // vmap extension: the taught path's curvature between I_P and I_N (the heading change of the

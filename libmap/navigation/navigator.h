@@ -126,7 +126,7 @@ struct LocalizationOptions {
   // Down the full-size corridor the three-view rule switched 0.15-0.3 m before I_N's place, the
   // odometry rule carried that on, the turn at the corridor's end came 0.24 m early and the robot
   // cut it and ran 0.15 m wide for 20 m (lines, light 1.3: p95 13.0 -> 3.2 cm with these rules
-  // and lead_compensation).
+  // and lead_lines).
   // MI's place is trusted for twice expansion_trust_m (its zoom is measured on fewer frames), and
   // in the last metre of the route after a switch whatever was measured (the end wall's views
   // share little: the robot finishes on odometry). In that last metre a collapse of the
@@ -134,7 +134,11 @@ struct LocalizationOptions {
   double expansion_gain = 0.5;
   double expansion_veto = 0.75;
   double expansion_trust_m = 3.0;
-  // Lost: the features shared with I_N and I_NN both fall under these for `lost_seconds`.
+  // Lost: the features shared with I_N and I_NN both fall under these for `lost_seconds`. For
+  // lines (+ points) the bar is lost_max_shared or half the features of the richer of I_N and
+  // I_NN, whichever is lower: where the teach run saw a plain wall (the key images hold 1-4
+  // lines) sharing 1 is as much as the view can share (full-size corridor, lines+points: lost
+  // 0.3 m from the end, sharing 1 line with key images that hold 2).
   int lost_max_shared = 6;            // lines (+ points)
   double lost_mi_ratio = 0.1;         // MI: normalized MI with both under this
   double lost_seconds = 1.5;
@@ -150,6 +154,22 @@ struct LocalizationOptions {
   // also stops when the view is nearly the last key image (normalized MI >= 0.9, or 70 % of its
   // features matched).
   Status Validate() const;
+};
+
+// Where the place along the edge is known, `fraction` of the difference between what the law
+// gives on the taught path at that place, lambda (w_N (theta_N - theta) + w_NN (theta_NN -
+// theta)), and what it gives aiming `aim_m` ahead of the place, lambda (theta(+aim_m) - theta),
+// is taken out of the law's omega; theta is the key images' odometry heading interpolated along
+// the taught path. fraction 0 = off; (1, 0) is a law on the heading of the path under the robot.
+// Full-size runs (14 December, navd run, seed 1, walkers, from the start and part-way, light 0.7
+// and 1.3; p95 over 3 worlds x 4): lines+points least squares with (0.5, 0) 5 of 12 at or over
+// 5 cm (room 7.1, corridor 5.9, room_corridor 5.0-5.9), with (1, 0.04) 1 (room 8.3); the corridor
+// turn, where the key images are a few cm apart and the look-ahead is short, lagged by 0.18 rad
+// with (0.5, 0) and runs 1.1-2.6 cm wide with (1, 0.04); (1, 0.1) turned early everywhere (5.4-10.3
+// cm). Lines alone are better with (0.5, 0): all 12 under 4.3 cm, with (1, 0.04) 6 of 12 at 5.6-6.4.
+struct LeadCompensation {
+  double fraction = 0.5;
+  double aim_m = 0.0;
 };
 
 struct NavigatorOptions {
@@ -171,16 +191,12 @@ struct NavigatorOptions {
   bool curvature_feedforward = true;
   // vmap extension (lines, lines+points; not MI, whose law needs its look-ahead: with it a
   // room_corridor CI case went 4.5 -> 18 cm and a full-size room run 1.1 m wide in the first
-  // turn), where the place along the edge is known (see
-  // LocalizationOptions::expansion_gain): subtract this fraction of what the law gives on the
-  // taught path at that place, lambda (w_N (theta_N - theta) + w_NN (theta_NN - theta)), theta
-  // the key images' odometry heading interpolated there; 0 = off. The law steers for I_N and
-  // I_NN, ahead of the robot: on a turn it turns early by the distance to them and cuts the
-  // corner, which switches that came late used to hide. All of it (1) left the robot's heading
-  // lagging in room_corridor's turns (the law's look-ahead also made up for the lag of the
-  // robot's response): 18 room_corridor CI cases 2.5-6.1 cm; half of it: all within 2.5 cm
-  // (before these rules 1.0-4.1 cm).
-  double lead_compensation = 0.5;
+  // turn), where the place along the edge is known (see LocalizationOptions::expansion_gain).
+  // The law steers for I_N and I_NN, ahead of the robot: on a turn it turns early by the
+  // distance to them, which depends on the key images' spacing. See LeadCompensation; one per
+  // family, as measured (the route's family picks it).
+  LeadCompensation lead_lines{0.5, 0.0};
+  LeadCompensation lead_lines_points{1.0, 0.04};
   Status Validate() const;
 };
 
@@ -207,7 +223,7 @@ struct NavStep {
   int prev = -1, next = -1;   // route positions of I_P and I_N (-1 when not localized)
   double v = 0.0;             // m/s to command
   double omega = 0.0;         // rad/s to command (after limits and filter)
-  double omega_law = 0.0;     // rad/s as the law gave it, less NavigatorOptions::lead_compensation
+  double omega_law = 0.0;     // rad/s as the law gave it, less NavigatorOptions::lead_lines / lead_lines_points
   double omega_feedforward = 0.0;  // rad/s of the path-curvature feed-forward (NavigatorOptions)
   bool switched = false;      // I_P, I_N moved forward on this frame
   // The criterion that held on this frame (whether or not it switched yet): "" none,

@@ -509,33 +509,96 @@ TEST(Navigator, MiFinishesTheLastMetreOnOdometryWhenTheViewSaysNothing) {
   EXPECT_TRUE(ended);
 }
 
-// The law steers for I_N and I_NN, ahead of the robot: where the path turns, what it gives on
-// the taught path turns with it, and lead_compensation takes that out (the teach frames: the
-// compensated law turns less into the turn on nearly every turning frame once the place along
-// the edge is known).
-TEST(Navigator, LeadCompensationTakesOutTheLawsLookAheadInTurns) {
+// Over the short room's teach frames: the turning frames (feed-forward above 0.02 rad/s) where
+// options `b` change omega_law from options `a`, and how many of them it turns further into the
+// turn (towards the feed-forward's sign).
+std::pair<int, int> IntoTheTurn(const NavigatorOptions& a_options, const NavigatorOptions& b_options) {
   const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kLines);
   const auto route = Load(t.map);
-  ASSERT_TRUE(route);
-  NavigatorOptions off, on;
-  off.lead_compensation = 0;
-  on.lead_compensation = 1;
-  auto a = Navigator::Create(route, off), b = Navigator::Create(route, on);
-  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_TRUE(route);
+  if (!route) return {0, 0};
+  auto a = Navigator::Create(route, a_options), b = Navigator::Create(route, b_options);
+  EXPECT_TRUE(a.ok() && b.ok());
+  if (!a.ok() || !b.ok()) return {0, 0};
   int turning = 0, into_turn = 0;
   const int64_t frames = route->keys.back().frame_index + 1;
   for (int64_t i = 0; i < frames; ++i) {
     auto sa = (*a)->Step(TeachFrame(t, i), double(i) / 15.0, t.truth[size_t(i)].pose);
     auto sb = (*b)->Step(TeachFrame(t, i), double(i) / 15.0, t.truth[size_t(i)].pose);
-    ASSERT_TRUE(sa.ok() && sb.ok());
+    EXPECT_TRUE(sa.ok() && sb.ok());
+    if (!sa.ok() || !sb.ok()) break;
     if (sa->state != NavState::kLocalized || sb->state != NavState::kLocalized) break;
-    const double taken = sa->omega_law - sb->omega_law;
-    if (sa->prev != sb->prev || std::abs(sa->omega_feedforward) < 0.02 || std::abs(taken) < 1e-6) continue;
+    const double changed = sb->omega_law - sa->omega_law;
+    if (sa->prev != sb->prev || std::abs(sa->omega_feedforward) < 0.02 || std::abs(changed) < 1e-6) continue;
     ++turning;
-    if (taken * sa->omega_feedforward > 0) ++into_turn;
+    if (changed * sa->omega_feedforward > 0) ++into_turn;
   }
+  return {turning, into_turn};
+}
+
+// `b` turns further into the turn than `a` on at least 90 % of the (at least 10) turning frames.
+void ExpectFurtherIntoTheTurn(const NavigatorOptions& a, const NavigatorOptions& b) {
+  const auto [turning, into_turn] = IntoTheTurn(a, b);
   ASSERT_GE(turning, 10);
   EXPECT_GE(into_turn, 0.9 * turning) << into_turn << " of " << turning << " turning frames";
+}
+
+// The law steers for I_N and I_NN, ahead of the robot: where the path turns, what it gives on
+// the taught path turns with it, and the lead compensation takes that out (the teach frames: the
+// compensated law turns less into the turn on nearly every turning frame once the place along
+// the edge is known).
+TEST(Navigator, LeadCompensationTakesOutTheLawsLookAheadInTurns) {
+  NavigatorOptions off, on;
+  off.lead_lines = {0.0, 0.0};
+  on.lead_lines = {1.0, 0.0};
+  ExpectFurtherIntoTheTurn(on, off);
+}
+
+// Aiming ahead of the place puts back the turn the path makes over that distance: the aimed law
+// turns further into the turn on nearly every turning frame.
+TEST(Navigator, LeadAimTurnsWithThePathAhead) {
+  NavigatorOptions here, ahead;
+  here.lead_lines = {1.0, 0.0};
+  ahead.lead_lines = {1.0, 0.1};
+  ExpectFurtherIntoTheTurn(here, ahead);
+}
+
+// Where the key images themselves hold fewer features than lost_max_shared (the teach run saw a
+// plain wall), a view that shares almost nothing with them is not "lost": with every key image
+// cut to one line, blank frames never lose the route; with the key images as mapped they do.
+TEST(Navigator, KeyImagesOfAPlainWallDoNotMakeABlankViewLost) {
+  const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kLines);
+  const auto mapped = Load(t.map);
+  ASSERT_TRUE(mapped);
+  auto plain = std::make_shared<NavRoute>(*mapped);
+  for (NavKey& k : plain->keys) {
+    ASSERT_GE(k.lines.size(), 1);
+    k.lines.segments.resize(1);
+    k.lines.descriptors = k.lines.descriptors.rowRange(0, 1).clone();
+  }
+  for (NavEdge& e : plain->edges) {
+    for (auto* m : {&e.lines_forward, &e.lines_backward}) {
+      std::erase_if(*m, [](const LineMatch& x) { return x.a > 0 || x.b > 0; });
+    }
+  }
+  auto lost_within = [&](std::shared_ptr<const NavRoute> route) {
+    auto nav = Navigator::Create(route, NavigatorOptions{});
+    EXPECT_TRUE(nav.ok());
+    if (!nav.ok()) return true;
+    EXPECT_TRUE((*nav)->StartAt(0).ok());
+    const cv::Mat gray(TeachFrame(t, 0).size(), TeachFrame(t, 0).type(), cv::Scalar::all(128));
+    for (int i = 0; i < 45; ++i) {  // 3 s at 15 frames/s, 1 cm a frame along the teach start
+      Pose2 pose = t.truth[0].pose;
+      pose.x += 0.01 * i * std::cos(pose.theta);
+      pose.y += 0.01 * i * std::sin(pose.theta);
+      auto step = (*nav)->Step(gray, double(i) / 15.0, pose);
+      EXPECT_TRUE(step.ok());
+      if (!step.ok() || step->state == NavState::kLost || step->state == NavState::kFailed) return true;
+    }
+    return false;
+  };
+  EXPECT_TRUE(lost_within(mapped));
+  EXPECT_FALSE(lost_within(plain));
 }
 
 // The place-along-the-edge options out of range are refused, naming the option.
@@ -547,8 +610,11 @@ TEST(Navigator, RefusesExpansionOptionsOutOfRange) {
     EXPECT_NE(s.message().find(name), std::string::npos) << s.message();
   };
   NavigatorOptions o;
-  o.lead_compensation = 1.5;
-  refused(o, "lead_compensation");
+  o.lead_lines.fraction = 1.5;
+  refused(o, "lead_lines.fraction");
+  o = {};
+  o.lead_lines_points.aim_m = -0.1;
+  refused(o, "lead_lines_points.aim_m");
   o = {};
   o.localization.expansion_gain = -0.1;
   refused(o, "expansion_gain");
