@@ -35,7 +35,7 @@ robust-mi: false
 # families: where that place is known, this fraction of the law's look-ahead is taken out (0 =
 # off) and the law aims lead-aim m ahead of the place instead; lines+points, then lines.
 expansion-gain: 0.5
-lead-compensation: 1
+lead-compensation: 0.75
 lead-aim: 0.04
 lead-compensation-lines: 0.5
 lead-aim-lines: 0

@@ -162,11 +162,14 @@ struct LocalizationOptions {
 // is taken out of the law's omega; theta is the key images' odometry heading interpolated along
 // the taught path. fraction 0 = off; (1, 0) is a law on the heading of the path under the robot.
 // Full-size runs (14 December, navd run, seed 1, walkers, from the start and part-way, light 0.7
-// and 1.3; p95 over 3 worlds x 4): lines+points least squares with (0.5, 0) 5 of 12 at or over
-// 5 cm (room 7.1, corridor 5.9, room_corridor 5.0-5.9), with (1, 0.04) 1 (room 8.3); the corridor
-// turn, where the key images are a few cm apart and the look-ahead is short, lagged by 0.18 rad
-// with (0.5, 0) and runs 1.1-2.6 cm wide with (1, 0.04); (1, 0.1) turned early everywhere (5.4-10.3
-// cm). Lines alone are better with (0.5, 0): all 12 under 4.3 cm, with (1, 0.04) 6 of 12 at 5.6-6.4.
+// and 1.3; p95 over 3 worlds x 4): lines+points least squares with (0.5, 0) 5 of 12 over 5 cm
+// (room 7.1, corridor 5.9, room_corridor 5.0-5.9), with (1, 0.04) 1 (room 8.3), with (0.75, 0.04)
+// none (1.2-4.1 cm; weighted 1.3-3.8 cm). The corridor's end turn, where the key images are a few
+// cm apart and the look-ahead is short, lagged by 0.18 rad with (0.5, 0). In the room's first
+// turn the law gives 0.6 of the rotation to I_N and I_NN (both families), so all of the taught
+// look-ahead (1) over-corrects where the key images are far apart; (1, 0.1) turned early
+// everywhere (5.4-10.3 cm). Lines alone are best with (0.5, 0): all 12 under 4.3 cm; with (1,
+// 0.04) or (0.75, 0.04) room_corridor's four runs were 5.7-7.7 cm.
 struct LeadCompensation {
   double fraction = 0.5;
   double aim_m = 0.0;
@@ -196,7 +199,7 @@ struct NavigatorOptions {
   // distance to them, which depends on the key images' spacing. See LeadCompensation; one per
   // family, as measured (the route's family picks it).
   LeadCompensation lead_lines{0.5, 0.0};
-  LeadCompensation lead_lines_points{1.0, 0.04};
+  LeadCompensation lead_lines_points{0.75, 0.04};
   Status Validate() const;
 };
 

@@ -427,13 +427,13 @@ INSTANTIATE_TEST_SUITE_P(
 // after room_corridor's world and the catch-up changed, lines + points at 13:05 after the USAC
 // essential matrix, MI at 15:50 after its curvature feed-forward and switch gate, MI again at
 // 20:05 and 20:58 after its place along the edge by the view's zoom, and at 23:55 after the
-// light's gain was taken out of its images, the line families on 2026-12-14 02:15 after lines +
+// light's gain was taken out of its images, the line families on 2026-12-14 02:45 after lines +
 // points' aimed look-ahead; run them with
 // --gtest_also_run_disabled_tests; p95 of the lateral error). In
 // `room`, lines + points weighted is lost in the second turn on seed 31 (start, light 0.7: the
-// heading stays at 0.6 rad where the path turns to 1.57, 44 cm) and runs wide on seeds 33 (6.9 cm)
-// and 34 (5.7 cm); it passes on seeds 2 and 32 (4.1, 3.3 cm, in CI); least squares passes on all
-// five seeds (2.7-4.9 cm, in CI). MI in `room` passes on all five seeds: 31, 34 and 4 (7.1, 8.1,
+// heading stays at 0.6 rad where the path turns to 1.57, 44 cm) and runs wide on seeds 33 (7.1 cm)
+// and 34 (5.7 cm); it passes on seeds 2 and 32 (4.3, 3.2 cm, in CI); least squares passes on all
+// five seeds (3.0-4.9 cm, in CI). MI in `room` passes on all five seeds: 31, 34 and 4 (7.1, 8.1,
 // 9.2 cm, in CI; seed 4 was lost until "MI higher" needed MI with I_NN of 0.225, 23:55), 32 and
 // 33 (8.6, 5.6 cm). room_corridor MI passes on all seven seeds (12, 21, 22, 32 in CI: 3.0, 3.6,
 // 6.9, 3.9 cm; 31, 33, 34: 4.1, 2.9, 9.0 cm). Corridor MI passes on seeds 8 and 22 (0.7, 1.8 cm,
