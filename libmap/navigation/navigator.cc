@@ -456,7 +456,7 @@ struct Navigator::Impl {
   }
 
   // What the law gives on the taught path at the robot's place (since_switch along the edge
-  // (I_P, I_N)): see NavigatorOptions::lead_lines. nullopt without the key images' odometry.
+  // (I_P, I_N)): see LeadCompensation. nullopt without the key images' odometry.
   std::optional<double> LawLead() const {
     const NavKey& kp = route.keys[size_t(prev)];
     const NavKey& kn = route.keys[size_t(prev + 1)];

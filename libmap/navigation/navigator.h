@@ -126,7 +126,7 @@ struct LocalizationOptions {
   // Down the full-size corridor the three-view rule switched 0.15-0.3 m before I_N's place, the
   // odometry rule carried that on, the turn at the corridor's end came 0.24 m early and the robot
   // cut it and ran 0.15 m wide for 20 m (lines, light 1.3: p95 13.0 -> 3.2 cm with these rules
-  // and lead_lines).
+  // and the lead compensation, LeadCompensation).
   // MI's place is trusted for twice expansion_trust_m (its zoom is measured on fewer frames), and
   // in the last metre of the route after a switch whatever was measured (the end wall's views
   // share little: the robot finishes on odometry). In that last metre a collapse of the
@@ -138,7 +138,8 @@ struct LocalizationOptions {
   // lines (+ points) the bar is lost_max_shared or half the features of the richer of I_N and
   // I_NN, whichever is lower: where the teach run saw a plain wall (the key images hold 1-4
   // lines) sharing 1 is as much as the view can share (full-size corridor, lines+points: lost
-  // 0.3 m from the end, sharing 1 line with key images that hold 2).
+  // 0.3 m from the end, sharing 1 line with key images that hold 2). Between key images of one
+  // feature each the view is never lost: the odometry carries the robot there.
   int lost_max_shared = 6;            // lines (+ points)
   double lost_mi_ratio = 0.1;         // MI: normalized MI with both under this
   double lost_seconds = 1.5;
@@ -226,7 +227,7 @@ struct NavStep {
   int prev = -1, next = -1;   // route positions of I_P and I_N (-1 when not localized)
   double v = 0.0;             // m/s to command
   double omega = 0.0;         // rad/s to command (after limits and filter)
-  double omega_law = 0.0;     // rad/s as the law gave it, less NavigatorOptions::lead_lines / lead_lines_points
+  double omega_law = 0.0;     // rad/s as the law gave it, less its lead compensation (LeadCompensation)
   double omega_feedforward = 0.0;  // rad/s of the path-curvature feed-forward (NavigatorOptions)
   bool switched = false;      // I_P, I_N moved forward on this frame
   // The criterion that held on this frame (whether or not it switched yet): "" none,
