@@ -166,6 +166,12 @@ struct Navigator::Impl {
   }
 
   int n_keys() const { return int(route.keys.size()); }
+  // The features of key image k the line families match: its lines, and for lines+points its
+  // corners.
+  int KeyFeatures(int k) const {
+    const NavKey& key = route.keys[size_t(k)];
+    return key.lines.size() + int(route.family == KeyFamily::kLinesPoints ? key.corners.size() : 0);
+  }
   bool family_is_mi() const { return route.family == KeyFamily::kMi; }
   // MI's image rule switches about halfway to I_NN: it holds (I_P, I_N) from the middle of an
   // edge to the middle of the next. Where the place along the edge is known (Anchored), MI
@@ -956,12 +962,8 @@ struct Navigator::Impl {
     if (route.family == KeyFamily::kMi) {
       return m.mi_n < o.localization.lost_mi_ratio && (prev + 2 >= n_keys() || m.mi_nn < o.localization.lost_mi_ratio);
     }
-    auto features = [&](int k) {
-      const NavKey& key = route.keys[size_t(k)];
-      return int(key.lines.size()) + int(route.family == KeyFamily::kLinesPoints ? key.corners.size() : 0);
-    };
-    int richest = features(prev + 1);
-    if (prev + 2 < n_keys()) richest = std::max(richest, features(prev + 2));
+    int richest = KeyFeatures(prev + 1);
+    if (prev + 2 < n_keys()) richest = std::max(richest, KeyFeatures(prev + 2));
     return std::max(m.two_n, m.two_nn) < std::min(o.localization.lost_max_shared, richest / 2);
   }
 };
@@ -1202,8 +1204,7 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
       // nearly that image: MI normalized by I_a's own above 0.9, or most of its features matched.
       // (The switch onto the last edge may come late, after I_P's place: MI's rule switches about
       // halfway to I_NN, so the odometry length alone can overshoot.)
-      const NavKey& last = s.route.keys[size_t(s.prev + 1)];
-      const int features = last.lines.size() + int(s.route.family == KeyFamily::kLinesPoints ? last.corners.size() : 0);
+      const int features = s.KeyFeatures(s.prev + 1);
       // On the frame that switched onto the last edge, the measurement against the new I_N (the
       // last key image) is the one made against I_NN.
       const double mi_last = out.switched ? m.mi_nn : m.mi_n;
