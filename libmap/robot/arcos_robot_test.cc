@@ -604,6 +604,44 @@ TEST(ArcosTransport, ClearErrorsForBadLinks) {
   EXPECT_NE(refused.status().message().find("cannot connect"), std::string::npos);
 }
 
+// A robot (or simulator) that closes with bytes unread, or whose host drops the link, sends a
+// reset instead of an end of stream: read gives ECONNRESET, then writes give EPIPE. Both must read
+// as the robot closing the link, the same as an orderly close. SO_LINGER {on, 0} makes the reset
+// certain here; in the fake robot's drop it is a race.
+TEST(ArcosTransport, PeerResetReadsAsTheRobotClosingTheLink) {
+  const int listener = ::socket(AF_INET, SOCK_STREAM, 0);
+  ASSERT_GE(listener, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t len = sizeof addr;
+  ASSERT_EQ(::bind(listener, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+  ASSERT_EQ(::listen(listener, 1), 0);
+  ASSERT_EQ(::getsockname(listener, reinterpret_cast<sockaddr*>(&addr), &len), 0);
+  auto link = ConnectTcp("127.0.0.1", ntohs(addr.sin_port), 1000);
+  ASSERT_TRUE(link.ok()) << link.status().ToString();
+  const int peer = ::accept(listener, nullptr, nullptr);
+  ASSERT_GE(peer, 0);
+  ::close(listener);
+  const uint8_t unread[] = {0xFA, 0xFB, 0x03, 0x00, 0x00, 0x00};
+  ASSERT_TRUE((*link)->Write(unread, 500).ok());  // left unread by the peer
+  const linger reset{1, 0};
+  ASSERT_EQ(::setsockopt(peer, SOL_SOCKET, SO_LINGER, &reset, sizeof reset), 0);
+  ::close(peer);
+  uint8_t buffer[64];
+  StatusOr<size_t> read = size_t{0};
+  for (int i = 0; i < 20 && read.ok(); ++i) read = (*link)->Read(buffer, 50);
+  ASSERT_FALSE(read.ok());
+  EXPECT_EQ(read.status().code(), StatusCode::kIoError);
+  EXPECT_NE(read.status().message().find("closed by the robot"), std::string::npos)
+      << read.status().ToString();
+  Status write = Status::Ok();
+  for (int i = 0; i < 20 && write.ok(); ++i) write = (*link)->Write(unread, 50);
+  ASSERT_FALSE(write.ok());
+  EXPECT_EQ(write.code(), StatusCode::kIoError);
+  EXPECT_NE(write.message().find("closed by the robot"), std::string::npos) << write.ToString();
+}
+
 TEST(ArcosOptions, Validate) {
   ArcosOptions o;
   EXPECT_TRUE(o.Validate().ok());

@@ -21,6 +21,15 @@ using Clock = std::chrono::steady_clock;
 
 std::string Errno(const std::string& what) { return what + ": " + std::strerror(errno); }
 
+// The peer went away: a reset (it closed with data unread, or its host dropped the link) or a
+// write into a link it has already closed. Both mean the robot closed the link, whichever of
+// them the race between its close and our unread bytes happens to give.
+bool PeerClosed(int err) { return err == ECONNRESET || err == EPIPE; }
+
+std::string ClosedByPeer(const std::string& description, int err) {
+  return description + ": connection closed by the robot (" + std::strerror(err) + ")";
+}
+
 int RemainingMs(Clock::time_point deadline) {
   const auto left =
       std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count();
@@ -61,6 +70,7 @@ class FdTransport : public Transport {
         continue;
       }
       if (n < 0 && errno == EINTR) continue;
+      if (n < 0 && PeerClosed(errno)) return IoError(ClosedByPeer(description_, errno));
       if (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK) {
         return IoError(Errno("write to " + description_));
       }
@@ -98,6 +108,7 @@ class FdTransport : public Transport {
       }
       // n == 0 after POLLIN is end of stream (TCP) or hang-up (tty); EIO is a pty hang-up.
       if (n == 0 || errno == EIO) return IoError(description_ + ": connection closed by the robot");
+      if (PeerClosed(errno)) return IoError(ClosedByPeer(description_, errno));
       return IoError(Errno("read from " + description_));
     }
   }
