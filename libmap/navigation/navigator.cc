@@ -819,14 +819,25 @@ struct Navigator::Impl {
   // z_aN only where the edge is usable (MiEdgeZoomUsable) and MI with I_N is kMinZoomMi or more.
   static constexpr double kMinZoomMi = 0.5;  // below it the zoom is noise (a walker, low light)
   static double MiEdgeFraction(double z_an, double z_pn) { return 1 - (z_an - 1) / (z_pn - 1); }
-  // The zoom of the edge (I_P, I_N) where it is at least min_zoom - 1 and the edge turns by
-  // max_turn rad at most (by the key images' odometry, where they have it): an edge whose view
-  // turns (the rotation's image motion is no zoom), or one that hardly expands, tells nothing.
-  std::optional<double> MiEdgeZoomUsable(double min_zoom = 0.02, double max_turn = 0.05) {
+  // The zoom of the edge (I_P, I_N) where it can tell the place: an edge that hardly expands
+  // tells nothing, and in a turn the rotation's image motion is no zoom and biases the view's (the
+  // shift registered before the zoom takes out most of it). Straight edges (turning by
+  // kMiStraightTurn rad at most, by the key images' odometry where they have it) need a zoom of
+  // kMiStraightZoom; edges turning up to kMiMaxTurn need kMiTurnZoom. Without the turning edges
+  // the room's part-way runs, started in its 5.9 m curve, had no place for 5.6 m and the MI rule's
+  // switches fell one or two key images behind (full size 14-18 cm wide); with them at 2 %, a far
+  // corridor view expanding 3.8 % over a turning edge put the place 13-24 cm behind for the whole
+  // room_corridor CI run (seed 22, 6.9 -> 17 cm).
+  static constexpr double kMiStraightTurn = 0.05, kMiMaxTurn = 0.2;
+  static constexpr double kMiStraightZoom = 0.02, kMiTurnZoom = 0.05;
+  std::optional<double> MiEdgeZoomUsable() {
     const NavKey& kp = route.keys[size_t(prev)];
     const NavKey& kn = route.keys[size_t(prev + 1)];
-    if (kp.odometry && kn.odometry && std::abs(std::remainder(kn.odometry->theta - kp.odometry->theta, 2 * M_PI)) > max_turn) {
-      return std::nullopt;
+    double min_zoom = kMiStraightZoom;
+    if (kp.odometry && kn.odometry) {
+      const double turn = std::abs(std::remainder(kn.odometry->theta - kp.odometry->theta, 2 * M_PI));
+      if (turn > kMiMaxTurn) return std::nullopt;
+      if (turn > kMiStraightTurn) min_zoom = kMiTurnZoom;
     }
     const auto z_pn = EdgeZoom(prev);
     if (!z_pn || *z_pn - 1 < min_zoom) return std::nullopt;

@@ -335,10 +335,12 @@ TEST(Navigator, MiSwitchesWaitForTheOdometry) {
 
 // The error (m) of the place along (I_P, I_N) against the teach frames between the two key
 // images, on the frames that measure it: the true fraction is the frame's distance from I_P's
-// place over the edge's. Sorted.
-std::vector<double> EdgeFractionErrors(KeyFamily family) {
+// place over the edge's. Sorted. With `turning`, only on edges whose true heading changes by more
+// than 0.05 rad.
+std::vector<double> EdgeFractionErrors(KeyFamily family, const testing::TeachSpec& spec = ShortRoom(),
+                                       bool turning = false) {
   std::vector<double> error;
-  const auto t = testing::MakeTeachMap(ShortRoom(), family);
+  const auto t = testing::MakeTeachMap(spec, family);
   const auto route = Load(t.map);
   EXPECT_TRUE(route);
   if (!route) return error;
@@ -348,7 +350,7 @@ std::vector<double> EdgeFractionErrors(KeyFamily family) {
   int prev = -1;
   const int64_t frames = route->keys.back().frame_index + 1;
   for (int64_t i = 0; i < frames; ++i) {
-    auto step = (*nav)->Step(TeachFrame(t, i), double(i) / 15.0, t.truth[size_t(i)].pose);
+    auto step = (*nav)->Step(TeachFrame(t, i), double(i) / spec.fps, t.truth[size_t(i)].pose);
     EXPECT_TRUE(step.ok()) << step.status().ToString();
     if (!step.ok() || step->state != NavState::kLocalized) break;
     // Measured against the pair held before this frame's switch.
@@ -358,7 +360,9 @@ std::vector<double> EdgeFractionErrors(KeyFamily family) {
       const Pose2& x = t.truth[size_t(i)].pose;
       const double len = std::hypot(b.x - a.x, b.y - a.y);
       const double along = ((x.x - a.x) * (b.x - a.x) + (x.y - a.y) * (b.y - a.y)) / (len * len);
-      error.push_back(std::abs(*step->edge_fraction - along) * len);
+      if (!turning || std::abs(std::remainder(b.theta - a.theta, 2 * M_PI)) > 0.05) {
+        error.push_back(std::abs(*step->edge_fraction - along) * len);
+      }
     }
     prev = step->prev;
   }
@@ -379,6 +383,19 @@ TEST(Navigator, EdgeFractionFollowsTheTeachFrames) {
 TEST(Navigator, MiEdgeFractionFollowsTheTeachFrames) {
   const std::vector<double> error = EdgeFractionErrors(KeyFamily::kMi);
   ASSERT_GE(error.size(), 20u);
+  EXPECT_LT(error[error.size() / 2], 0.025) << "median error (m) over " << error.size() << " frames";
+  EXPECT_LT(error[error.size() * 9 / 10], 0.08) << "90th percentile (m)";
+}
+
+// In a turn the zoom is measured where the edge expands by 5 % or more (see MiEdgeZoomUsable):
+// the room's long curve had no place along it otherwise. The room's first 7 m, where the curve's
+// edges expand by that much (the short room's part of it expands by less), at 7.5 frames/s.
+TEST(Navigator, MiEdgeFractionFollowsTheTeachFramesInTurns) {
+  testing::TeachSpec spec = ShortRoom();
+  spec.max_seconds = 24;
+  spec.fps = 7.5;
+  const std::vector<double> error = EdgeFractionErrors(KeyFamily::kMi, spec, true);
+  ASSERT_GE(error.size(), 10u);
   EXPECT_LT(error[error.size() / 2], 0.025) << "median error (m) over " << error.size() << " frames";
   EXPECT_LT(error[error.size() * 9 / 10], 0.08) << "90th percentile (m)";
 }
