@@ -428,10 +428,15 @@ INSTANTIATE_TEST_SUITE_P(
 // essential matrix, MI at 15:50 after its curvature feed-forward and switch gate, MI again at
 // 20:05 and 20:58 after its place along the edge by the view's zoom, and at 23:55 after the
 // light's gain was taken out of its images, the line families on 2026-12-14 02:45 after lines +
-// points' aimed look-ahead; run them with
+// points' aimed look-ahead, MI again at 05:00 after its place along turning edges, the same to
+// the millimetre; run them with
 // --gtest_also_run_disabled_tests; p95 of the lateral error). In
 // `room`, lines + points weighted is lost in the second turn on seed 31 (start, light 0.7: the
-// heading stays at 0.6 rad where the path turns to 1.57, 44 cm) and runs wide on seeds 33 (7.1 cm)
+// heading stays at 0.6 rad where the path turns to 1.57, 44 cm: in the first turn the robot
+// passes I_N and I_NN, key images 12 cm apart, before the switch, the image rules holding on
+// single frames and no place measured there, and the lines' and the points' laws both steer for
+// key images behind it; the look-ahead compensation and the place's pull do not change the run,
+// least squares passes on this seed at 4.9 cm) and runs wide on seeds 33 (7.1 cm)
 // and 34 (5.7 cm); it passes on seeds 2 and 32 (4.3, 3.2 cm, in CI); least squares passes on all
 // five seeds (3.0-4.9 cm, in CI). MI in `room` passes on all five seeds: 31, 34 and 4 (7.1, 8.1,
 // 9.2 cm, in CI; seed 4 was lost until "MI higher" needed MI with I_NN of 0.225, 23:55), 32 and
