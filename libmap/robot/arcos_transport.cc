@@ -21,9 +21,10 @@ using Clock = std::chrono::steady_clock;
 
 std::string Errno(const std::string& what) { return what + ": " + std::strerror(errno); }
 
-// The peer went away: a reset (it closed with data unread, or its host dropped the link) or a
-// write into a link it has already closed. Both mean the robot closed the link, whichever of
-// them the race between its close and our unread bytes happens to give.
+// The peer went away: a reset (it closed with our bytes still unread, or its host dropped the
+// link) or a write into a link it has already closed. Both mean the robot closed the link, as an
+// end of stream does: which of a reset and an end of stream a read gets depends only on whether
+// the robot had read everything we sent before it closed.
 bool PeerClosed(int err) { return err == ECONNRESET || err == EPIPE; }
 
 std::string ClosedByPeer(const std::string& description, int err) {
