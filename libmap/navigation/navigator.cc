@@ -441,6 +441,15 @@ struct Navigator::Impl {
     return next > 0 ? 0.5 * (len + next) : len;
   }
 
+  // The heading change of the key images' odometry over edge q (from key image q to q + 1);
+  // nullopt where either has no odometry.
+  std::optional<double> EdgeTurn(int q) const {
+    const NavKey& a = route.keys[size_t(q)];
+    const NavKey& b = route.keys[size_t(q + 1)];
+    if (!a.odometry || !b.odometry) return std::nullopt;
+    return std::remainder(b.odometry->theta - a.odometry->theta, 2 * M_PI);
+  }
+
   // The taught path's curvature from key image p on: the heading change of the key images'
   // odometry over the path length, from p to p + 1, or on to the first key image more than
   // kMinCurvatureSpan m from p (facing plain walls select-keys makes every teach frame a key
@@ -467,10 +476,10 @@ struct Navigator::Impl {
     const NavKey& kp = route.keys[size_t(prev)];
     const NavKey& kn = route.keys[size_t(prev + 1)];
     const double len = route.edges[size_t(prev)].length_m;
-    if (!kp.odometry || !kn.odometry || !(len > 0)) return std::nullopt;
+    const auto dn = EdgeTurn(prev);
+    if (!dn || !(len > 0)) return std::nullopt;
     const double f = std::clamp(since_switch / len, 0.0, 1.0);
-    const double dn = std::remainder(kn.odometry->theta - kp.odometry->theta, 2 * M_PI);
-    const double here = kp.odometry->theta + f * dn;
+    const double here = kp.odometry->theta + f * *dn;
     double lead = o.weights.lambda * std::remainder(kn.odometry->theta - here, 2 * M_PI);
     if (prev + 2 < n_keys()) {
       const NavKey& knn = route.keys[size_t(prev + 2)];
@@ -487,18 +496,16 @@ struct Navigator::Impl {
   std::optional<double> HeadingChangeAhead(double d) const {
     double acc = 0, remaining = d, pos = since_switch;
     for (int q = prev; q + 1 < n_keys() && remaining > 0; ++q, pos = 0) {
-      const NavKey& a = route.keys[size_t(q)];
-      const NavKey& b = route.keys[size_t(q + 1)];
-      if (!a.odometry || !b.odometry) return std::nullopt;
-      const double dth = std::remainder(b.odometry->theta - a.odometry->theta, 2 * M_PI);
+      const auto dth = EdgeTurn(q);
+      if (!dth) return std::nullopt;
       const double len = route.edges[size_t(q)].length_m;
       if (!(len > 0)) {
-        acc += dth;
+        acc += *dth;
         continue;
       }
       const double at = std::clamp(pos, 0.0, len);
       const double take = std::min(remaining, len - at);
-      acc += dth * take / len;
+      acc += *dth * take / len;
       remaining -= take;
     }
     return acc;
@@ -831,11 +838,9 @@ struct Navigator::Impl {
   static constexpr double kMiStraightTurn = 0.05, kMiMaxTurn = 0.2;
   static constexpr double kMiStraightZoom = 0.02, kMiTurnZoom = 0.05;
   std::optional<double> MiEdgeZoomUsable() {
-    const NavKey& kp = route.keys[size_t(prev)];
-    const NavKey& kn = route.keys[size_t(prev + 1)];
     double min_zoom = kMiStraightZoom;
-    if (kp.odometry && kn.odometry) {
-      const double turn = std::abs(std::remainder(kn.odometry->theta - kp.odometry->theta, 2 * M_PI));
+    if (const auto edge_turn = EdgeTurn(prev)) {
+      const double turn = std::abs(*edge_turn);
       if (turn > kMiMaxTurn) return std::nullopt;
       if (turn > kMiStraightTurn) min_zoom = kMiTurnZoom;
     }

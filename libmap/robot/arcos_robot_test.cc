@@ -583,6 +583,17 @@ TEST(ArcosUrl, OpensTheFakeRobotOverTcp) {
   EXPECT_TRUE((*robot)->Stop().ok());
 }
 
+// Binds TCP socket fd to an ephemeral loopback port and returns the port, -1 on failure.
+int BindLoopback(int fd) {
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t len = sizeof addr;
+  if (::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) return -1;
+  if (::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len) != 0) return -1;
+  return ntohs(addr.sin_port);
+}
+
 TEST(ArcosTransport, ClearErrorsForBadLinks) {
   auto not_tty = OpenSerial("/dev/null", 9600);
   EXPECT_EQ(not_tty.status().code(), StatusCode::kInvalidArgument);
@@ -592,14 +603,10 @@ TEST(ArcosTransport, ClearErrorsForBadLinks) {
   EXPECT_EQ(OpenSerial("/dev/null", 1234).status().code(), StatusCode::kInvalidArgument);
   // A loopback port nobody listens on: bind an ephemeral port, close it, connect to it.
   const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  socklen_t len = sizeof addr;
-  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
-  ASSERT_EQ(::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len), 0);
+  const int port = BindLoopback(fd);
+  ASSERT_GT(port, 0);
   ::close(fd);
-  auto refused = ConnectTcp("127.0.0.1", ntohs(addr.sin_port), 500);
+  auto refused = ConnectTcp("127.0.0.1", port, 500);
   EXPECT_EQ(refused.status().code(), StatusCode::kIoError);
   EXPECT_NE(refused.status().message().find("cannot connect"), std::string::npos);
 }
@@ -611,14 +618,10 @@ TEST(ArcosTransport, ClearErrorsForBadLinks) {
 TEST(ArcosTransport, PeerResetReadsAsTheRobotClosingTheLink) {
   const int listener = ::socket(AF_INET, SOCK_STREAM, 0);
   ASSERT_GE(listener, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  socklen_t len = sizeof addr;
-  ASSERT_EQ(::bind(listener, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+  const int port = BindLoopback(listener);
+  ASSERT_GT(port, 0);
   ASSERT_EQ(::listen(listener, 1), 0);
-  ASSERT_EQ(::getsockname(listener, reinterpret_cast<sockaddr*>(&addr), &len), 0);
-  auto link = ConnectTcp("127.0.0.1", ntohs(addr.sin_port), 1000);
+  auto link = ConnectTcp("127.0.0.1", port, 1000);
   ASSERT_TRUE(link.ok()) << link.status().ToString();
   const int peer = ::accept(listener, nullptr, nullptr);
   ASSERT_GE(peer, 0);
