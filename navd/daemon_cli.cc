@@ -68,6 +68,7 @@ std::set<std::string> RunOnlyKeys() {
           "robust-mi",
           "robust-mi-initial",
           "expansion-gain",
+          "corner-place",
           "lead-compensation",
           "lead-aim",
           "lead-compensation-lines",
@@ -226,7 +227,7 @@ namespace {
 // The navigation keys `navd replay` shares with `navd run`.
 bool ReplayKey(const std::string& key) {
   return key == "db" || key == "route" || key == "features" || key == "law" || key == "lines-law" || key == "robust-mi" ||
-         key == "robust-mi-initial" || key == "expansion-gain" || key == "lead-compensation" || key == "lead-aim" ||
+         key == "robust-mi-initial" || key == "expansion-gain" || key == "corner-place" || key == "lead-compensation" || key == "lead-aim" ||
          key == "lead-compensation-lines" || key == "lead-aim-lines" ||
          key == "cruise-speed" || key == "turn-speed" || key == "servo-gain" ||
          key == "servo-max-omega" || key == "lost-seconds" || key == "relocalize-seconds";

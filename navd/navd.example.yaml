@@ -35,6 +35,8 @@ robust-mi: false
 # families: where that place is known, this fraction of the law's look-ahead is taken out (0 =
 # off) and the law aims lead-aim m ahead of the place instead; lines+points, then lines.
 expansion-gain: 0.5
+# Lines+points: where the lines do not measure that place, the corners' expansion does.
+corner-place: true
 lead-compensation: 0.75
 lead-aim: 0.04
 lead-compensation-lines: 0.5

@@ -143,6 +143,10 @@ std::vector<ConfigKey> MakeKeys() {
                      "navd run: pull of the place along the edge measured by the view's expansion (lines families: "
                      "vertical lines; MI: the zoom) (0 = off: the thesis's switching rules and the odometry rule alone)",
                      [](NavdConfig& c) -> double& { return c.navigator.localization.expansion_gain; }));
+  k.push_back(Bool("corner-place",
+                   "navd run, lines+points: where the lines do not measure the place along the edge, the corners' "
+                   "expansion does (on by default)",
+                   [](NavdConfig& c) -> bool& { return c.navigator.localization.corner_place; }));
   k.push_back(Number("lead-compensation",
                      "navd run, lines+points: fraction of the law's look-ahead taken out where the place along the "
                      "edge is known (0 = off)",

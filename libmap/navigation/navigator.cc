@@ -134,6 +134,9 @@ struct Navigator::Impl {
   bool switch_gated = false;
   // Odometry driven since the view's expansion last measured the place along the edge.
   double since_anchor = std::numeric_limits<double>::infinity();
+  // The same since the lines measured it (not the corners): see
+  // NavigatorOptions::least_squares_lead_on_lines_place.
+  double since_lines_anchor = std::numeric_limits<double>::infinity();
   // MI: a place not yet trusted (see Step): its offset from since_switch, and the measures in a
   // row that agree with it.
   std::optional<double> mi_candidate;
@@ -153,6 +156,9 @@ struct Navigator::Impl {
   bool end_segment_armed = false;
   // KLT predictions per key image (route position): where its corners were last seen in I_a.
   std::map<int, std::vector<cv::Point2f>> predicted;
+  // Lines+points: corners of I_P and of I_N that are the same scene point, per edge (keyed by
+  // I_P's route position): (index into I_P's corners, index into I_N's). See PointsEdgeFraction.
+  std::map<int, std::vector<std::pair<int, int>>> edge_corners;
   // MI: key images at the control level (route position), see ControlImage.
   std::map<int, cv::Mat> control_images;
   // MI: the zoom from key image k to k + 1 (EdgeZoom), nullopt where it is not measured.
@@ -398,7 +404,7 @@ struct Navigator::Impl {
     if (!Anchored() || !by_switch) mi_candidate.reset();
     prev = p;
     if (!by_switch) last_switch_by_low_mi = false;
-    if (!by_switch) since_anchor = std::numeric_limits<double>::infinity();
+    if (!by_switch) since_anchor = since_lines_anchor = std::numeric_limits<double>::infinity();
     since_switch = carried;
     switch_gated = by_switch;
     switch_votes = 0;
@@ -414,6 +420,7 @@ struct Navigator::Impl {
     }
     // Drop KLT predictions and control images of key images that are no longer compared.
     DropUncompared(predicted);
+    DropUncompared(edge_corners);
     DropUncompared(control_images);
   }
 
@@ -691,8 +698,93 @@ struct Navigator::Impl {
     return median;
   }
 
+  // The place along the edge (I_P, I_N) by the expansion of the corners, where the lines do not
+  // tell it (EdgeFraction needs 8 pairs of near-vertical lines; the 20 s room teach run's views
+  // hold 0-4, and lines + points measured no place on 330 of 330 frames of a CI run). As for the
+  // lines: two scene points at depth Z lie D / Z apart in bearing, so (1/d_P - 1/d_a) /
+  // (1/d_P - 1/d_N) is the fraction of the edge driven; d is a pair's difference of azimuth, or
+  // of elevation, which a rotation about the vertical leaves alone. The corners of I_P and I_N
+  // are detected apart: a corner of each tracked into I_a to within kSamePx of each other (the
+  // nearest either way) is one scene point. KLT loses corners over a key-image edge, so the
+  // pairs are found through I_a, on the frames of the edge until kEnoughCorners are known, and
+  // kept for the edge. The median over the point pairs, with the lines' rules (same order in the
+  // three views, far enough apart, expanding by kMinExpansion between I_P and I_N, kMinPairs,
+  // agreement).
+  std::optional<double> PointsEdgeFraction(const Current& c, int p, const Tracked& tn) {
+    constexpr double kSamePx = 1.5;
+    constexpr size_t kEnoughCorners = 24;
+    constexpr double kMinDistance = 0.02, kMinExpansion = 0.02, kMaxDeviation = 0.2;
+    constexpr size_t kMinPairs = 8;
+    if (tn.count < 3) return std::nullopt;
+    const NavKey& kp = route.keys[size_t(p)];
+    const NavKey& kn = route.keys[size_t(p + 1)];
+    std::vector<std::pair<int, int>>& same = edge_corners[p];
+    if (same.size() < kEnoughCorners) {
+      const Tracked tp = Track(c, p, false);
+      std::vector<int> ip, in;
+      for (size_t i = 0; i < tp.inlier.size(); ++i) {
+        if (tp.inlier[i]) ip.push_back(int(i));
+      }
+      for (size_t j = 0; j < tn.inlier.size(); ++j) {
+        if (tn.inlier[j]) in.push_back(int(j));
+      }
+      auto nearest = [](const cv::Point2f& x, const std::vector<int>& idx, const std::vector<cv::Point2f>& where) {
+        int best = -1;
+        double d = std::numeric_limits<double>::infinity();
+        for (int k : idx) {
+          const double e = cv::norm(where[size_t(k)] - x);
+          if (e < d) d = e, best = k;
+        }
+        return std::pair{best, d};
+      };
+      for (int i : ip) {
+        const auto [j, d] = nearest(tp.where[size_t(i)], in, tn.where);
+        if (j < 0 || d > kSamePx || nearest(tn.where[size_t(j)], ip, tp.where).first != i) continue;
+        const bool known = std::any_of(same.begin(), same.end(), [&](const auto& s) { return s.first == i || s.second == j; });
+        if (!known) same.emplace_back(i, j);
+      }
+    }
+    struct Bearing {
+      double az, el;
+    };
+    auto bearing = [&](const cv::Point2f& px) {
+      const Eigen::Vector2d x = Normalize({px.x, px.y});
+      return Bearing{std::atan(x.x()), std::atan(x.y() / std::sqrt(1 + x.x() * x.x()))};
+    };
+    struct Three {
+      Bearing p, n, a;
+    };
+    std::vector<Three> v;
+    for (const auto& [i, j] : same) {
+      if (!tn.inlier[size_t(j)]) continue;
+      v.push_back({bearing(kp.corners[size_t(i)]), bearing(kn.corners[size_t(j)]), bearing(tn.where[size_t(j)])});
+    }
+    std::vector<double> f;
+    auto add = [&](double dp, double dn, double da) {
+      if (!(dn * dp > 0 && dn * da > 0)) return;
+      if (std::abs(dn) < kMinDistance || std::abs(dp) < kMinDistance || std::abs(da) < kMinDistance) return;
+      if (std::abs(dn / dp - 1) < kMinExpansion) return;
+      const double ip = 1 / std::abs(dp), in = 1 / std::abs(dn), ia = 1 / std::abs(da);
+      f.push_back((ip - ia) / (ip - in));
+    };
+    for (size_t i = 0; i < v.size(); ++i) {
+      for (size_t k = i + 1; k < v.size(); ++k) {
+        add(v[i].p.az - v[k].p.az, v[i].n.az - v[k].n.az, v[i].a.az - v[k].a.az);
+        add(v[i].p.el - v[k].p.el, v[i].n.el - v[k].n.el, v[i].a.el - v[k].a.el);
+      }
+    }
+    if (f.size() < kMinPairs) return std::nullopt;
+    std::nth_element(f.begin(), f.begin() + f.size() / 2, f.end());
+    const double median = f[f.size() / 2];
+    for (double& x : f) x = std::abs(x - median);
+    std::nth_element(f.begin(), f.begin() + f.size() / 2, f.end());
+    if (f[f.size() / 2] > kMaxDeviation) return std::nullopt;
+    return median;
+  }
+
   struct Measure {
     std::optional<double> edge_fraction;  // EdgeFraction (lines families)
+    bool place_by_lines = false;  // edge_fraction is the lines' (EdgeFraction), not the corners'
     // Switching quantities (6.2.3.1, 7.2.2.1).
     int three_next = 0;   // n(I_a, I_N, I_NN)
     int three_prev = 0;   // n(I_P, I_a, I_N)
@@ -720,6 +812,7 @@ struct Navigator::Impl {
     const std::vector<Joined> three_p = Verify(Join(route.edges[size_t(p)].lines_backward, n_a), kn.lines, kp.lines, c.lines);
     m.three_prev = int(three_p.size());
     m.edge_fraction = EdgeFraction(three_p, kn, kp, c);
+    m.place_by_lines = m.edge_fraction.has_value();
     std::vector<std::pair<PolarLine, PolarLine>> to_n, to_nn;
     if (has_nn) {
       const NavKey& knn = route.keys[size_t(nn)];
@@ -759,6 +852,7 @@ struct Navigator::Impl {
     // ahead; room: "ahead" of I_N 0.5 m and 1 m before its place): the view must also have
     // expanded past I_N's.
     m.passed_n = tn.ahead && tn.expansion > 1.0;
+    if (o.localization.corner_place && !m.edge_fraction) m.edge_fraction = PointsEdgeFraction(c, p, tn);
     std::vector<PointFeaturePair> pn, pnn;
     for (size_t i = 0; i < tn.inlier.size(); ++i) {
       if (tn.inlier[i]) pn.push_back({NormalizeX(kn.corners[i]), NormalizeX(tn.where[i])});
@@ -1084,6 +1178,7 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   s.since_switch += travelled;
   // The place along the edge by the view's expansion (see LocalizationOptions::expansion_gain).
   s.since_anchor += travelled;
+  s.since_lines_anchor += travelled;
   const double edge_len = s.route.edges[size_t(s.prev)].length_m;
   const auto& lo = s.o.localization;
   // MI's zoom is noisier than the lines' expansion, and biased in places (a walker, one wall's
@@ -1098,12 +1193,36 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   // initial localization had put the corridor's run end 0.34 m past the route's).
   constexpr int kMiAnchorVotes = 3;
   constexpr double kMiGate = 0.15, kMiGateM = 0.02;
-  if (m.edge_fraction && s.family_is_mi() && edge_len > 0) {
+  // The corners' place (PointsEdgeFraction, lines + points) is taken as MI's is, and where the
+  // place is known kMiAnchorVotes measures in a row outside the gate that agree set it again (a
+  // corner place is a few millimetres off at the median, but a lone one 0.75 of an edge ahead
+  // pulled the place on and the full-size corridor's end turn came 0.16 m early; one 0.4 of an
+  // edge behind right after an initial localization, with the gate alone, held the room's first
+  // turn for the whole trust).
+  const bool corner_place = m.edge_fraction && !s.family_is_mi() && !m.place_by_lines;
+  if (m.edge_fraction && (s.family_is_mi() || corner_place) && edge_len > 0) {
     const double offset = *m.edge_fraction * edge_len - s.since_switch;
     const double tolerance = kMiGate * edge_len + kMiGateM;
     if (s.switch_gated && s.Anchored()) {
-      if (std::abs(offset) > tolerance) m.edge_fraction.reset();
-      s.mi_candidate.reset();
+      if (std::abs(offset) <= tolerance) {
+        s.mi_candidate.reset();
+      } else if (!corner_place) {
+        m.edge_fraction.reset();
+        s.mi_candidate.reset();
+      } else {
+        if (s.mi_candidate && std::abs(offset - *s.mi_candidate) <= tolerance) {
+          ++s.mi_candidate_votes;
+        } else {
+          s.mi_candidate = offset;
+          s.mi_candidate_votes = 1;
+        }
+        if (s.mi_candidate_votes >= kMiAnchorVotes) {
+          s.since_switch = *m.edge_fraction * edge_len;  // set again (the pull below is then 0)
+          s.mi_candidate.reset();
+        } else {
+          m.edge_fraction.reset();
+        }
+      }
     } else {
       if (s.mi_candidate && std::abs(offset - *s.mi_candidate) <= tolerance) {
         ++s.mi_candidate_votes;
@@ -1129,6 +1248,7 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
       s.since_switch += lo.expansion_gain * (place - s.since_switch);
     }
     s.since_anchor = 0;
+    if (m.place_by_lines) s.since_lines_anchor = 0;
   }
   // The veto in metres: on edges of a few centimetres (facing a wall near the route's end, in
   // turns) the image rules must keep up with the key images.
@@ -1246,7 +1366,10 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   // CI case (18 cm) and a full-size room run (1.1 m wide in the first turn, where MI's rotation
   // lags the turn): MI's law needs its look-ahead.
   const LeadCompensation& lc = s.route.family == KeyFamily::kLinesPoints ? s.o.lead_lines_points : s.o.lead_lines;
-  if (lc.fraction > 0 && m.law && !s.family_is_mi() && odometry && s.Anchored()) {
+  const bool lines_place_only =
+      s.route.family == KeyFamily::kLinesPoints && s.o.law == CombineLaw::kLeastSquares && s.o.least_squares_lead_on_lines_place;
+  if (lc.fraction > 0 && m.law && !s.family_is_mi() && odometry && s.Anchored() &&
+      (!lines_place_only || s.since_lines_anchor <= s.o.localization.expansion_trust_m)) {
     const auto lead = s.LawLead();
     const auto ahead = s.HeadingChangeAhead(lc.aim_m);
     if (lead && ahead) omega -= lc.fraction * (*lead - s.o.weights.lambda * *ahead);

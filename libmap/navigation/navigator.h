@@ -132,6 +132,18 @@ struct LocalizationOptions {
   // share little: the robot finishes on odometry). In that last metre a collapse of the
   // similarity is not "lost" for any family whose place is known.
   double expansion_gain = 0.5;
+  // Lines + points: where the lines do not measure the place (too few near-vertical lines), the
+  // corners do, by the same expansion of pairs of scene points seen in I_P, I_a and I_N (their
+  // differences of azimuth and of elevation). On the CI room's teach frames (20 s at 7.5
+  // frames/s) the lines measured it on 12 frames, the corners on 97 more: 109 measures, median
+  // error 3.6 mm, 1.3 cm at the 90th percentile. A corner place is taken as MI's zoom is (a
+  // lone one can be far off): where the place is known, one more than 15 % of the edge (plus 2
+  // cm) from it is left out unless 3 in a row agree, which set it again; where it is not, 3 in a
+  // row that agree set it. From 40 part-way starts in the full-size room's first curve (2.94-3.08
+  // m, light 0.7 and 1.3, both laws) all 40 runs reach the end, 31 within 5 cm, the widest 9.5
+  // cm; with the lines alone 29 were within 5 cm, 7 wider than 10 cm (11.6-28.7 cm) and 3 lost
+  // (58-79 cm). false = the lines alone.
+  bool corner_place = true;
   double expansion_veto = 0.75;
   double expansion_trust_m = 3.0;
   // Lost: the features shared with I_N and I_NN both fall under these for `lost_seconds`. For
@@ -201,6 +213,13 @@ struct NavigatorOptions {
   // family, as measured (the route's family picks it).
   LeadCompensation lead_lines{0.5, 0.0};
   LeadCompensation lead_lines_points{0.75, 0.04};
+  // Lines + points least squares (7.10) takes its look-ahead out (lead_lines_points) only where
+  // the lines measured the place, not where the corners did (LocalizationOptions::corner_place):
+  // there the views hold few lines, the least squares follows the corners, and taking the
+  // look-ahead out over-corrected (the CI room's five least-squares cases 6.6-13.0 cm, 1.1-4.1
+  // without). The weighted law (7.7) needs it there (the room's five weighted cases 3.2-5.8 cm,
+  // 4.2-8.3 without). false = wherever the place is known.
+  bool least_squares_lead_on_lines_place = true;
   Status Validate() const;
 };
 

@@ -378,6 +378,21 @@ TEST(Navigator, EdgeFractionFollowsTheTeachFrames) {
   EXPECT_LT(error[error.size() * 9 / 10], 0.06) << "90th percentile (m)";
 }
 
+// Lines + points: where the lines do not tell the place, the corners' expansion does
+// (PointsEdgeFraction). The CI room's teach run (20 s at 7.5 frames/s), whose views hold too few
+// near-vertical lines for EdgeFraction.
+TEST(Navigator, LinesPointsEdgeFractionFollowsTheTeachFrames) {
+  testing::TeachSpec spec = ShortRoom();
+  spec.max_seconds = 20;
+  spec.fps = 7.5;
+  const std::vector<double> error = EdgeFractionErrors(KeyFamily::kLinesPoints, spec);
+  std::printf("lines + points place: %zu measures, median %.4f m, p90 %.4f m\n", error.size(),
+              error.empty() ? -1.0 : error[error.size() / 2], error.empty() ? -1.0 : error[error.size() * 9 / 10]);
+  ASSERT_GE(error.size(), 20u);
+  EXPECT_LT(error[error.size() / 2], 0.02) << "median error (m) over " << error.size() << " frames";
+  EXPECT_LT(error[error.size() * 9 / 10], 0.06) << "90th percentile (m)";
+}
+
 // MI maps keep no lines: the zoom of the view towards I_N (RegisterMiZoom) against the zoom of
 // the edge itself, on the edges where it is measured (straight ones) and kept (the gate).
 TEST(Navigator, MiEdgeFractionFollowsTheTeachFrames) {

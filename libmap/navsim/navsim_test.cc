@@ -394,6 +394,8 @@ INSTANTIATE_TEST_SUITE_P(
                       LoopCase{"room", KeyFamily::kLines, CombineLaw::kWeighted, 0.3, 0.7, 32},
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 1.3, 2},
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 0.7, 32},
+                      LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.0, 0.7, 31},
+                      LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.0, 1.3, 33},
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.0, 1.3, 3},
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.0, 0.7, 31},
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.3, 0.7, 32},
@@ -428,27 +430,22 @@ INSTANTIATE_TEST_SUITE_P(
 // essential matrix, MI at 15:50 after its curvature feed-forward and switch gate, MI again at
 // 20:05 and 20:58 after its place along the edge by the view's zoom, and at 23:55 after the
 // light's gain was taken out of its images, the line families on 2026-12-14 02:45 after lines +
-// points' aimed look-ahead, MI again at 05:00 after its place along turning edges, the same to
-// the millimetre; run them with
-// --gtest_also_run_disabled_tests; p95 of the lateral error). In
-// `room`, lines + points weighted is lost in the second turn on seed 31 (start, light 0.7: the
-// heading stays at 0.6 rad where the path turns to 1.57, 44 cm: in the first turn the robot
-// passes I_N and I_NN, key images 12 cm apart, before the switch, the image rules holding on
-// single frames and no place measured there, and the lines' and the points' laws both steer for
-// key images behind it; the look-ahead compensation and the place's pull do not change the run,
-// least squares passes on this seed at 4.9 cm) and runs wide on seeds 33 (7.1 cm)
-// and 34 (5.7 cm); it passes on seeds 2 and 32 (4.3, 3.2 cm, in CI); least squares passes on all
-// five seeds (3.0-4.9 cm, in CI). MI in `room` passes on all five seeds: 31, 34 and 4 (7.1, 8.1,
-// 9.2 cm, in CI; seed 4 was lost until "MI higher" needed MI with I_NN of 0.225, 23:55), 32 and
-// 33 (8.6, 5.6 cm). room_corridor MI passes on all seven seeds (12, 21, 22, 32 in CI: 3.0, 3.6,
-// 6.9, 3.9 cm; 31, 33, 34: 4.1, 2.9, 9.0 cm). Corridor MI passes on seeds 8 and 22 (0.7, 1.8 cm,
-// in CI). They stay failing here, not loosened, until the navigation core meets the issue's
-// targets.
+// points' aimed look-ahead, MI again at 05:00 after its place along turning edges, lines + points
+// on 2026-12-20 11:10 after its place by the corners; run them with
+// --gtest_also_run_disabled_tests; p95 of the lateral error). In `room`, lines + points weighted
+// runs wide on seed 34 (30 %, light 0.7: 5.5 cm; 5.7 before the corners' place); seeds 2, 31, 32
+// and 33 pass (2.6, 4.1, 4.3, 3.2 cm, in CI; before the corners' place seed 31 was lost in the
+// second turn, 44 cm, and seed 33 ran 7.1 cm wide: the lines measured their place on none of the
+// frames, and the robot passed I_N and I_NN in the first turn before the switch). Least squares
+// passes on all five seeds (1.1-4.1 cm, in CI). MI in `room` passes on all five seeds: 31, 34 and
+// 4 (7.1, 8.1, 9.2 cm, in CI; seed 4 was lost until "MI higher" needed MI with I_NN of 0.225,
+// 23:55), 32 and 33 (8.6, 5.6 cm). room_corridor MI passes on all seven seeds (12, 21, 22, 32 in
+// CI: 3.0, 3.6, 6.9, 3.9 cm; 31, 33, 34: 4.1, 2.9, 9.0 cm). Corridor MI passes on seeds 8 and 22
+// (0.7, 1.8 cm, in CI). They stay failing here, not loosened, until the navigation core meets the
+// issue's targets.
 INSTANTIATE_TEST_SUITE_P(
     DISABLED_KnownFailures, ClosedLoop,
-    ::testing::Values(LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.0, 0.7, 31},
-                      LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.0, 1.3, 33},
-                      LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 0.7, 34}),
+    ::testing::Values(LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 0.7, 34}),
     CaseName);
 
 // More seeds for evaluating a change of the navigation core (not run in CI; about 6 minutes on two
