@@ -137,10 +137,10 @@ struct Navigator::Impl {
   // The same since the lines measured it (not the corners): see
   // NavigatorOptions::least_squares_lead_on_lines_place.
   double since_lines_anchor = std::numeric_limits<double>::infinity();
-  // MI: a place not yet trusted (see Step): its offset from since_switch, and the measures in a
-  // row that agree with it.
-  std::optional<double> mi_candidate;
-  int mi_candidate_votes = 0;
+  // MI and the corners' place (lines + points): a place not yet trusted (see Step): its offset
+  // from since_switch, and the measures in a row that agree with it.
+  std::optional<double> place_candidate;
+  int place_candidate_votes = 0;
   // MI's zoom is measured on fewer frames than the lines' expansion (straight edges that expand,
   // views that register): its place is trusted for twice the odometry. In the last kBlindFinishM
   // of the route MI's place is the odometry's after a switch (the views of the end wall share
@@ -401,7 +401,7 @@ struct Navigator::Impl {
     }
     // The candidate's offset holds across switches only where the place is known (since_switch
     // then moves on by the edge's length, as the place does).
-    if (!Anchored() || !by_switch) mi_candidate.reset();
+    if (!Anchored() || !by_switch) place_candidate.reset();
     prev = p;
     if (!by_switch) last_switch_by_low_mi = false;
     if (!by_switch) since_anchor = since_lines_anchor = std::numeric_limits<double>::infinity();
@@ -1203,39 +1203,32 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   if (m.edge_fraction && (s.family_is_mi() || corner_place) && edge_len > 0) {
     const double offset = *m.edge_fraction * edge_len - s.since_switch;
     const double tolerance = kMiGate * edge_len + kMiGateM;
+    // Counts the measure towards the candidate place; true once kMiAnchorVotes in a row agree.
+    auto agreed = [&] {
+      if (s.place_candidate && std::abs(offset - *s.place_candidate) <= tolerance) {
+        ++s.place_candidate_votes;
+      } else {
+        s.place_candidate = offset;
+        s.place_candidate_votes = 1;
+      }
+      if (s.place_candidate_votes < kMiAnchorVotes) return false;
+      s.place_candidate.reset();
+      return true;
+    };
     if (s.switch_gated && s.Anchored()) {
       if (std::abs(offset) <= tolerance) {
-        s.mi_candidate.reset();
+        s.place_candidate.reset();
       } else if (!corner_place) {
         m.edge_fraction.reset();
-        s.mi_candidate.reset();
-      } else {
-        if (s.mi_candidate && std::abs(offset - *s.mi_candidate) <= tolerance) {
-          ++s.mi_candidate_votes;
-        } else {
-          s.mi_candidate = offset;
-          s.mi_candidate_votes = 1;
-        }
-        if (s.mi_candidate_votes >= kMiAnchorVotes) {
-          s.since_switch = *m.edge_fraction * edge_len;  // set again (the pull below is then 0)
-          s.mi_candidate.reset();
-        } else {
-          m.edge_fraction.reset();
-        }
-      }
-    } else {
-      if (s.mi_candidate && std::abs(offset - *s.mi_candidate) <= tolerance) {
-        ++s.mi_candidate_votes;
-      } else {
-        s.mi_candidate = offset;
-        s.mi_candidate_votes = 1;
-      }
-      // Once they agree the place is set from the measure (below: it was not known).
-      if (s.mi_candidate_votes >= kMiAnchorVotes) {
-        s.mi_candidate.reset();
+        s.place_candidate.reset();
+      } else if (agreed()) {
+        s.since_switch = *m.edge_fraction * edge_len;  // set again (the pull below is then 0)
       } else {
         m.edge_fraction.reset();
       }
+    } else if (!agreed()) {
+      // Once they agree the place is set from the measure (below: it was not known).
+      m.edge_fraction.reset();
     }
   }
   if (m.edge_fraction && odometry && edge_len > 0 && lo.expansion_gain > 0) {
