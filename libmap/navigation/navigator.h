@@ -141,7 +141,7 @@ struct LocalizationOptions {
   // cm) from it is left out unless 3 in a row agree, which set it again; where it is not, 3 in a
   // row that agree set it. From 40 part-way starts in the full-size room's first curve (2.94-3.08
   // m, light 0.7 and 1.3, both laws) all 40 runs reach the end, 31 within 5 cm, the widest 9.5
-  // cm; with the lines alone 29 were within 5 cm, 7 wider than 10 cm (11.6-28.7 cm) and 3 lost
+  // cm; with the lines alone 29 were within 5 cm, 4 ran 11.6-28.7 cm wide and 3 were lost
   // (58-79 cm). false = the lines alone.
   bool corner_place = true;
   double expansion_veto = 0.75;
@@ -218,7 +218,8 @@ struct NavigatorOptions {
   // there the views hold few lines, the least squares follows the corners, and taking the
   // look-ahead out over-corrected (the CI room's five least-squares cases 6.6-13.0 cm, 1.1-4.1
   // without). The weighted law (7.7) needs it there (the room's five weighted cases 3.2-5.8 cm,
-  // 4.2-8.3 without). false = wherever the place is known.
+  // 4.2-8.3 without). Both measured before the corners' place was gated and voted; with both,
+  // least squares 1.1-4.1 cm, weighted 2.6-5.5. false = wherever the place is known.
   bool least_squares_lead_on_lines_place = true;
   Status Validate() const;
 };
