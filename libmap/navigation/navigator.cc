@@ -643,6 +643,34 @@ struct Navigator::Impl {
     return n > 0 && c.at<double>(2) / n > 0.5;
   }
 
+  // The place along the edge from one pair of features (lines or scene points) seen in I_P, I_N
+  // and I_a, d_* their bearing differences (see EdgeFraction): appended to `f` where the pair is
+  // in the same order in all three views, kPairMinDistance apart in each and expanding by
+  // kPairMinExpansion at least between I_P and I_N (far ones say little).
+  static constexpr double kPairMinDistance = 0.02;   // rad (normalized image units: about 10 px)
+  static constexpr double kPairMinExpansion = 0.02;  // |d_N / d_P - 1|
+  static void AddPairFraction(double dp, double dn, double da, std::vector<double>& f) {
+    if (!(dn * dp > 0 && dn * da > 0)) return;
+    if (std::abs(dn) < kPairMinDistance || std::abs(dp) < kPairMinDistance || std::abs(da) < kPairMinDistance) return;
+    if (std::abs(dn / dp - 1) < kPairMinExpansion) return;
+    const double ip = 1 / std::abs(dp), in = 1 / std::abs(dn), ia = 1 / std::abs(da);
+    f.push_back((ip - ia) / (ip - in));
+  }
+
+  // The median of the pairs' places; nullopt below 8 pairs or when they disagree (median absolute
+  // deviation over 0.2: an edge of a turn, a few features mismatched).
+  static std::optional<double> AgreedFraction(std::vector<double>& f) {
+    constexpr size_t kMinPairs = 8;
+    constexpr double kMaxDeviation = 0.2;
+    if (f.size() < kMinPairs) return std::nullopt;
+    std::nth_element(f.begin(), f.begin() + f.size() / 2, f.end());
+    const double median = f[f.size() / 2];
+    for (double& x : f) x = std::abs(x - median);
+    std::nth_element(f.begin(), f.begin() + f.size() / 2, f.end());
+    if (f[f.size() / 2] > kMaxDeviation) return std::nullopt;
+    return median;
+  }
+
   // The robot's place along the edge (I_P, I_N) by the view's expansion: 0 at I_P's place, 1 at
   // I_N's, above 1 past it. Two near-vertical lines at depth Z lie D / Z apart in the image, so
   // 1/d falls linearly as the camera drives towards them, and (1/d_P - 1/d_a) / (1/d_P - 1/d_N)
@@ -650,17 +678,11 @@ struct Navigator::Impl {
   // bearings, which a rotation of the robot shifts alike (image abscissae put I_a 1-1.3 edges
   // ahead in a turn of the room where it was 0-1 behind); a sideways step changes the distances
   // of lines at different depths on a side wall (0.14 m off the corridor's path: 0.1 m along
-  // it). The median over the pairs of lines seen in I_P, I_a and I_N whose distance changes by
-  // kMinExpansion at least between I_P and I_N (far ones say little); nullopt below kMinPairs
-  // such pairs or when they disagree (median absolute deviation over kMaxDeviation: an edge of a
-  // turn, a few lines mismatched).
+  // it). The median over the pairs of lines seen in I_P, I_a and I_N (AddPairFraction,
+  // AgreedFraction).
   std::optional<double> EdgeFraction(const std::vector<Joined>& three, const NavKey& kn, const NavKey& kp,
                                      const Current& c) const {
-    constexpr double kMaxTilt = 0.17;       // |sin| of a line's angle to the image's vertical
-    constexpr double kMinDistance = 0.02;   // normalized image units (about 10 px)
-    constexpr double kMinExpansion = 0.02;  // |d_N / d_P - 1|
-    constexpr size_t kMinPairs = 8;
-    constexpr double kMaxDeviation = 0.2;
+    constexpr double kMaxTilt = 0.17;  // |sin| of a line's angle to the image's vertical
     struct Vertical {
       double n, p, a;  // bearing (rad) of the line at the principal row in I_N, I_P, I_a
     };
@@ -680,22 +702,10 @@ struct Navigator::Impl {
     std::vector<double> f;
     for (size_t i = 0; i < v.size(); ++i) {
       for (size_t k = i + 1; k < v.size(); ++k) {
-        const double dn = v[i].n - v[k].n, dp = v[i].p - v[k].p, da = v[i].a - v[k].a;
-        // The same order in all three views, and far enough apart to measure.
-        if (!(dn * dp > 0 && dn * da > 0)) continue;
-        if (std::abs(dn) < kMinDistance || std::abs(dp) < kMinDistance || std::abs(da) < kMinDistance) continue;
-        if (std::abs(dn / dp - 1) < kMinExpansion) continue;
-        const double ip = 1 / std::abs(dp), in = 1 / std::abs(dn), ia = 1 / std::abs(da);
-        f.push_back((ip - ia) / (ip - in));
+        AddPairFraction(v[i].p - v[k].p, v[i].n - v[k].n, v[i].a - v[k].a, f);
       }
     }
-    if (f.size() < kMinPairs) return std::nullopt;
-    std::nth_element(f.begin(), f.begin() + f.size() / 2, f.end());
-    const double median = f[f.size() / 2];
-    for (double& x : f) x = std::abs(x - median);
-    std::nth_element(f.begin(), f.begin() + f.size() / 2, f.end());
-    if (f[f.size() / 2] > kMaxDeviation) return std::nullopt;
-    return median;
+    return AgreedFraction(f);
   }
 
   // The place along the edge (I_P, I_N) by the expansion of the corners, where the lines do not
@@ -707,14 +717,11 @@ struct Navigator::Impl {
   // are detected apart: a corner of each tracked into I_a to within kSamePx of each other (the
   // nearest either way) is one scene point. KLT loses corners over a key-image edge, so the
   // pairs are found through I_a, on the frames of the edge until kEnoughCorners are known, and
-  // kept for the edge. The median over the point pairs, with the lines' rules (same order in the
-  // three views, far enough apart, expanding by kMinExpansion between I_P and I_N, kMinPairs,
-  // agreement).
+  // kept for the edge. The median over the point pairs, with the lines' rules (AddPairFraction,
+  // AgreedFraction).
   std::optional<double> PointsEdgeFraction(const Current& c, int p, const Tracked& tn) {
     constexpr double kSamePx = 1.5;
     constexpr size_t kEnoughCorners = 24;
-    constexpr double kMinDistance = 0.02, kMinExpansion = 0.02, kMaxDeviation = 0.2;
-    constexpr size_t kMinPairs = 8;
     if (tn.count < 3) return std::nullopt;
     const NavKey& kp = route.keys[size_t(p)];
     const NavKey& kn = route.keys[size_t(p + 1)];
@@ -760,26 +767,13 @@ struct Navigator::Impl {
       v.push_back({bearing(kp.corners[size_t(i)]), bearing(kn.corners[size_t(j)]), bearing(tn.where[size_t(j)])});
     }
     std::vector<double> f;
-    auto add = [&](double dp, double dn, double da) {
-      if (!(dn * dp > 0 && dn * da > 0)) return;
-      if (std::abs(dn) < kMinDistance || std::abs(dp) < kMinDistance || std::abs(da) < kMinDistance) return;
-      if (std::abs(dn / dp - 1) < kMinExpansion) return;
-      const double ip = 1 / std::abs(dp), in = 1 / std::abs(dn), ia = 1 / std::abs(da);
-      f.push_back((ip - ia) / (ip - in));
-    };
     for (size_t i = 0; i < v.size(); ++i) {
       for (size_t k = i + 1; k < v.size(); ++k) {
-        add(v[i].p.az - v[k].p.az, v[i].n.az - v[k].n.az, v[i].a.az - v[k].a.az);
-        add(v[i].p.el - v[k].p.el, v[i].n.el - v[k].n.el, v[i].a.el - v[k].a.el);
+        AddPairFraction(v[i].p.az - v[k].p.az, v[i].n.az - v[k].n.az, v[i].a.az - v[k].a.az, f);
+        AddPairFraction(v[i].p.el - v[k].p.el, v[i].n.el - v[k].n.el, v[i].a.el - v[k].a.el, f);
       }
     }
-    if (f.size() < kMinPairs) return std::nullopt;
-    std::nth_element(f.begin(), f.begin() + f.size() / 2, f.end());
-    const double median = f[f.size() / 2];
-    for (double& x : f) x = std::abs(x - median);
-    std::nth_element(f.begin(), f.begin() + f.size() / 2, f.end());
-    if (f[f.size() / 2] > kMaxDeviation) return std::nullopt;
-    return median;
+    return AgreedFraction(f);
   }
 
   struct Measure {
