@@ -1178,17 +1178,17 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   // MI's zoom is noisier than the lines' expansion, and biased in places (a walker, one wall's
   // texture drawing the MI peak; the full-size corridor's measures ran 0.2-0.5 m ahead of the
   // true place, and the end wall's too). Where the place is known, a measure more than
-  // kMiGate of the edge (plus 2 cm) from it is left out, and the odometry carries the place until
+  // kPlaceGate of the edge (plus 2 cm) from it is left out, and the odometry carries the place until
   // its trust runs out (with a gate of a quarter of the edge plus 3 cm and re-anchoring on three
   // measures that agree, biased measures crept the place ahead and full-size runs stopped
   // 0.5-1.6 m short or drove into the corridor's wall). Where the place is not known it is set
-  // only by kMiAnchorVotes measures in a row that agree with each other (their offset from the
+  // only by kPlaceVotes measures in a row that agree with each other (their offset from the
   // odometry since the switch within the same tolerance; one measure 0.3 m short right after an
   // initial localization had put the corridor's run end 0.34 m past the route's).
-  constexpr int kMiAnchorVotes = 3;
-  constexpr double kMiGate = 0.15, kMiGateM = 0.02;
+  constexpr int kPlaceVotes = 3;
+  constexpr double kPlaceGate = 0.15, kPlaceGateM = 0.02;
   // The corners' place (PointsEdgeFraction, lines + points) is taken as MI's is, and where the
-  // place is known kMiAnchorVotes measures in a row outside the gate that agree set it again (a
+  // place is known kPlaceVotes measures in a row outside the gate that agree set it again (a
   // corner place is a few millimetres off at the median, but a lone one 0.75 of an edge ahead
   // pulled the place on and the full-size corridor's end turn came 0.16 m early; one 0.4 of an
   // edge behind right after an initial localization, with the gate alone, held the room's first
@@ -1196,8 +1196,8 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   const bool corner_place = m.edge_fraction && !s.family_is_mi() && !m.place_by_lines;
   if (m.edge_fraction && (s.family_is_mi() || corner_place) && edge_len > 0) {
     const double offset = *m.edge_fraction * edge_len - s.since_switch;
-    const double tolerance = kMiGate * edge_len + kMiGateM;
-    // Counts the measure towards the candidate place; true once kMiAnchorVotes in a row agree.
+    const double tolerance = kPlaceGate * edge_len + kPlaceGateM;
+    // Counts the measure towards the candidate place; true once kPlaceVotes in a row agree.
     auto agreed = [&] {
       if (s.place_candidate && std::abs(offset - *s.place_candidate) <= tolerance) {
         ++s.place_candidate_votes;
@@ -1205,7 +1205,7 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
         s.place_candidate = offset;
         s.place_candidate_votes = 1;
       }
-      if (s.place_candidate_votes < kMiAnchorVotes) return false;
+      if (s.place_candidate_votes < kPlaceVotes) return false;
       s.place_candidate.reset();
       return true;
     };
