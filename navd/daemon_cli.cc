@@ -1,5 +1,6 @@
 #include "navd/daemon_cli.h"
 
+#include <algorithm>
 #include <unistd.h>
 
 #include <atomic>
@@ -58,29 +59,33 @@ void AddConfigOptions(CLI::App* app, DaemonCli& cli, const std::set<std::string>
   AddConfigOptions(app, cli, [&skip](const std::string& key) { return skip.count(key) == 0; });
 }
 
-// The keys only `navd run` uses.
+// The navigation keys `navd run` and `navd replay` share.
+const char* const kNavigationKeys[] = {"db",
+                                       "route",
+                                       "features",
+                                       "law",
+                                       "lines-law",
+                                       "robust-mi",
+                                       "robust-mi-initial",
+                                       "expansion-gain",
+                                       "corner-place",
+                                       "least-squares-lead-lines-only",
+                                       "lead-compensation",
+                                       "lead-aim",
+                                       "lead-compensation-lines",
+                                       "lead-aim-lines",
+                                       "cruise-speed",
+                                       "turn-speed",
+                                       "servo-gain",
+                                       "servo-max-omega",
+                                       "lost-seconds",
+                                       "relocalize-seconds"};
+
+// The keys only `navd run` uses: the navigation keys and the robot run's own.
 std::set<std::string> RunOnlyKeys() {
-  return {"db",
-          "route",
-          "features",
-          "law",
-          "lines-law",
-          "robust-mi",
-          "robust-mi-initial",
-          "expansion-gain",
-          "corner-place",
-          "lead-compensation",
-          "lead-aim",
-          "lead-compensation-lines",
-          "lead-aim-lines",
-          "cruise-speed",
-          "turn-speed",
-          "servo-gain",
-          "servo-max-omega",
-          "lost-seconds",
-          "relocalize-seconds",
-          "camera-lost-ms",
-          "serve"};
+  std::set<std::string> keys(std::begin(kNavigationKeys), std::end(kNavigationKeys));
+  keys.insert({"camera-lost-ms", "serve"});
+  return keys;
 }
 // ... and the keys only `navd record --robot` uses.
 std::set<std::string> RecordOnlyKeys() {
@@ -226,11 +231,7 @@ namespace {
 
 // The navigation keys `navd replay` shares with `navd run`.
 bool ReplayKey(const std::string& key) {
-  return key == "db" || key == "route" || key == "features" || key == "law" || key == "lines-law" || key == "robust-mi" ||
-         key == "robust-mi-initial" || key == "expansion-gain" || key == "corner-place" || key == "lead-compensation" || key == "lead-aim" ||
-         key == "lead-compensation-lines" || key == "lead-aim-lines" ||
-         key == "cruise-speed" || key == "turn-speed" || key == "servo-gain" ||
-         key == "servo-max-omega" || key == "lost-seconds" || key == "relocalize-seconds";
+  return std::find(std::begin(kNavigationKeys), std::end(kNavigationKeys), key) != std::end(kNavigationKeys);
 }
 
 // Options of `run` that only mean something in the simulator.

@@ -37,6 +37,8 @@ robust-mi: false
 expansion-gain: 0.5
 # Lines+points: where the lines do not measure that place, the corners' expansion does.
 corner-place: true
+# Lines+points least squares: the look-ahead is taken out only where the lines measured the place.
+least-squares-lead-lines-only: true
 lead-compensation: 0.75
 lead-aim: 0.04
 lead-compensation-lines: 0.5

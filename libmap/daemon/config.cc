@@ -147,6 +147,10 @@ std::vector<ConfigKey> MakeKeys() {
                    "navd run, lines+points: where the lines do not measure the place along the edge, the corners' "
                    "expansion does (on by default)",
                    [](NavdConfig& c) -> bool& { return c.navigator.localization.corner_place; }));
+  k.push_back(Bool("least-squares-lead-lines-only",
+                   "navd run, lines+points least squares: the look-ahead is taken out only where the lines measured "
+                   "the place along the edge, not where the corners did (on by default)",
+                   [](NavdConfig& c) -> bool& { return c.navigator.least_squares_lead_on_lines_place; }));
   k.push_back(Number("lead-compensation",
                      "navd run, lines+points: fraction of the law's look-ahead taken out where the place along the "
                      "edge is known (0 = off)",
