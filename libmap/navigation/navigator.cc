@@ -1187,42 +1187,38 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   // initial localization had put the corridor's run end 0.34 m past the route's).
   constexpr int kPlaceVotes = 3;
   constexpr double kPlaceGate = 0.15, kPlaceGateM = 0.02;
-  // The corners' place (PointsEdgeFraction, lines + points) is taken as MI's is, and where the
-  // place is known kPlaceVotes measures in a row outside the gate that agree set it again (a
-  // corner place is a few millimetres off at the median, but a lone one 0.75 of an edge ahead
-  // pulled the place on and the full-size corridor's end turn came 0.16 m early; one 0.4 of an
-  // edge behind right after an initial localization, with the gate alone, held the room's first
-  // turn for the whole trust).
+  // The corners' place (PointsEdgeFraction, lines + points) is taken as MI's is: a corner place
+  // is a few millimetres off at the median, but a lone one 0.75 of an edge ahead pulled the place
+  // on and the full-size corridor's end turn came 0.16 m early. Where the place is known, measures
+  // outside the gate are left out even when kPlaceVotes of them agree: corner measures are biased
+  // alike on consecutive frames (the same pairs): in the full-size room's first curve three
+  // 2.6-4.8 cm behind the true place set the place 9.5 cm back (from 4.7 cm ahead), measures
+  // within the gate 7.5-9.6 cm behind kept it there through the curve, the switches came 5-9 cm
+  // late and the robot ran 8.1 cm wide (weighted, from the start, light 1.3; 4.4 cm without that
+  // re-set, and the full-size table's 24 lines + points runs within 5 cm). The votes where the place is not known keep one 0.4 of an
+  // edge behind, right after an initial localization, from holding the room's first turn for the
+  // whole trust, as the gate alone did.
   const bool corner_place = m.edge_fraction && !s.family_is_mi() && !m.place_by_lines;
   if (m.edge_fraction && (s.family_is_mi() || corner_place) && edge_len > 0) {
     const double offset = *m.edge_fraction * edge_len - s.since_switch;
     const double tolerance = kPlaceGate * edge_len + kPlaceGateM;
-    // Counts the measure towards the candidate place; true once kPlaceVotes in a row agree.
-    auto agreed = [&] {
+    if (s.switch_gated && s.Anchored()) {
+      if (std::abs(offset) > tolerance) m.edge_fraction.reset();
+      s.place_candidate.reset();
+    } else {
+      // Counts the measure towards the candidate place: once kPlaceVotes in a row agree the
+      // place is set from the measure (below: it was not known).
       if (s.place_candidate && std::abs(offset - *s.place_candidate) <= tolerance) {
         ++s.place_candidate_votes;
       } else {
         s.place_candidate = offset;
         s.place_candidate_votes = 1;
       }
-      if (s.place_candidate_votes < kPlaceVotes) return false;
-      s.place_candidate.reset();
-      return true;
-    };
-    if (s.switch_gated && s.Anchored()) {
-      if (std::abs(offset) <= tolerance) {
-        s.place_candidate.reset();
-      } else if (!corner_place) {
+      if (s.place_candidate_votes < kPlaceVotes) {
         m.edge_fraction.reset();
-        s.place_candidate.reset();
-      } else if (agreed()) {
-        s.since_switch = *m.edge_fraction * edge_len;  // set again (the pull below is then 0)
       } else {
-        m.edge_fraction.reset();
+        s.place_candidate.reset();
       }
-    } else if (!agreed()) {
-      // Once they agree the place is set from the measure (below: it was not known).
-      m.edge_fraction.reset();
     }
   }
   if (m.edge_fraction && odometry && edge_len > 0 && lo.expansion_gain > 0) {

@@ -138,11 +138,13 @@ struct LocalizationOptions {
   // frames/s) the lines measured it on 12 frames, the corners on 97 more: 109 measures, median
   // error 3.6 mm, 1.3 cm at the 90th percentile. A corner place is taken as MI's zoom is (a
   // lone one can be far off): where the place is known, one more than 15 % of the edge (plus 2
-  // cm) from it is left out unless 3 in a row agree, which set it again; where it is not, 3 in a
-  // row that agree set it. From 40 part-way starts in the full-size room's first curve (2.94-3.08
-  // m, light 0.7 and 1.3, both laws) all 40 runs reach the end, 31 within 5 cm, the widest 9.5
-  // cm; with the lines alone 29 were within 5 cm, 4 ran 11.6-28.7 cm wide and 3 were lost
-  // (58-79 cm). false = the lines alone.
+  // cm) from it is left out, even when 3 in a row agree (corner measures are biased alike on
+  // consecutive frames: three 2.6-4.8 cm behind set the full-size room's first curve back and
+  // the robot ran 8.1 cm wide, 4.4 cm now); where it is not, 3 in a row that agree set it. From 40
+  // part-way starts in the full-size room's first curve (2.94-3.08 m, light 0.7 and 1.3, both
+  // laws) all 40 runs reach the end, 30 within 5 cm, the widest 9.5 cm; with the lines alone 29
+  // were within 5 cm, 4 ran 11.6-28.7 cm wide and 3 were lost (58-79 cm). false = the lines
+  // alone.
   bool corner_place = true;
   double expansion_veto = 0.75;
   double expansion_trust_m = 3.0;
