@@ -396,8 +396,11 @@ struct Navigator::Impl {
       if (left > 0) carried = std::max(0.0, since_switch - left);
       // MI, where the place is known: an image rule that switched before I_N's place keeps the
       // robot that far behind the new I_P (with the early part dropped, MI's early switches in
-      // the turns, where nothing is measured, added up: 22 teach frames ahead in room's second turn).
-      if (left > 0 && family_is_mi() && Anchored()) carried = std::max(-left, since_switch - left);
+      // the turns, where nothing is measured, added up: 22 teach frames ahead in room's second
+      // turn). Lines + points least squares too (NavigatorOptions::least_squares_carry_early_switch).
+      const bool keep_early = family_is_mi() || (route.family == KeyFamily::kLinesPoints &&
+                                                 o.law == CombineLaw::kLeastSquares && o.least_squares_carry_early_switch);
+      if (left > 0 && keep_early && Anchored()) carried = std::max(-left, since_switch - left);
     }
     // The candidate's offset holds across switches only where the place is known (since_switch
     // then moves on by the edge's length, as the place does).
