@@ -1,8 +1,8 @@
 #include "navd/daemon_cli.h"
 
-#include <algorithm>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <charconv>
 #include <cmath>

@@ -1198,9 +1198,9 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   // 2.6-4.8 cm behind the true place set the place 9.5 cm back (from 4.7 cm ahead), measures
   // within the gate 7.5-9.6 cm behind kept it there through the curve, the switches came 5-9 cm
   // late and the robot ran 8.1 cm wide (weighted, from the start, light 1.3; 4.4 cm without that
-  // re-set, and the full-size table's 24 lines + points runs within 5 cm). The votes where the place is not known keep one 0.4 of an
-  // edge behind, right after an initial localization, from holding the room's first turn for the
-  // whole trust, as the gate alone did.
+  // re-set, and the full-size table's 24 lines + points runs within 5 cm). The votes where the
+  // place is not known keep one 0.4 of an edge behind, right after an initial localization, from
+  // holding the room's first turn for the whole trust, as the gate alone did.
   const bool corner_place = m.edge_fraction && !s.family_is_mi() && !m.place_by_lines;
   if (m.edge_fraction && (s.family_is_mi() || corner_place) && edge_len > 0) {
     const double offset = *m.edge_fraction * edge_len - s.since_switch;
