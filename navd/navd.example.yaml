@@ -39,8 +39,9 @@ expansion-gain: 0.5
 corner-place: true
 # Lines+points least squares: the look-ahead is taken out only where the lines measured the place.
 least-squares-lead-lines-only: true
-# Lines+points least squares: an image switch before I_N's place keeps the robot behind the new I_P.
-least-squares-carry-early-switch: true
+# Lines, and lines+points least squares: an image switch before I_N's place keeps the robot behind
+# the new I_P, as MI's do (the weighted law drops it).
+carry-early-switch: true
 lead-compensation: 0.75
 lead-aim: 0.04
 lead-compensation-lines: 0.5

@@ -151,10 +151,11 @@ std::vector<ConfigKey> MakeKeys() {
                    "navd run, lines+points least squares: the look-ahead is taken out only where the lines measured "
                    "the place along the edge, not where the corners did (on by default)",
                    [](NavdConfig& c) -> bool& { return c.navigator.least_squares_lead_on_lines_place; }));
-  k.push_back(Bool("least-squares-carry-early-switch",
-                   "navd run, lines+points least squares: where the place along the edge is known, an image switch "
-                   "before I_N's place keeps the robot that far behind the new I_P (on by default)",
-                   [](NavdConfig& c) -> bool& { return c.navigator.least_squares_carry_early_switch; }));
+  k.push_back(Bool("carry-early-switch",
+                   "navd run, lines and lines+points least squares: where the place along the edge is known, an image "
+                   "switch before I_N's place keeps the robot that far behind the new I_P, as MI's do (on by default; "
+                   "the weighted law drops it)",
+                   [](NavdConfig& c) -> bool& { return c.navigator.carry_early_switch; }));
   k.push_back(Number("lead-compensation",
                      "navd run, lines+points: fraction of the law's look-ahead taken out where the place along the "
                      "edge is known (0 = off)",

@@ -28,7 +28,7 @@ robust-mi-initial: no
 expansion-gain: 0.3
 corner-place: no
 least-squares-lead-lines-only: no
-least-squares-carry-early-switch: no
+carry-early-switch: no
 lead-compensation: 0
 lead-aim: 0.1
 lead-compensation-lines: 0.25
@@ -91,7 +91,7 @@ TEST(ConfigTest, EveryKeyIsParsed) {
   EXPECT_DOUBLE_EQ(c.navigator.localization.expansion_gain, 0.3);
   EXPECT_FALSE(c.navigator.localization.corner_place);
   EXPECT_FALSE(c.navigator.least_squares_lead_on_lines_place);
-  EXPECT_FALSE(c.navigator.least_squares_carry_early_switch);
+  EXPECT_FALSE(c.navigator.carry_early_switch);
   EXPECT_DOUBLE_EQ(c.navigator.lead_lines_points.fraction, 0.0);
   EXPECT_DOUBLE_EQ(c.navigator.lead_lines_points.aim_m, 0.1);
   EXPECT_DOUBLE_EQ(c.navigator.lead_lines.fraction, 0.25);

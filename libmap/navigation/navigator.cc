@@ -397,9 +397,9 @@ struct Navigator::Impl {
       // MI, where the place is known: an image rule that switched before I_N's place keeps the
       // robot that far behind the new I_P (with the early part dropped, MI's early switches in
       // the turns, where nothing is measured, added up: 22 teach frames ahead in room's second
-      // turn). Lines + points least squares too (NavigatorOptions::least_squares_carry_early_switch).
-      const bool keep_early = family_is_mi() || (route.family == KeyFamily::kLinesPoints &&
-                                                 o.law == CombineLaw::kLeastSquares && o.least_squares_carry_early_switch);
+      // turn). Lines, and lines + points least squares, too (NavigatorOptions::carry_early_switch).
+      const bool weighted = route.family == KeyFamily::kLinesPoints && o.law == CombineLaw::kWeighted;
+      const bool keep_early = family_is_mi() || (o.carry_early_switch && !weighted);
       if (left > 0 && keep_early && Anchored()) carried = std::max(-left, since_switch - left);
     }
     // The candidate's offset holds across switches only where the place is known (since_switch

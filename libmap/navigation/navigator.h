@@ -221,20 +221,22 @@ struct NavigatorOptions {
   // look-ahead out over-corrected (the CI room's five least-squares cases 6.6-13.0 cm, 1.1-4.1
   // without). The weighted law (7.7) needs it there (the room's five weighted cases 3.2-5.8 cm,
   // 4.2-8.3 without). Both measured before the corners' place was gated and voted; with both,
-  // least squares 1.1-4.1 cm (1.3-2.7 with least_squares_carry_early_switch), weighted 2.6-5.5.
+  // least squares 1.1-4.1 cm (1.3-2.7 with carry_early_switch), weighted 2.6-5.5.
   // false = wherever the place is known.
   bool least_squares_lead_on_lines_place = true;
-  // Lines + points least squares, where the place along the edge is known: an image rule that
-  // switches before I_N's place keeps the robot that far behind the new I_P, as MI's switches do
+  // Lines, and lines + points least squares, where the place along the edge is known: an image
+  // rule that switches before I_N's place keeps the robot that far behind the new I_P, as MI's do
   // (LocalizationOptions::expansion_gain), instead of dropping the difference. In the CI room's
   // first curve, after an image switch 6 cm early, the place ran 6 cm ahead of the robot for the
   // rest of the run (weighted seed 34, the known failure; with the carry 5.2 cm, 5.5 without).
   // Measured for least squares: the CI room's five cases 1.3-2.7 cm (1.1-4.1 without), full size
   // (navd run, 12 runs) 1.3-4.4 cm (1.3-4.9), the room's 20 least-squares curve starts 16 within
-  // 5 cm, the widest 8.5 cm (12, 9.5). The weighted law
+  // 5 cm, the widest 8.5 cm (12, 9.5). Lines: the CI room's six seeds 1.8-4.3 cm (3.0-5.5: seed
+  // 31 passes now), room_corridor 0.5-1.0 (0.4-1.0), corridor the same; full size 2.1-3.7 cm
+  // (0.9-4.3; the corridor's runs under light 0.7 0.9 -> 3.0 and 1.0 -> 3.1). The weighted law
   // ran two CI room cases over 5 cm with it (seeds 31 and 32: 5.4 and 5.6 cm, 4.1 and 4.3
-  // without), so it keeps dropping the difference. false = least squares drops it too.
-  bool least_squares_carry_early_switch = true;
+  // without), so it keeps dropping the difference. false = lines and least squares drop it too.
+  bool carry_early_switch = true;
   Status Validate() const;
 };
 
