@@ -231,7 +231,7 @@ struct NavigatorOptions {
   // rest of the run (weighted seed 34, the known failure; with the carry 5.2 cm, 5.5 without).
   // Measured for least squares: the CI room's five cases 1.3-2.7 cm (1.1-4.1 without), full size
   // (navd run, 12 runs) 1.3-4.4 cm (1.3-4.9), the room's 20 least-squares curve starts 16 within
-  // 5 cm, the widest 8.5 cm (12, 9.5). Lines: the CI room's six seeds 1.8-4.3 cm (3.0-5.5: seed
+  // 5 cm, the widest 8.5 cm (12, 9.5). Lines: the CI room's six seeds 1.8-4.3 cm (2.3-5.5: seed
   // 31 passes now), room_corridor 0.5-1.0 (0.4-1.0), corridor the same; full size 2.1-3.7 cm
   // (0.9-4.3; the corridor's runs under light 0.7 0.9 -> 3.0 and 1.0 -> 3.1). The weighted law
   // ran two CI room cases over 5 cm with it (seeds 31 and 32: 5.4 and 5.6 cm, 4.1 and 4.3
