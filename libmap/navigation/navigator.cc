@@ -793,6 +793,7 @@ struct Navigator::Impl {
     bool passed_n = false;   // and puts I_a's camera centre ahead of I_N's
     std::optional<LawTerm> law;
     int law_lines = 0, law_points = 0;
+    std::optional<double> omega_lines, omega_points;  // each family's term (NavStep)
   };
 
   Measure MeasureLines(const Current& c) {
@@ -833,6 +834,7 @@ struct Navigator::Impl {
     }
     std::optional<LawTerm> lines_law = LinesLaw(to_n, to_nn, o.weights);
     m.law_lines = lines_law ? lines_law->count : 0;
+    if (lines_law) m.omega_lines = lines_law->omega;
     if (route.family == KeyFamily::kLines) {
       m.law = lines_law;
       return m;
@@ -870,6 +872,7 @@ struct Navigator::Impl {
     }
     std::optional<LawTerm> points_law = PointsLaw(pn, pnn, o.weights);
     m.law_points = points_law ? points_law->count : 0;
+    if (points_law) m.omega_points = points_law->omega;
     m.law = o.law == CombineLaw::kWeighted ? WeightedLaw(lines_law, points_law)
                                            : LeastSquaresLaw(lines_law, points_law, o.weights);
     return m;
@@ -1172,6 +1175,8 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   Impl::Measure m = s.family_is_mi() ? s.MeasureMi(c) : s.MeasureLines(c);
   // Successive localization: switch after `switch_frames` consecutive frames meet a criterion.
   out.switch_rule = s.SwitchCriterion(m);
+  out.edge_fraction_measured = m.edge_fraction;
+  if (m.edge_fraction) out.edge_fraction_source = s.family_is_mi() ? "zoom" : m.place_by_lines ? "lines" : "corners";
   s.since_switch += travelled;
   // The place along the edge by the view's expansion (see LocalizationOptions::expansion_gain).
   s.since_anchor += travelled;
@@ -1291,7 +1296,11 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   }
   out.prev = s.prev;
   out.next = s.prev + 1;
+  out.place_m = s.since_switch;
+  out.place_known = s.Anchored();
   out.lines = m.law_lines;
+  out.omega_lines = m.omega_lines;
+  out.omega_points = m.omega_points;
   out.points = m.law_points;
   out.shared_n = m.two_n;
   out.shared_nn = m.two_nn;
@@ -1358,7 +1367,8 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
       (!lines_place_only || s.since_lines_anchor <= s.o.localization.expansion_trust_m)) {
     const auto lead = s.LawLead();
     const auto ahead = s.HeadingChangeAhead(lc.aim_m);
-    if (lead && ahead) omega -= lc.fraction * (*lead - s.o.weights.lambda * *ahead);
+    if (lead && ahead) out.omega_lead = lc.fraction * (*lead - s.o.weights.lambda * *ahead);
+    omega -= out.omega_lead;
   }
   out.omega_law = omega;
   // vmap extension: the taught path's curvature between I_P and I_N (the heading change of the

@@ -265,6 +265,10 @@ struct NavStep {
   double omega = 0.0;         // rad/s to command (after limits and filter)
   double omega_law = 0.0;     // rad/s as the law gave it, less its lead compensation (LeadCompensation)
   double omega_feedforward = 0.0;  // rad/s of the path-curvature feed-forward (NavigatorOptions)
+  double omega_lead = 0.0;    // rad/s of the lead compensation taken out of the law (0 where none)
+  // Each family's law term before (7.7) / (7.10) combine them (lines families; nullopt where the
+  // family had no term). omega_law + omega_lead is the combined law's omega.
+  std::optional<double> omega_lines, omega_points;
   bool switched = false;      // I_P, I_N moved forward on this frame
   // The criterion that held on this frame (whether or not it switched yet): "" none,
   // "three-view", "two-view", "ahead" (lines+points pose), "mi-higher", "mi-low", "odometry"
@@ -281,6 +285,16 @@ struct NavStep {
   // frame's switch; lines families: vertical lines, MI: the zoom); nullopt when nothing tells or
   // (MI) the measure was left out.
   std::optional<double> edge_fraction;
+  // The same measure before the gates and votes that may leave it out, and what made it:
+  // "lines" (vertical lines), "corners" (lines + points), "zoom" (MI); "" where none.
+  std::optional<double> edge_fraction_measured;
+  const char* edge_fraction_source = "";
+  // The navigator's place along (I_P, I_N) after this frame's switch, m: the odometry it counts
+  // from I_P's place (early and late switches carried, pulled towards the measured places; after
+  // an initial localization, from there until a place is measured; 0 without odometry). And
+  // whether it holds the place as known (a place measured within the trust distance).
+  double place_m = 0.0;
+  bool place_known = false;
   double ms = 0.0;            // processing time of this frame (measurement + localization + control)
   std::string reason;         // why a final state was entered
 };

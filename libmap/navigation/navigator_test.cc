@@ -7,6 +7,7 @@
 #include <cmath>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -593,6 +594,56 @@ TEST(Navigator, LeadAimTurnsWithThePathAhead) {
   here.lead_lines = {1.0, 0.0};
   ahead.lead_lines = {1.0, 0.1};
   ExpectFurtherIntoTheTurn(here, ahead);
+}
+
+// The step reports the law's terms and the place it keeps: over the short room's teach frames,
+// lines + points weighted, the law's omega less the lead compensation is (7.7) of the two
+// families' terms; the place moves on by the odometry between frames where nothing switched or
+// measured it, and it is known (a place measured) on some frames.
+TEST(Navigator, StepReportsTheLawsTermsAndThePlace) {
+  const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kLinesPoints);
+  const auto route = Load(t.map);
+  ASSERT_TRUE(route);
+  NavigatorOptions o;
+  o.law = CombineLaw::kWeighted;
+  auto nav = Navigator::Create(route, o);
+  ASSERT_TRUE(nav.ok());
+  int both = 0, with_lead = 0, known = 0, moved = 0, measured = 0;
+  std::optional<NavStep> last;
+  const int64_t frames = route->keys.back().frame_index + 1;
+  for (int64_t i = 0; i < frames; ++i) {
+    auto step = (*nav)->Step(TeachFrame(t, i), double(i) / 15.0, t.truth[size_t(i)].pose);
+    ASSERT_TRUE(step.ok()) << step.status().ToString();
+    if (step->state != NavState::kLocalized) break;
+    if (step->omega_lines && step->omega_points && step->lines + step->points > 0) {
+      ++both;
+      const double n = step->lines, m = step->points;
+      EXPECT_NEAR(step->omega_law + step->omega_lead, (n * *step->omega_lines + m * *step->omega_points) / (n + m), 1e-9)
+          << "frame " << i;
+    }
+    if (step->omega_lead != 0) ++with_lead;
+    if (step->place_known) ++known;
+    if (step->edge_fraction_measured) {
+      ++measured;
+      EXPECT_TRUE(std::string_view(step->edge_fraction_source) == "lines" ||
+                  std::string_view(step->edge_fraction_source) == "corners") << step->edge_fraction_source;
+    } else {
+      EXPECT_STREQ(step->edge_fraction_source, "");
+    }
+    if (step->edge_fraction) EXPECT_TRUE(step->edge_fraction_measured) << "frame " << i;
+    if (last && i > 0 && !step->switched && !step->edge_fraction && last->place_known && step->place_known) {
+      const Pose2& a = t.truth[size_t(i - 1)].pose;
+      const Pose2& b = t.truth[size_t(i)].pose;
+      EXPECT_NEAR(step->place_m - last->place_m, std::hypot(b.x - a.x, b.y - a.y), 1e-9) << "frame " << i;
+      ++moved;
+    }
+    last = *step;
+  }
+  EXPECT_GT(both, 20);
+  EXPECT_GT(measured, 5);
+  EXPECT_GT(known, 20);
+  EXPECT_GT(moved, 10);
+  EXPECT_GT(with_lead, 5);
 }
 
 // Where the key images themselves hold fewer features than lost_max_shared (the teach run saw a

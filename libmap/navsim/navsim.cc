@@ -264,6 +264,9 @@ StatusOr<TeachTruth> LoadTeachTruth(const SimRunOptions& o, MapStore& store, con
 
 nlohmann::json PoseJson(const Pose2& p) { return nlohmann::json::array({p.x, p.y, p.theta}); }
 
+// null where there is no value.
+nlohmann::json OptionalJson(const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(); }
+
 nlohmann::json StatsJson(const Stats& s, bool with_max) {
   nlohmann::json j = {{"median", s.median}, {"p95", s.p95}};
   if (with_max) j["max"] = s.max;
@@ -562,6 +565,9 @@ nlohmann::json ToJson(const SimRunSummary& s, bool with_frames) {
                         {"omega", f.step.omega},
                         {"omega_law", f.step.omega_law},
                         {"omega_feedforward", f.step.omega_feedforward},
+                        {"omega_lead", f.step.omega_lead},
+                        {"omega_lines", OptionalJson(f.step.omega_lines)},
+                        {"omega_points", OptionalJson(f.step.omega_points)},
                         {"switch_rule", f.step.switch_rule},
                         {"shared_n", f.step.shared_n},
                         {"shared_nn", f.step.shared_nn},
@@ -569,7 +575,11 @@ nlohmann::json ToJson(const SimRunSummary& s, bool with_frames) {
                         {"points", f.step.points},
                         {"mi_n", f.step.mi_n},
                         {"mi_nn", f.step.mi_nn},
-                        {"edge_fraction", f.step.edge_fraction ? nlohmann::json(*f.step.edge_fraction) : nlohmann::json()},
+                        {"edge_fraction", OptionalJson(f.step.edge_fraction)},
+                        {"edge_fraction_measured", OptionalJson(f.step.edge_fraction_measured)},
+                        {"edge_fraction_source", f.step.edge_fraction_source},
+                        {"place_m", f.step.place_m},
+                        {"place_known", f.step.place_known},
                         {"lateral_error_m", f.lateral_error},
                         {"ms", f.step.ms}});
     }
