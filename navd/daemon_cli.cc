@@ -396,6 +396,10 @@ int RunSim(DaemonCli& cli) {
                 m.distance_m, m.sim_seconds);
     std::printf("  lateral error to the taught path: median %.3f m, p95 %.3f m, max %.3f m\n",
                 m.lateral_error_m.median, m.lateral_error_m.p95, m.lateral_error_m.max);
+    if (m.place_known_frames > 0) {
+      std::printf("  place along the edge against the truth: median %.3f m, p95 %.3f m, max %.3f m (%lld frames with the place known)\n",
+                  m.place_error_m.median, m.place_error_m.p95, m.place_error_m.max, (long long)m.place_known_frames);
+    }
     std::printf(
         "  %d key switches, %d relocalizations; %lld frames, %.1f ms per frame (p95 %.1f), "
         "%.1f frames/s\n",

@@ -37,15 +37,16 @@ std::string LawLabel(const BenchLaw& l) { return l.family == KeyFamily::kLinesPo
 std::string TableText(const nlohmann::json& rows) {
   std::ostringstream out;
   char buf[320];
-  std::snprintf(buf, sizeof buf, "%-14s %-12s %-13s %7s %5s %4s %-7s %8s %8s %6s %8s  %s\n", "world", "family", "law",
-                "start_m", "light", "occl", "result", "lat_p95", "lat_max", "keysw", "ms_med", "failure");
+  std::snprintf(buf, sizeof buf, "%-14s %-12s %-13s %7s %5s %4s %-7s %8s %8s %9s %6s %8s  %s\n", "world", "family",
+                "law", "start_m", "light", "occl", "result", "lat_p95", "lat_max", "place_p95", "keysw", "ms_med", "failure");
   out << buf;
   for (const auto& r : rows) {
-    std::snprintf(buf, sizeof buf, "%-14s %-12s %-13s %7.2f %5.2f %4s %-7s %8.3f %8.3f %6d %8.1f  %s\n",
+    std::snprintf(buf, sizeof buf, "%-14s %-12s %-13s %7.2f %5.2f %4s %-7s %8.3f %8.3f %9.3f %6d %8.1f  %s\n",
                   r["world"].get<std::string>().c_str(), r["family"].get<std::string>().c_str(),
                   r["law"].get<std::string>().c_str(), r["start_m"].get<double>(), r["light"].get<double>(),
                   r["occluders"].get<bool>() ? "on" : "off", r["success"].get<bool>() ? "ok" : "FAIL",
-                  r["lateral_p95_m"].get<double>(), r["lateral_max_m"].get<double>(), r["key_switches"].get<int>(),
+                  r["lateral_p95_m"].get<double>(), r["lateral_max_m"].get<double>(), r["place_p95_m"].get<double>(),
+                  r["key_switches"].get<int>(),
                   r["processing_ms_median"].get<double>(), r["failure"].get<std::string>().c_str());
     out << buf;
   }
@@ -183,6 +184,7 @@ StatusOr<nlohmann::json> RunBenchSim(const BenchSimOptions& o, const BenchSimPro
                                 {"failure", r.failure},
                                 {"lateral_p95_m", r.lateral_error_m.p95},
                                 {"lateral_max_m", r.lateral_error_m.max},
+                                {"place_p95_m", r.place_error_m.p95},
                                 {"end_error_m", r.end_error_m},
                                 {"key_switches", r.key_switches},
                                 {"relocalizations", r.relocalizations},

@@ -121,9 +121,13 @@ std::vector<Crossing> MakeCrossings(const sim::World& world, const std::vector<P
 }
 
 // Arc length of the point of the polyline closest to p.
-double ArcLengthOf(const std::vector<Pose2>& path, const std::vector<double>& cum, const Vector2d& p) {
+// The arc length of p's nearest point on the path, over the part of it from `from` to `to` m
+// (the whole path by default).
+double ArcLengthOf(const std::vector<Pose2>& path, const std::vector<double>& cum, const Vector2d& p,
+                   double from = -1e300, double to = 1e300) {
   double best = 1e300, at = 0.0;
   for (size_t i = 1; i < path.size(); ++i) {
+    if (cum[i] < from || cum[i - 1] > to) continue;
     const Vector2d a = Xy(path[i - 1]), e = Xy(path[i]) - a;
     const double l2 = e.squaredNorm();
     const double u = l2 > 1e-18 ? std::clamp((p - a).dot(e) / l2, 0.0, 1.0) : 0.0;
@@ -263,6 +267,22 @@ StatusOr<TeachTruth> LoadTeachTruth(const SimRunOptions& o, MapStore& store, con
 }
 
 nlohmann::json PoseJson(const Pose2& p) { return nlohmann::json::array({p.x, p.y, p.theta}); }
+
+// The navigator's place along (I_P, I_N) (NavStep::place_m, metres of teach odometry from I_P)
+// less the true one: the arc length along the taught truth from I_P's source frame to the true
+// pose's nearest point, looked for from 1 m before I_P to 1 m past I_N (a loop's other pass is
+// not taken). nullopt where not localized or a key image's frame has no truth.
+std::optional<double> PlaceError(const TeachTruth& truth, const std::vector<double>& cum,
+                                 const std::vector<std::optional<double>>& key_at, const NavRoute& route,
+                                 const NavStep& step, const Vector2d& p) {
+  if (step.state != NavState::kLocalized || step.prev < 0 || size_t(step.next) >= route.keys.size()) return std::nullopt;
+  const auto& a = key_at[size_t(step.prev)];
+  const auto& b = key_at[size_t(step.next)];
+  if (!a || !b) return std::nullopt;
+  constexpr double kWindowM = 1.0;
+  const double at = ArcLengthOf(truth.path, cum, p, *a - kWindowM, *b + kWindowM);
+  return step.place_m - (at - *a);
+}
 
 // null where there is no value.
 nlohmann::json OptionalJson(const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(); }
@@ -417,7 +437,18 @@ StatusOr<SimRunSummary> RunNavSim(const SimRunOptions& o, const SimRunProgressFn
       o.max_seconds > 0 ? o.max_seconds : std::max(60.0, 3.0 * taught_length / o.navigator.velocity.v_turn);
   const uint64_t noise_seed = sim::HashMix(o.seed ^ 0x4E415653494Dull);  // not the teach run's noise
   const double half_fov = std::atan2(0.5 * route->camera.width, route->camera.fx);
-  std::vector<double> lateral, ms;
+  std::vector<double> lateral, ms, place;
+  // The arc length along the taught truth of each key image's source frame (PlaceError).
+  std::vector<std::optional<double>> key_at;
+  {
+    std::map<int64_t, double> frame_at;
+    size_t i = 0;
+    for (const auto& kv : truth.by_frame) frame_at[kv.first] = cum[i++];
+    for (const auto& k : route->keys) {
+      const auto it = frame_at.find(k.frame_index);
+      key_at.push_back(it == frame_at.end() ? std::nullopt : std::optional<double>(it->second));
+    }
+  }
   double step_seconds = 0.0;
   bool cancelled = false;
   Pose2 previous = start;
@@ -468,6 +499,8 @@ StatusOr<SimRunSummary> RunNavSim(const SimRunOptions& o, const SimRunProgressFn
     if (step.prev >= 0 && size_t(step.prev) < route->keys.size()) f.prev_key = route->keys[size_t(step.prev)].id;
     if (step.next >= 0 && size_t(step.next) < route->keys.size()) f.next_key = route->keys[size_t(step.next)].id;
     f.lateral_error = LateralError(truth.path, Xy(f.truth));
+    f.place_error = PlaceError(truth, cum, key_at, *route, step, Xy(f.truth));
+    if (f.place_error && step.place_known && step.state == NavState::kLocalized) place.push_back(std::abs(*f.place_error));
     summary.distance_m += (Xy(f.truth) - Xy(previous)).norm();
     previous = f.truth;
     lateral.push_back(f.lateral_error);
@@ -502,6 +535,8 @@ StatusOr<SimRunSummary> RunNavSim(const SimRunOptions& o, const SimRunProgressFn
   summary.reached_end = state == NavState::kEnd;
   summary.end_error_m = (Xy(final_pose) - Xy(goal)).norm();
   summary.lateral_error_m = ComputeStats(lateral);
+  summary.place_error_m = ComputeStats(place);
+  summary.place_known_frames = int64_t(place.size());
   summary.processing_ms = ComputeStats(ms);
   summary.key_switches = navigator->key_switches();
   summary.relocalizations = navigator->relocalizations();
@@ -542,6 +577,8 @@ nlohmann::json ToJson(const SimRunSummary& s, bool with_frames) {
                   {"distance_m", s.distance_m},
                   {"end_error_m", s.end_error_m},
                   {"lateral_error_m", StatsJson(s.lateral_error_m, true)},
+                  {"place_error_m", StatsJson(s.place_error_m, true)},
+                  {"place_known_frames", s.place_known_frames},
                   {"key_switches", s.key_switches},
                   {"relocalizations", s.relocalizations},
                   {"initial_localization", InitialJson(s.initial)},
@@ -581,6 +618,7 @@ nlohmann::json ToJson(const SimRunSummary& s, bool with_frames) {
                         {"place_m", f.step.place_m},
                         {"place_known", f.step.place_known},
                         {"lateral_error_m", f.lateral_error},
+                        {"place_error_m", OptionalJson(f.place_error)},
                         {"ms", f.step.ms}});
     }
     j["frames"] = std::move(frames);

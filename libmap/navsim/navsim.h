@@ -59,6 +59,9 @@ struct SimRunFrame {
   NavStep step;
   KeyId prev_key{-1}, next_key{-1};
   double lateral_error = 0.0;  // m, LateralError of the true pose to the taught ground-truth path
+  // m, the navigator's place along (I_P, I_N) (NavStep::place_m) less the true pose's, measured
+  // along the taught ground truth from I_P's frame; nullopt where not localized
+  std::optional<double> place_error;
 };
 
 struct SimRunSummary {
@@ -69,6 +72,10 @@ struct SimRunSummary {
   double distance_m = 0.0;   // driven, ground truth
   double end_error_m = 0.0;  // distance of the final true pose to the last key image's true place
   Stats lateral_error_m;
+  // |place_error| over the localized frames where the navigator holds its place as known
+  // (NavStep::place_known), and how many they are: how well it knows where along the edge it is.
+  Stats place_error_m;
+  int64_t place_known_frames = 0;
   int key_switches = 0;
   int relocalizations = 0;
   std::optional<InitialLocalization> initial;  // the initial localization that started the run (or its last attempt)
@@ -92,11 +99,14 @@ StatusOr<SimRunSummary> RunNavSim(const SimRunOptions& options, const SimRunProg
                                   const std::atomic<bool>* cancel = nullptr);
 
 // {"summary": {success, reached_end, failure, world, route, features, law, distance_m,
-//   end_error_m, lateral_error_m: {median, p95, max}, key_switches, relocalizations, frames,
-//   processing_ms: {median, p95}, rate_hz, sim_seconds, occluded_frames, closest_walker_m (null
-//   without walkers)},
+//   end_error_m, lateral_error_m: {median, p95, max}, place_error_m: {median, p95, max},
+//   place_known_frames, key_switches, relocalizations, frames, processing_ms: {median, p95},
+//   rate_hz, sim_seconds, occluded_frames, closest_walker_m (null without walkers),
+//   initial_localization},
 //  "frames": [{t, truth: [x, y, theta], odometry: [x, y, theta], state, prev_key, next_key, v,
-//   omega, lines, points, mi_n, mi_nn, lateral_error_m, ms}, ...]}
+//   omega, omega_law, omega_feedforward, omega_lead, omega_lines, omega_points, switch_rule,
+//   shared_n, shared_nn, lines, points, mi_n, mi_nn, edge_fraction, edge_fraction_measured,
+//   edge_fraction_source, place_m, place_known, lateral_error_m, place_error_m, ms}, ...]}
 nlohmann::json ToJson(const SimRunSummary& summary, bool with_frames = true);
 
 // The people that `occluders` adds to a world: `count` walkers crossing the taught path (the
@@ -190,7 +200,7 @@ using BenchSimProgressFn = std::function<void(const std::string& line)>;
 
 // Runs every (world, family/law, start, condition): lines, lines+points weighted, lines+points
 // least-squares, mi. Returns {"rows": [{world, family, law, start, start_m, light, occluders,
-// success, reached_end, failure, lateral_p95_m, lateral_max_m, end_error_m, key_switches,
+// success, reached_end, failure, lateral_p95_m, lateral_max_m, place_p95_m, end_error_m, key_switches,
 // relocalizations, processing_ms_median, frames}, ...], "teach": [{world, frames, length_m,
 // key_images: {family: n}}], "text": "the table as fixed-width text"}. A run that fails to
 // navigate is a row with success false; errors (a world that does not load, a teach run that

@@ -279,8 +279,8 @@ TEST(BenchSim, OneRowPerFamilyAndLaw) {
     EXPECT_EQ(row["light"], 1.0);
     EXPECT_EQ(row["occluders"], false);
     EXPECT_GT(row["frames"].get<int64_t>(), 0);
-    for (const char* key : {"success", "reached_end", "failure", "lateral_p95_m", "lateral_max_m", "end_error_m",
-                            "key_switches", "relocalizations", "processing_ms_median", "start_m"}) {
+    for (const char* key : {"success", "reached_end", "failure", "lateral_p95_m", "lateral_max_m", "place_p95_m",
+                            "end_error_m", "key_switches", "relocalizations", "processing_ms_median", "start_m"}) {
       EXPECT_TRUE(row.contains(key)) << key;
     }
     EXPECT_EQ(row["success"].get<bool>(), row["failure"].get<std::string>().empty());
@@ -291,6 +291,7 @@ TEST(BenchSim, OneRowPerFamilyAndLaw) {
   EXPECT_GE(teach[0]["key_images"]["lines+points"].get<int64_t>(), 2);
   const std::string text = (*r)["text"];
   EXPECT_NE(text.find("lat_p95"), std::string::npos);
+  EXPECT_NE(text.find("place_p95"), std::string::npos);
   EXPECT_NE(text.find("of 4 runs succeeded"), std::string::npos) << text;
   std::printf("%s", text.c_str());
   // The maps are in the work folder, one per family, with the recording beside them.
@@ -356,17 +357,22 @@ TEST_P(ClosedLoop, RepeatsTheTaughtPath) {
   const double limit = c.family == KeyFamily::kMi ? 0.10 : 0.05;
   std::printf("[ result ] %s: success %d, lateral median %.3f p95 %.3f max %.3f m, end error %.3f m, %d key "
               "switches of %lld key images, %d relocalizations, %lld frames (%lld with people in view, closest %.2f m), "
-              "%.1f ms median per frame\n",
+              "%.1f ms median per frame, place error p95 %.3f m over %lld frames\n",
               CaseName({c, 0}).c_str(), int(r->success), r->lateral_error_m.median, r->lateral_error_m.p95,
               r->lateral_error_m.max, r->end_error_m, r->key_switches, static_cast<long long>(map->key_images),
               r->relocalizations, static_cast<long long>(r->frames), static_cast<long long>(r->occluded_frames),
-              r->closest_walker_m, r->processing_ms.median);
+              r->closest_walker_m, r->processing_ms.median, r->place_error_m.p95, static_cast<long long>(r->place_known_frames));
   EXPECT_TRUE(r->success) << r->failure;
   EXPECT_TRUE(r->reached_end);
   // People were seen, and let the robot by (robot radius 0.25 m, a walker's half depth 0.15 m).
   EXPECT_GT(r->occluded_frames, 5);
   EXPECT_GT(r->closest_walker_m, 0.45);
   EXPECT_LE(r->lateral_error_m.p95, limit);
+  // The navigator knows where along the edge it is (its place against the true one, on the
+  // frames where it holds it as known; the CI cases 0.9-7.8 cm for the line families on
+  // 21 December; MI's zoom is coarser, 2.1-52 cm, and is not bounded here).
+  EXPECT_GT(r->place_known_frames, 0);
+  if (c.family != KeyFamily::kMi) EXPECT_LE(r->place_error_m.p95, 0.10);
   EXPECT_LE(r->end_error_m, 0.5);
   // From the start every key image is passed; from part-way, those after the start.
   EXPECT_GE(r->key_switches, c.start_fraction > 0 ? 1 : int(map->key_images) - 3);
@@ -380,6 +386,8 @@ TEST_P(ClosedLoop, RepeatsTheTaughtPath) {
   EXPECT_EQ(j["summary"]["success"], r->success);
   EXPECT_EQ(j["frames"].size(), size_t(r->frames));
   EXPECT_EQ(j["frames"].back()["state"], "end");
+  EXPECT_EQ(j["summary"]["place_known_frames"].get<int64_t>(), r->place_known_frames);
+  EXPECT_TRUE(j["frames"].back().contains("place_m"));
 }
 
 // Each world gets both start places and both light gains over its four laws; people cross the
