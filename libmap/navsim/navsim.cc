@@ -120,7 +120,6 @@ std::vector<Crossing> MakeCrossings(const sim::World& world, const std::vector<P
   return out;
 }
 
-// Arc length of the point of the polyline closest to p.
 // The arc length of p's nearest point on the path, over the part of it from `from` to `to` m
 // (the whole path by default).
 double ArcLengthOf(const std::vector<Pose2>& path, const std::vector<double>& cum, const Vector2d& p,
@@ -438,7 +437,8 @@ StatusOr<SimRunSummary> RunNavSim(const SimRunOptions& o, const SimRunProgressFn
   const uint64_t noise_seed = sim::HashMix(o.seed ^ 0x4E415653494Dull);  // not the teach run's noise
   const double half_fov = std::atan2(0.5 * route->camera.width, route->camera.fx);
   std::vector<double> lateral, ms, place;
-  // The arc length along the taught truth of each key image's source frame (PlaceError).
+  // The arc length along the taught truth of each key image's source frame (PlaceError; the
+  // path holds by_frame's poses in its order).
   std::vector<std::optional<double>> key_at;
   {
     std::map<int64_t, double> frame_at;
