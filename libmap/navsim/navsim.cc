@@ -274,7 +274,9 @@ nlohmann::json PoseJson(const Pose2& p) { return nlohmann::json::array({p.x, p.y
 std::optional<double> PlaceError(const TeachTruth& truth, const std::vector<double>& cum,
                                  const std::vector<std::optional<double>>& key_at, const NavRoute& route,
                                  const NavStep& step, const Vector2d& p) {
-  if (step.state != NavState::kLocalized || step.prev < 0 || size_t(step.next) >= route.keys.size()) return std::nullopt;
+  if (step.state != NavState::kLocalized || step.prev < 0 || step.next < 0 || size_t(step.next) >= route.keys.size()) {
+    return std::nullopt;
+  }
   const auto& a = key_at[size_t(step.prev)];
   const auto& b = key_at[size_t(step.next)];
   if (!a || !b) return std::nullopt;
@@ -500,7 +502,7 @@ StatusOr<SimRunSummary> RunNavSim(const SimRunOptions& o, const SimRunProgressFn
     if (step.next >= 0 && size_t(step.next) < route->keys.size()) f.next_key = route->keys[size_t(step.next)].id;
     f.lateral_error = LateralError(truth.path, Xy(f.truth));
     f.place_error = PlaceError(truth, cum, key_at, *route, step, Xy(f.truth));
-    if (f.place_error && step.place_known && step.state == NavState::kLocalized) place.push_back(std::abs(*f.place_error));
+    if (f.place_error && step.place_known) place.push_back(std::abs(*f.place_error));
     summary.distance_m += (Xy(f.truth) - Xy(previous)).norm();
     previous = f.truth;
     lateral.push_back(f.lateral_error);
