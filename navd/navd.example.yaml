@@ -42,6 +42,9 @@ least-squares-lead-lines-only: true
 # Lines, and lines+points least squares: an image switch before I_N's place keeps the robot behind
 # the new I_P, as MI's do (the weighted law drops it).
 carry-early-switch: true
+# Lines+points weighted, which drops it: where the place is known, an image switch waits while the
+# place is more than 1 - this of the edge (and 3 cm) short of I_N (the other laws 0.75).
+weighted-expansion-veto: 0.85
 lead-compensation: 0.75
 lead-aim: 0.04
 lead-compensation-lines: 0.5

@@ -156,6 +156,11 @@ std::vector<ConfigKey> MakeKeys() {
                    "switch before I_N's place keeps the robot that far behind the new I_P, as MI's do (on by default; "
                    "the weighted law drops it)",
                    [](NavdConfig& c) -> bool& { return c.navigator.carry_early_switch; }));
+  k.push_back(Number("weighted-expansion-veto",
+                     "navd run, lines+points weighted: where the place along the edge is known, an image switch "
+                     "waits while the place is more than 1 - this of the edge (and 3 cm) short of I_N (0.85; the "
+                     "other laws and families 0.75; 0 = no veto)",
+                     [](NavdConfig& c) -> double& { return c.navigator.weighted_expansion_veto; }));
   k.push_back(Number("lead-compensation",
                      "navd run, lines+points: fraction of the law's look-ahead taken out where the place along the "
                      "edge is known (0 = off)",

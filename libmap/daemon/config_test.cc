@@ -29,6 +29,7 @@ expansion-gain: 0.3
 corner-place: no
 least-squares-lead-lines-only: no
 carry-early-switch: no
+weighted-expansion-veto: 0.8
 lead-compensation: 0
 lead-aim: 0.1
 lead-compensation-lines: 0.25
@@ -92,6 +93,7 @@ TEST(ConfigTest, EveryKeyIsParsed) {
   EXPECT_FALSE(c.navigator.localization.corner_place);
   EXPECT_FALSE(c.navigator.least_squares_lead_on_lines_place);
   EXPECT_FALSE(c.navigator.carry_early_switch);
+  EXPECT_DOUBLE_EQ(c.navigator.weighted_expansion_veto, 0.8);
   EXPECT_DOUBLE_EQ(c.navigator.lead_lines_points.fraction, 0.0);
   EXPECT_DOUBLE_EQ(c.navigator.lead_lines_points.aim_m, 0.1);
   EXPECT_DOUBLE_EQ(c.navigator.lead_lines.fraction, 0.25);

@@ -56,6 +56,9 @@ Status LocalizationOptions::Validate() const {
 Status NavigatorOptions::Validate() const {
   VMAP_RETURN_IF_ERROR(localization.Validate());
   VMAP_RETURN_IF_ERROR(weights.Validate());
+  if (!(weighted_expansion_veto >= 0 && weighted_expansion_veto <= 1)) {
+    return InvalidArgument("weighted_expansion_veto must be in [0, 1]");
+  }
   for (const auto& [name, c] : {std::pair{"lead_lines", lead_lines}, std::pair{"lead_lines_points", lead_lines_points}}) {
     if (!(c.fraction >= 0 && c.fraction <= 1)) return InvalidArgument(std::string(name) + ".fraction must be in [0, 1]");
     if (!(c.aim_m >= 0 && c.aim_m <= 1)) return InvalidArgument(std::string(name) + ".aim_m must be in [0, 1] m");
@@ -179,6 +182,9 @@ struct Navigator::Impl {
     return key.lines.size() + int(route.family == KeyFamily::kLinesPoints ? key.corners.size() : 0);
   }
   bool family_is_mi() const { return route.family == KeyFamily::kMi; }
+  bool weighted_law() const { return route.family == KeyFamily::kLinesPoints && o.law == CombineLaw::kWeighted; }
+  // LocalizationOptions::expansion_veto, or the weighted law's (NavigatorOptions::weighted_expansion_veto).
+  double expansion_veto() const { return weighted_law() ? o.weighted_expansion_veto : o.localization.expansion_veto; }
   // MI's image rule switches about halfway to I_NN: it holds (I_P, I_N) from the middle of an
   // edge to the middle of the next. Where the place along the edge is known (Anchored), MI
   // switches at I_N's place, as the other families do.
@@ -398,8 +404,7 @@ struct Navigator::Impl {
       // robot that far behind the new I_P (with the early part dropped, MI's early switches in
       // the turns, where nothing is measured, added up: 22 teach frames ahead in room's second
       // turn). Lines, and lines + points least squares, too (NavigatorOptions::carry_early_switch).
-      const bool weighted = route.family == KeyFamily::kLinesPoints && o.law == CombineLaw::kWeighted;
-      const bool keep_early = family_is_mi() || (o.carry_early_switch && !weighted);
+      const bool keep_early = family_is_mi() || (o.carry_early_switch && !weighted_law());
       if (left > 0 && keep_early && Anchored()) carried = std::max(-left, since_switch - left);
     }
     // The candidate's offset holds across switches only where the place is known (since_switch
@@ -1244,8 +1249,9 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   // The veto in metres: on edges of a few centimetres (facing a wall near the route's end, in
   // turns) the image rules must keep up with the key images.
   constexpr double kMinVetoM = 0.03;
-  if (s.Anchored() && lo.expansion_veto > 0 && edge_len > 0 && s.prev + 2 < s.n_keys() &&
-      edge_len - s.since_switch > std::max((1 - lo.expansion_veto) * edge_len, kMinVetoM)) {
+  const double veto = s.expansion_veto();
+  if (s.Anchored() && veto > 0 && edge_len > 0 && s.prev + 2 < s.n_keys() &&
+      edge_len - s.since_switch > std::max((1 - veto) * edge_len, kMinVetoM)) {
     out.switch_rule = "";
   }
   // (Anchored implies switch_gated: a place measured after an initial localization gates.)

@@ -120,7 +120,7 @@ struct LocalizationOptions {
   // off: none of these rules); after an initial localization the place within the edge is known
   // from then on. For `expansion_trust_m` of odometry after such a measure the place is trusted:
   // - a switch waits while the place is more than (1 - expansion_veto) of the edge (and 3 cm)
-  //   short of I_N (0 = no veto);
+  //   short of I_N (0 = no veto; lines + points weighted: NavigatorOptions::weighted_expansion_veto);
   // - once the place is past I_N the switch is made by odometry (rule "odometry", without
   //   odometry_switch_factor and margin), and on over every edge the odometry is past.
   // Down the full-size corridor the three-view rule switched 0.15-0.3 m before I_N's place, the
@@ -237,6 +237,18 @@ struct NavigatorOptions {
   // ran two CI room cases over 5 cm with it (seeds 31 and 32: 5.4 and 5.6 cm, 4.1 and 4.3
   // without), so it keeps dropping the difference. false = lines and least squares drop it too.
   bool carry_early_switch = true;
+  // Lines + points weighted (7.7), which drops that difference: where the place along the edge is
+  // known, a switch waits while the place is more than (1 - weighted_expansion_veto) of the edge
+  // (and 3 cm) short of I_N, instead of LocalizationOptions::expansion_veto. In the CI room's
+  // first curve (the known failure, seed 34) a three-view switch came at 0.249 m of an edge of
+  // 0.319 m (7.7 cm before I_N's true place), inside the 0.75 veto's 8 cm: the place ran 6 cm
+  // ahead of the robot for 140 frames and the robot 5.5 cm wide. With 0.85 the CI room's five
+  // weighted cases run 2.6-3.2 cm (2.6-5.5 with 0.75), the four in corridor and room_corridor
+  // 0.5-1.3 (0.5-1.7), full size (navd run, 12 runs) 1.7-3.9 cm (1.0-4.4), of the room's 20
+  // weighted curve starts 19 within 5 cm, the widest 7.9 (18, 29.8 in session 15's sweep of
+  // another change). With 0.9 the CI room's seed 32 ran 5.2 cm. Least squares keeps 0.75: with
+  // 0.85 its room seed 31 ran 10.3 cm wide (2.0).
+  double weighted_expansion_veto = 0.85;
   Status Validate() const;
 };
 

@@ -705,6 +705,9 @@ TEST(Navigator, RefusesExpansionOptionsOutOfRange) {
   o.localization.expansion_veto = 2;
   refused(o, "expansion_veto");
   o = {};
+  o.weighted_expansion_veto = -0.1;
+  refused(o, "weighted_expansion_veto");
+  o = {};
   o.localization.expansion_trust_m = -1;
   refused(o, "expansion_trust_m");
   o = {};

@@ -372,7 +372,9 @@ TEST_P(ClosedLoop, RepeatsTheTaughtPath) {
   // frames where it holds it as known; the CI cases 0.9-7.8 cm for the line families on
   // 21 December; MI's zoom is coarser, 2.1-52 cm, and is not bounded here).
   EXPECT_GT(r->place_known_frames, 0);
-  if (c.family != KeyFamily::kMi) EXPECT_LE(r->place_error_m.p95, 0.10);
+  if (c.family != KeyFamily::kMi) {
+    EXPECT_LE(r->place_error_m.p95, 0.10);
+  }
   EXPECT_LE(r->end_error_m, 0.5);
   // From the start every key image is passed; from part-way, those after the start.
   EXPECT_GE(r->key_switches, c.start_fraction > 0 ? 1 : int(map->key_images) - 3);
