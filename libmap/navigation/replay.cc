@@ -134,18 +134,42 @@ StatusOr<ReplayResult> RunReplay(const ReplayOptions& o, const ReplayProgressFn&
   return result;
 }
 
+nlohmann::json NavStepJson(const NavStep& s) {
+  auto optional = [](const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(); };
+  return {{"state", NavStateName(s.state)},
+          {"v", s.v},
+          {"omega", s.omega},
+          {"omega_law", s.omega_law},
+          {"omega_feedforward", s.omega_feedforward},
+          {"omega_lead", s.omega_lead},
+          {"omega_lines", optional(s.omega_lines)},
+          {"omega_points", optional(s.omega_points)},
+          {"switch_rule", s.switch_rule},
+          {"shared_n", s.shared_n},
+          {"shared_nn", s.shared_nn},
+          {"lines", s.lines},
+          {"points", s.points},
+          {"mi_n", s.mi_n},
+          {"mi_nn", s.mi_nn},
+          {"edge_fraction", optional(s.edge_fraction)},
+          {"edge_fraction_measured", optional(s.edge_fraction_measured)},
+          {"edge_fraction_source", s.edge_fraction_source},
+          {"place_m", s.place_m},
+          {"place_known", s.place_known},
+          {"ms", s.ms}};
+}
+
 nlohmann::json ToJson(const ReplayResult& r) {
   nlohmann::json frames = nlohmann::json::array();
   for (const auto& f : r.frames) {
-    frames.push_back({{"frame", f.frame},
-                      {"name", f.name},
-                      {"state", NavStateName(f.step.state)},
-                      {"prev_key", f.prev_key.value},
-                      {"next_key", f.next_key.value},
-                      {"prev_key_frame", f.prev_key_frame},
-                      {"next_key_frame", f.next_key_frame},
-                      {"omega", f.step.omega},
-                      {"v", f.step.v}});
+    nlohmann::json j = NavStepJson(f.step);
+    j["frame"] = f.frame;
+    j["name"] = f.name;
+    j["prev_key"] = f.prev_key.value;
+    j["next_key"] = f.next_key.value;
+    j["prev_key_frame"] = f.prev_key_frame;
+    j["next_key_frame"] = f.next_key_frame;
+    frames.push_back(std::move(j));
   }
   const ReplaySummary& s = r.summary;
   nlohmann::json summary = {{"frames", s.frames},

@@ -67,8 +67,16 @@ using ReplayProgressFn = std::function<void(const ReplayFrame& frame, int64_t to
 StatusOr<ReplayResult> RunReplay(const ReplayOptions& options, const ReplayProgressFn& progress = {},
                                  const std::atomic<bool>* cancel = nullptr);
 
-// {"frames": [{"frame", "name", "state", "prev_key", "next_key", "prev_key_frame",
-//   "next_key_frame", "omega", "v"}, ...],
+// A step's own fields as `navd replay --json` and the simulator's RUN.json write them per frame:
+// {"state", "v", "omega", "omega_law", "omega_feedforward", "omega_lead", "omega_lines",
+//  "omega_points", "switch_rule", "shared_n", "shared_nn", "lines", "points", "mi_n", "mi_nn",
+//  "edge_fraction", "edge_fraction_measured", "edge_fraction_source", "place_m", "place_known",
+//  "ms"}; an optional field without a value is null. The key images are the caller's (route
+//  positions in the step, key ids in the files).
+nlohmann::json NavStepJson(const NavStep& step);
+
+// {"frames": [{"frame", "name", "prev_key", "next_key", "prev_key_frame", "next_key_frame", and
+//   NavStepJson's fields}, ...],
 //  "summary": {"frames", "localized_frames", "lost_frames", "key_switches", "relocalizations",
 //   "reached_end", "failed", "final_state", "processing_ms": {"median", "p95"}}}
 nlohmann::json ToJson(const ReplayResult& result);

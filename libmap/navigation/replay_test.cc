@@ -122,6 +122,15 @@ TEST_P(ReplayTeach, LocalizesEveryFrameAndPassesTheKeysInOrder) {
   EXPECT_EQ(f0["next_key_frame"], keys[1]);
   EXPECT_EQ(f0["prev_key"], r->frames[0].prev_key.value);
   EXPECT_TRUE(f0.contains("omega") && f0.contains("v") && f0.contains("next_key"));
+  // And the step's own fields, as RUN.json's frames have them (NavStepJson).
+  EXPECT_EQ(f0["omega_law"].get<double>(), r->frames[0].step.omega_law);
+  EXPECT_EQ(f0["place_m"].get<double>(), r->frames[0].step.place_m);
+  EXPECT_EQ(f0["place_known"].get<bool>(), r->frames[0].step.place_known);
+  for (const char* k : {"omega_lead", "omega_lines", "omega_points", "switch_rule", "edge_fraction_measured",
+                        "edge_fraction_source", "mi_n", "ms"}) {
+    EXPECT_TRUE(f0.contains(k)) << k;
+  }
+  EXPECT_EQ(f0["omega_lines"].is_null(), !r->frames[0].step.omega_lines.has_value());
   EXPECT_EQ(j["frames"].back()["state"], "end");
   EXPECT_EQ(j["summary"]["frames"], maps.frames);
   EXPECT_EQ(j["summary"]["reached_end"], true);

@@ -8,6 +8,7 @@
 
 #include "libmap/core/files.h"
 #include "libmap/io/calibration.h"
+#include "libmap/navigation/replay.h"
 #include "libmap/robot/kinematics.h"
 #include "libmap/sim/camera.h"
 #include "libmap/sim/record.h"
@@ -594,34 +595,15 @@ nlohmann::json ToJson(const SimRunSummary& s, bool with_frames) {
   if (with_frames) {
     nlohmann::json frames = nlohmann::json::array();
     for (const auto& f : s.log) {
-      frames.push_back({{"t", f.t},
-                        {"truth", PoseJson(f.truth)},
-                        {"odometry", PoseJson(f.odometry)},
-                        {"state", NavStateName(f.step.state)},
-                        {"prev_key", f.prev_key.value},
-                        {"next_key", f.next_key.value},
-                        {"v", f.step.v},
-                        {"omega", f.step.omega},
-                        {"omega_law", f.step.omega_law},
-                        {"omega_feedforward", f.step.omega_feedforward},
-                        {"omega_lead", f.step.omega_lead},
-                        {"omega_lines", OptionalJson(f.step.omega_lines)},
-                        {"omega_points", OptionalJson(f.step.omega_points)},
-                        {"switch_rule", f.step.switch_rule},
-                        {"shared_n", f.step.shared_n},
-                        {"shared_nn", f.step.shared_nn},
-                        {"lines", f.step.lines},
-                        {"points", f.step.points},
-                        {"mi_n", f.step.mi_n},
-                        {"mi_nn", f.step.mi_nn},
-                        {"edge_fraction", OptionalJson(f.step.edge_fraction)},
-                        {"edge_fraction_measured", OptionalJson(f.step.edge_fraction_measured)},
-                        {"edge_fraction_source", f.step.edge_fraction_source},
-                        {"place_m", f.step.place_m},
-                        {"place_known", f.step.place_known},
-                        {"lateral_error_m", f.lateral_error},
-                        {"place_error_m", OptionalJson(f.place_error)},
-                        {"ms", f.step.ms}});
+      nlohmann::json fj = NavStepJson(f.step);
+      fj["t"] = f.t;
+      fj["truth"] = PoseJson(f.truth);
+      fj["odometry"] = PoseJson(f.odometry);
+      fj["prev_key"] = f.prev_key.value;
+      fj["next_key"] = f.next_key.value;
+      fj["lateral_error_m"] = f.lateral_error;
+      fj["place_error_m"] = OptionalJson(f.place_error);
+      frames.push_back(std::move(fj));
     }
     j["frames"] = std::move(frames);
   }

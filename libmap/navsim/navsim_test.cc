@@ -406,6 +406,7 @@ INSTANTIATE_TEST_SUITE_P(
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 0.7, 32},
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.0, 0.7, 31},
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.0, 1.3, 33},
+                      LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 0.7, 34},
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.0, 1.3, 3},
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.0, 0.7, 31},
                       LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kLeastSquares, 0.3, 0.7, 32},
@@ -435,28 +436,18 @@ INSTANTIATE_TEST_SUITE_P(
                       LoopCase{"room_corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 1.3, 22}),
     CaseName);
 
-// Known failures, measured on this machine (2026-12-13, 07:48, MI at 09:45; all again at 12:20
-// after room_corridor's world and the catch-up changed, lines + points at 13:05 after the USAC
-// essential matrix, MI at 15:50 after its curvature feed-forward and switch gate, MI again at
-// 20:05 and 20:58 after its place along the edge by the view's zoom, and at 23:55 after the
-// light's gain was taken out of its images, the line families on 2026-12-14 02:45 after lines +
-// points' aimed look-ahead, MI again at 05:00 after its place along turning edges, lines + points
-// on 2026-12-20 11:10 after its place by the corners; run them with
-// --gtest_also_run_disabled_tests; p95 of the lateral error). In `room`, lines + points weighted
-// runs wide on seed 34 (30 %, light 0.7: 5.5 cm; 5.7 before the corners' place); seeds 2, 31, 32
-// and 33 pass (2.6, 4.1, 4.3, 3.2 cm, in CI; before the corners' place seed 31 was lost in the
-// second turn, 44 cm, and seed 33 ran 7.1 cm wide: the lines measured their place on none of the
-// frames, and the robot passed I_N and I_NN in the first turn before the switch). Least squares
-// passes on all five seeds (1.1-4.1 cm, in CI). MI in `room` passes on all five seeds: 31, 34 and
-// 4 (7.1, 8.1, 9.2 cm, in CI; seed 4 was lost until "MI higher" needed MI with I_NN of 0.225,
-// 23:55), 32 and 33 (8.6, 5.6 cm). room_corridor MI passes on all seven seeds (12, 21, 22, 32 in
-// CI: 3.0, 3.6, 6.9, 3.9 cm; 31, 33, 34: 4.1, 2.9, 9.0 cm). Corridor MI passes on seeds 8 and 22
-// (0.7, 1.8 cm, in CI). They stay failing here, not loosened, until the navigation core meets the
-// issue's targets.
-INSTANTIATE_TEST_SUITE_P(
-    DISABLED_KnownFailures, ClosedLoop,
-    ::testing::Values(LoopCase{"room", KeyFamily::kLinesPoints, CombineLaw::kWeighted, 0.3, 0.7, 34}),
-    CaseName);
+// Known failures: none since 2026-12-21 17:00. The last, room lines + points weighted seed 34
+// (30 %, light 0.7), ran 5.5 cm wide until the weighted law's stricter veto
+// (NavigatorOptions::weighted_expansion_veto; 2.9 cm now, in Worlds above). A case that misses
+// the target is kept here, not loosened, with its figures (run with
+// --gtest_also_run_disabled_tests), in an INSTANTIATE_TEST_SUITE_P(DISABLED_KnownFailures,
+// ClosedLoop, ...). Measured on this machine, p95 of the lateral error: in `room` lines + points
+// weighted passes on all five seeds (2, 31, 32, 33, 34: 2.6, 3.1, 3.1, 3.2, 2.9 cm, in CI; with
+// the 0.75 veto 2.6, 4.1, 4.3, 3.2, 5.5), least squares on all five (1.3-2.7 cm, in CI). MI in
+// `room` passes on all five seeds: 31, 34 and 4 (7.1, 8.1, 9.2 cm, in CI; seed 4 was lost until
+// "MI higher" needed MI with I_NN of 0.225, 13 December 23:55), 32 and 33 (8.6, 5.6 cm).
+// room_corridor MI passes on all seven seeds (12, 21, 22, 32 in CI: 3.0, 3.6, 6.9, 3.9 cm; 31,
+// 33, 34: 4.1, 2.9, 9.0 cm). Corridor MI passes on seeds 8 and 22 (0.7, 1.8 cm, in CI).
 
 // More seeds for evaluating a change of the navigation core (not run in CI; about 6 minutes on two
 // cores with GTEST_TOTAL_SHARDS=2): the two worlds with turns, every family and law, seeds 31-34,
