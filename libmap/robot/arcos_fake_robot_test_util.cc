@@ -41,6 +41,17 @@ void MakeRaw(int fd) {
 
 }  // namespace
 
+int BindLoopback(int fd) {
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  addr.sin_port = 0;
+  socklen_t len = sizeof addr;
+  if (::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) return -1;
+  if (::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len) != 0) return -1;
+  return ntohs(addr.sin_port);
+}
+
 FakeRobot::FakeRobot(Link link, FakeConfig config) : link_(link), config_(std::move(config)) {
   wake_fd_ = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
   if (link_ == Link::kPty) {
@@ -60,18 +71,12 @@ FakeRobot::FakeRobot(Link link, FakeConfig config) : link_(link), config_(std::m
     sessions_ = 1;
   } else {
     listen_fd_ = ::socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
-    sockaddr_in addr{};
-    addr.sin_family = AF_INET;
-    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);  // loopback only
-    addr.sin_port = 0;                              // ephemeral
-    socklen_t len = sizeof addr;
-    if (listen_fd_ < 0 || ::bind(listen_fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) ||
-        ::listen(listen_fd_, 4) ||
-        ::getsockname(listen_fd_, reinterpret_cast<sockaddr*>(&addr), &len)) {
+    const int port = listen_fd_ < 0 ? -1 : BindLoopback(listen_fd_);
+    if (port < 0 || ::listen(listen_fd_, 4)) {
       setup_error_ = std::string("loopback socket: ") + std::strerror(errno);
       return;
     }
-    port_ = ntohs(addr.sin_port);
+    port_ = port;
   }
   x_mm_ = config_.start_x_raw * (config_.subclass == "p3dx" ? 0.485 : 1.0);  // raw start, mm
   if (config_.start_open) {

@@ -103,4 +103,8 @@ class FakeRobot {
   std::vector<Received> received_;
 };
 
+// Binds TCP socket fd to an ephemeral port of the loopback interface (127.0.0.1, nothing
+// reachable from outside) and returns the port, -1 on failure (errno says why).
+int BindLoopback(int fd);
+
 }  // namespace vmap::arcos::testing

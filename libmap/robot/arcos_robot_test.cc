@@ -2,8 +2,6 @@
 // thread of the test), and against MobileSim/AMRISim on 127.0.0.1:8101 when one is listening.
 #include "libmap/robot/arcos_robot.h"
 
-#include <arpa/inet.h>
-#include <netinet/in.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -21,6 +19,7 @@
 namespace vmap::arcos {
 namespace {
 
+using testing::BindLoopback;
 using testing::FakeConfig;
 using testing::FakeRobot;
 using Clock = std::chrono::steady_clock;
@@ -581,17 +580,6 @@ TEST(ArcosUrl, OpensTheFakeRobotOverTcp) {
   EXPECT_NE((*robot)->Name().find("tcp 127.0.0.1"), std::string::npos);
   EXPECT_TRUE((*robot)->Read().ok());
   EXPECT_TRUE((*robot)->Stop().ok());
-}
-
-// Binds TCP socket fd to an ephemeral loopback port and returns the port, -1 on failure.
-int BindLoopback(int fd) {
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  socklen_t len = sizeof addr;
-  if (::bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) return -1;
-  if (::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len) != 0) return -1;
-  return ntohs(addr.sin_port);
 }
 
 TEST(ArcosTransport, ClearErrorsForBadLinks) {
