@@ -369,8 +369,8 @@ TEST_P(ClosedLoop, RepeatsTheTaughtPath) {
   EXPECT_GT(r->closest_walker_m, 0.45);
   EXPECT_LE(r->lateral_error_m.p95, limit);
   // The navigator knows where along the edge it is (its place against the true one, on the
-  // frames where it holds it as known; the CI cases 0.9-7.8 cm for the line families on
-  // 21 December; MI's zoom is coarser, 2.1-52 cm, and is not bounded here).
+  // frames where it holds it as known; the CI cases 0.9-6.5 cm for the line families on
+  // 21 December 17:30; MI's zoom is coarser, 2.1-52 cm, and is not bounded here).
   EXPECT_GT(r->place_known_frames, 0);
   if (c.family != KeyFamily::kMi) {
     EXPECT_LE(r->place_error_m.p95, 0.10);
