@@ -630,7 +630,9 @@ TEST(Navigator, StepReportsTheLawsTermsAndThePlace) {
     } else {
       EXPECT_STREQ(step->edge_fraction_source, "");
     }
-    if (step->edge_fraction) EXPECT_TRUE(step->edge_fraction_measured) << "frame " << i;
+    if (step->edge_fraction) {
+      EXPECT_TRUE(step->edge_fraction_measured) << "frame " << i;
+    }
     if (last && i > 0 && !step->switched && !step->edge_fraction && last->place_known && step->place_known) {
       const Pose2& a = t.truth[size_t(i - 1)].pose;
       const Pose2& b = t.truth[size_t(i)].pose;
@@ -644,6 +646,47 @@ TEST(Navigator, StepReportsTheLawsTermsAndThePlace) {
   EXPECT_GT(known, 20);
   EXPECT_GT(moved, 10);
   EXPECT_GT(with_lead, 5);
+}
+
+// Each step's switch rule and I_P over the short room's teach frames (lines + points).
+std::vector<std::pair<std::string, int>> SwitchRules(const NavigatorOptions& o) {
+  const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kLinesPoints);
+  const auto route = Load(t.map);
+  std::vector<std::pair<std::string, int>> out;
+  if (!route) return out;
+  auto nav = Navigator::Create(route, o);
+  if (!nav.ok()) return out;
+  const int64_t frames = route->keys.back().frame_index + 1;
+  for (int64_t i = 0; i < frames; ++i) {
+    auto step = (*nav)->Step(TeachFrame(t, i), double(i) / 15.0, t.truth[size_t(i)].pose);
+    if (!step.ok() || step->state != NavState::kLocalized) break;
+    out.emplace_back(step->switch_rule, step->prev);
+  }
+  return out;
+}
+
+// Where the place along the edge is known, an image rule waits while the place is more than
+// (1 - veto) of the edge and 3 cm short of I_N. Lines + points weighted takes its own veto
+// (NavigatorOptions::weighted_expansion_veto): over the teach frames, with it at 1 the image
+// rules are held back on frames where with it at 0 (no veto) they hold; least squares keeps
+// LocalizationOptions::expansion_veto whatever the weighted veto is.
+TEST(Navigator, TheWeightedLawTakesItsOwnVeto) {
+  NavigatorOptions strict, none;
+  strict.law = none.law = CombineLaw::kWeighted;
+  strict.weighted_expansion_veto = 1.0;
+  none.weighted_expansion_veto = 0.0;
+  const auto s = SwitchRules(strict);
+  const auto n = SwitchRules(none);
+  ASSERT_GT(s.size(), 100u);
+  ASSERT_GT(n.size(), 100u);
+  int held = 0;
+  for (size_t i = 0; i < std::min(s.size(), n.size()); ++i) {
+    const bool image_rule = n[i].first == "three-view" || n[i].first == "two-view" || n[i].first == "ahead";
+    held += image_rule && s[i].first.empty() && s[i].second == n[i].second;
+  }
+  EXPECT_GT(held, 0);
+  strict.law = none.law = CombineLaw::kLeastSquares;
+  EXPECT_EQ(SwitchRules(strict), SwitchRules(none));
 }
 
 // Where the key images themselves hold fewer features than lost_max_shared (the teach run saw a
