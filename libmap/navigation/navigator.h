@@ -228,7 +228,7 @@ struct NavigatorOptions {
   // rule that switches before I_N's place keeps the robot that far behind the new I_P, as MI's do
   // (LocalizationOptions::expansion_gain), instead of dropping the difference. In the CI room's
   // first curve, after an image switch 6 cm early, the place ran 6 cm ahead of the robot for the
-  // rest of the run (weighted seed 34, the known failure; with the carry 5.2 cm, 5.5 without).
+  // rest of the run (weighted seed 34, then a known failure; with the carry 5.2 cm, 5.5 without).
   // Measured for least squares: the CI room's five cases 1.3-2.7 cm (1.1-4.1 without), full size
   // (navd run, 12 runs) 1.3-4.4 cm (1.3-4.9), the room's 20 least-squares curve starts 16 within
   // 5 cm, the widest 8.5 cm (12, 9.5). Lines: the CI room's six seeds 1.8-4.3 cm (2.3-5.5: seed
@@ -240,7 +240,7 @@ struct NavigatorOptions {
   // Lines + points weighted (7.7), which drops that difference: where the place along the edge is
   // known, a switch waits while the place is more than (1 - weighted_expansion_veto) of the edge
   // (and 3 cm) short of I_N, instead of LocalizationOptions::expansion_veto. In the CI room's
-  // first curve (the known failure, seed 34) a three-view switch came at 0.249 m of an edge of
+  // first curve (seed 34, then a known failure) a three-view switch came at 0.249 m of an edge of
   // 0.319 m (7.7 cm before I_N's true place), inside the 0.75 veto's 8 cm: the place ran 6 cm
   // ahead of the robot for 140 frames and the robot 5.5 cm wide. With 0.85 the CI room's five
   // weighted cases run 2.6-3.2 cm (2.6-5.5 with 0.75), the four in corridor and room_corridor
