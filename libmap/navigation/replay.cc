@@ -134,16 +134,17 @@ StatusOr<ReplayResult> RunReplay(const ReplayOptions& o, const ReplayProgressFn&
   return result;
 }
 
+nlohmann::json OptionalJson(const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(); }
+
 nlohmann::json NavStepJson(const NavStep& s) {
-  auto optional = [](const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(); };
   return {{"state", NavStateName(s.state)},
           {"v", s.v},
           {"omega", s.omega},
           {"omega_law", s.omega_law},
           {"omega_feedforward", s.omega_feedforward},
           {"omega_lead", s.omega_lead},
-          {"omega_lines", optional(s.omega_lines)},
-          {"omega_points", optional(s.omega_points)},
+          {"omega_lines", OptionalJson(s.omega_lines)},
+          {"omega_points", OptionalJson(s.omega_points)},
           {"switch_rule", s.switch_rule},
           {"shared_n", s.shared_n},
           {"shared_nn", s.shared_nn},
@@ -151,8 +152,8 @@ nlohmann::json NavStepJson(const NavStep& s) {
           {"points", s.points},
           {"mi_n", s.mi_n},
           {"mi_nn", s.mi_nn},
-          {"edge_fraction", optional(s.edge_fraction)},
-          {"edge_fraction_measured", optional(s.edge_fraction_measured)},
+          {"edge_fraction", OptionalJson(s.edge_fraction)},
+          {"edge_fraction_measured", OptionalJson(s.edge_fraction_measured)},
           {"edge_fraction_source", s.edge_fraction_source},
           {"place_m", s.place_m},
           {"place_known", s.place_known},

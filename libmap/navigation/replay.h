@@ -67,6 +67,9 @@ using ReplayProgressFn = std::function<void(const ReplayFrame& frame, int64_t to
 StatusOr<ReplayResult> RunReplay(const ReplayOptions& options, const ReplayProgressFn& progress = {},
                                  const std::atomic<bool>* cancel = nullptr);
 
+// The value, or null where there is none (the optional fields of the files below).
+nlohmann::json OptionalJson(const std::optional<double>& v);
+
 // A step's own fields as `navd replay --json` and the simulator's RUN.json write them per frame:
 // {"state", "v", "omega", "omega_law", "omega_feedforward", "omega_lead", "omega_lines",
 //  "omega_points", "switch_rule", "shared_n", "shared_nn", "lines", "points", "mi_n", "mi_nn",

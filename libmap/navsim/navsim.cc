@@ -286,9 +286,6 @@ std::optional<double> PlaceError(const TeachTruth& truth, const std::vector<doub
   return step.place_m - (at - *a);
 }
 
-// null where there is no value.
-nlohmann::json OptionalJson(const std::optional<double>& v) { return v ? nlohmann::json(*v) : nlohmann::json(); }
-
 nlohmann::json StatsJson(const Stats& s, bool with_max) {
   nlohmann::json j = {{"median", s.median}, {"p95", s.p95}};
   if (with_max) j["max"] = s.max;
