@@ -37,6 +37,9 @@ robust-mi: false
 expansion-gain: 0.5
 # Lines+points: where the lines do not measure that place, the corners' expansion does.
 corner-place: true
+# Lines+points: a pair of corners of I_P and I_N counts for that place only within this many pixels
+# of the two key images' epipolar geometry (0 = off).
+corner-pair-epipolar-px: 4
 # Lines+points least squares: the look-ahead is taken out only where the lines measured the place.
 least-squares-lead-lines-only: true
 # Lines, and lines+points least squares: an image switch before I_N's place keeps the robot behind

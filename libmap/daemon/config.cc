@@ -147,6 +147,11 @@ std::vector<ConfigKey> MakeKeys() {
                    "navd run, lines+points: where the lines do not measure the place along the edge, the corners' "
                    "expansion does (on by default)",
                    [](NavdConfig& c) -> bool& { return c.navigator.localization.corner_place; }));
+  k.push_back(Number("corner-pair-epipolar-px",
+                     "navd run, lines+points: a pair of corners of I_P and I_N met in the view counts for the "
+                     "corners' place only within this many pixels of the two key images' epipolar geometry (4; "
+                     "0 = off)",
+                     [](NavdConfig& c) -> double& { return c.navigator.localization.corner_pair_epipolar_px; }));
   k.push_back(Bool("least-squares-lead-lines-only",
                    "navd run, lines+points least squares: the look-ahead is taken out only where the lines measured "
                    "the place along the edge, not where the corners did (on by default)",

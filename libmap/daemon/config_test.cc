@@ -27,6 +27,7 @@ robust-mi: yes
 robust-mi-initial: no
 expansion-gain: 0.3
 corner-place: no
+corner-pair-epipolar-px: 2.5
 least-squares-lead-lines-only: no
 carry-early-switch: no
 weighted-expansion-veto: 0.8
@@ -91,6 +92,7 @@ TEST(ConfigTest, EveryKeyIsParsed) {
   EXPECT_FALSE(c.navigator.localization.robust_mi_initial);
   EXPECT_DOUBLE_EQ(c.navigator.localization.expansion_gain, 0.3);
   EXPECT_FALSE(c.navigator.localization.corner_place);
+  EXPECT_DOUBLE_EQ(c.navigator.localization.corner_pair_epipolar_px, 2.5);
   EXPECT_FALSE(c.navigator.least_squares_lead_on_lines_place);
   EXPECT_FALSE(c.navigator.carry_early_switch);
   EXPECT_DOUBLE_EQ(c.navigator.weighted_expansion_veto, 0.8);

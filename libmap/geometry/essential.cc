@@ -1,5 +1,7 @@
 #include "libmap/geometry/essential.h"
 
+#include <cmath>
+#include <limits>
 #include <string>
 
 #include <opencv2/calib3d.hpp>
@@ -25,6 +27,14 @@ Status EssentialRansacOptions::Validate() const {
     return InvalidArgument("essential RANSAC: confidence must be in (0, 1)");
   }
   return Status::Ok();
+}
+
+double SampsonDistance(const Eigen::Matrix3d& e, const cv::Point2d& xa, const cv::Point2d& xb) {
+  const Eigen::Vector3d a(xa.x, xa.y, 1.0), b(xb.x, xb.y, 1.0);
+  const Eigen::Vector3d ea = e * a, eb = e.transpose() * b;
+  const double d = ea.x() * ea.x() + ea.y() * ea.y() + eb.x() * eb.x() + eb.y() * eb.y();
+  if (!(d > 0)) return std::numeric_limits<double>::infinity();
+  return std::abs(b.dot(ea)) / std::sqrt(d);
 }
 
 StatusOr<EssentialRansacResult> EstimateEssentialRansac(const std::vector<cv::Point2f>& a,
@@ -69,11 +79,7 @@ StatusOr<EssentialRansacResult> EstimateEssentialRansac(const std::vector<cv::Po
   const double thr = options.threshold_px / focal;
   result.inlier_mask.assign(a.size(), 0);
   for (size_t i = 0; i < a.size(); ++i) {
-    const Eigen::Vector3d xa(na[i].x, na[i].y, 1.0), xb(nb[i].x, nb[i].y, 1.0);
-    const Eigen::Vector3d ea = result.essential * xa, eb = result.essential.transpose() * xb;
-    const double r = xb.dot(ea);
-    const double d = ea.x() * ea.x() + ea.y() * ea.y() + eb.x() * eb.x() + eb.y() * eb.y();
-    if (d > 0 && r * r <= thr * thr * d) {
+    if (SampsonDistance(result.essential, na[i], nb[i]) <= thr) {
       result.inlier_mask[i] = 1;
       ++result.num_inliers;
     }

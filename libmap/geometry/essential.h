@@ -53,6 +53,11 @@ class ScopedOpenCvRngSeed {
   uint64_t saved_;
 };
 
+// The Sampson distance of the correspondence (xa, xb), normalized coordinates (NormalizePoints),
+// to the epipolar geometry x_b^T e x_a = 0, in normalized units (times the focal length: about
+// pixels); infinity where e leaves it undefined (both epipolar lines degenerate).
+double SampsonDistance(const Eigen::Matrix3d& e, const cv::Point2d& xa, const cv::Point2d& xb);
+
 // `a` and `b` are corresponding pixel points in two images of the same camera. The same inputs
 // always give the same result (ScopedOpenCvRngSeed). FailedPrecondition
 // with fewer than 5 correspondences or when no model is found; InvalidArgument when the sizes

@@ -1,5 +1,6 @@
 #include "libmap/geometry/essential.h"
 
+#include <cmath>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -34,6 +35,20 @@ TEST(EssentialTest, NormalizePointsUndoesDistortion) {
     EXPECT_NEAR(n[i].x, rays[i].x, 1e-4);
     EXPECT_NEAR(n[i].y, rays[i].y, 1e-4);
   }
+}
+
+TEST(EssentialTest, SampsonDistanceOfASidewaysTranslation) {
+  // Camera b is camera a moved along x: E = [t]x with t = (1, 0, 0), the epipolar lines are the
+  // rows, and a correspondence off its row by dy is dy / sqrt(2) from the geometry (half of the
+  // offset corrected in each image, to first order).
+  Eigen::Matrix3d e;
+  e << 0, 0, 0, 0, 0, -1, 0, 1, 0;
+  EXPECT_NEAR(SampsonDistance(e, {0.2, 0.1}, {0.5, 0.1}), 0.0, 1e-12);
+  EXPECT_NEAR(SampsonDistance(e, {0.2, 0.1}, {0.5, 0.11}), 0.01 / std::sqrt(2.0), 1e-12);
+  EXPECT_NEAR(SampsonDistance(e, {0.2, 0.1}, {-0.3, 0.07}), 0.03 / std::sqrt(2.0), 1e-12);
+  // The scale of E does not change it; a zero E leaves it undefined.
+  EXPECT_NEAR(SampsonDistance(-3.0 * e, {0.2, 0.1}, {0.5, 0.11}), 0.01 / std::sqrt(2.0), 1e-12);
+  EXPECT_TRUE(std::isinf(SampsonDistance(Eigen::Matrix3d::Zero(), {0.2, 0.1}, {0.5, 0.11})));
 }
 
 TEST(EssentialTest, RansacSeparatesOutliers) {

@@ -50,6 +50,7 @@ Status LocalizationOptions::Validate() const {
   if (!(expansion_gain >= 0 && expansion_gain <= 1)) return InvalidArgument("expansion_gain must be in [0, 1]");
   if (!(expansion_veto >= 0 && expansion_veto <= 1)) return InvalidArgument("expansion_veto must be in [0, 1]");
   if (!(expansion_trust_m >= 0)) return InvalidArgument("expansion_trust_m must be >= 0");
+  if (!(corner_pair_epipolar_px >= 0)) return InvalidArgument("corner_pair_epipolar_px must be >= 0");
   return Status::Ok();
 }
 
@@ -162,6 +163,9 @@ struct Navigator::Impl {
   // Lines+points: corners of I_P and of I_N that are the same scene point, per edge (keyed by
   // I_P's route position): (index into I_P's corners, index into I_N's). See PointsEdgeFraction.
   std::map<int, std::vector<std::pair<int, int>>> edge_corners;
+  // Lines+points: the essential matrix of I_P and I_N (keyed by I_P's route position) from I_P's
+  // corners tracked into I_N; nullopt when it could not be estimated. See PointsEdgeFraction.
+  std::map<int, std::optional<Eigen::Matrix3d>> edge_essential;
   // MI: key images at the control level (route position), see ControlImage.
   std::map<int, cv::Mat> control_images;
   // MI: the zoom from key image k to k + 1 (EdgeZoom), nullopt where it is not measured.
@@ -429,6 +433,7 @@ struct Navigator::Impl {
     // Drop KLT predictions and control images of key images that are no longer compared.
     DropUncompared(predicted);
     DropUncompared(edge_corners);
+    DropUncompared(edge_essential);
     DropUncompared(control_images);
   }
 
@@ -716,6 +721,41 @@ struct Navigator::Impl {
     return AgreedFraction(f);
   }
 
+  // The essential matrix of the edge (I_P, I_N) at route position p: I_P's corners tracked into
+  // I_N's image, 5-point RANSAC; nullopt when fewer than 16 tracks or inliers (kept per edge).
+  const std::optional<Eigen::Matrix3d>& EdgeEssential(int p) {
+    auto it = edge_essential.find(p);
+    if (it != edge_essential.end()) return it->second;
+    const NavKey& kp = route.keys[size_t(p)];
+    const NavKey& kn = route.keys[size_t(p + 1)];
+    std::optional<Eigen::Matrix3d> e;
+    if (kp.reference && kn.reference) {
+      constexpr int kMinTracks = 16;
+      std::vector<cv::Point2f> a, b;
+      for (const TrackedPoint& t : TrackCorners(*kp.reference, kn.reference->image)) {
+        a.push_back(kp.corners[size_t(t.index)]);
+        b.push_back(t.position);
+      }
+      if (a.size() >= size_t(kMinTracks)) {
+        auto est = EstimateEssentialRansac(a, b, route.camera);
+        if (est.ok() && est->num_inliers >= kMinTracks) e = est->essential;
+      }
+    }
+    return edge_essential.emplace(p, e).first->second;
+  }
+
+  // Whether corner x of I_P and corner y of I_N (pixels) can be one scene point: within
+  // corner_pair_epipolar_px (Sampson) of the edge's two-view geometry. True where that geometry
+  // is unknown or the check is off.
+  bool EpipolarPair(int p, const cv::Point2f& x, const cv::Point2f& y) {
+    const double tol_px = o.localization.corner_pair_epipolar_px;
+    if (tol_px <= 0) return true;
+    const std::optional<Eigen::Matrix3d>& e = EdgeEssential(p);
+    if (!e) return true;
+    const Eigen::Vector2d u = Normalize({x.x, x.y}), w = Normalize({y.x, y.y});
+    return SampsonDistance(*e, {u.x(), u.y()}, {w.x(), w.y()}) * 0.5 * (fx + fy) <= tol_px;
+  }
+
   // The place along the edge (I_P, I_N) by the expansion of the corners, where the lines do not
   // tell it (EdgeFraction needs 8 pairs of near-vertical lines; the 20 s room teach run's views
   // hold 0-4, and lines + points measured no place on 330 of 330 frames of a CI run). As for the
@@ -725,8 +765,9 @@ struct Navigator::Impl {
   // are detected apart: a corner of each tracked into I_a to within kSamePx of each other (the
   // nearest either way) is one scene point. KLT loses corners over a key-image edge, so the
   // pairs are found through I_a, on the frames of the edge until kEnoughCorners are known, and
-  // kept for the edge. The median over the point pairs, with the lines' rules (AddPairFraction,
-  // AgreedFraction).
+  // kept for the edge; a pair must also fit the edge's two-view geometry (EpipolarPair,
+  // LocalizationOptions::corner_pair_epipolar_px). The median over the point pairs, with the
+  // lines' rules (AddPairFraction, AgreedFraction).
   std::optional<double> PointsEdgeFraction(const Current& c, int p, const Tracked& tn) {
     constexpr double kSamePx = 1.5;
     constexpr size_t kEnoughCorners = 24;
@@ -756,7 +797,7 @@ struct Navigator::Impl {
         const auto [j, d] = nearest(tp.where[size_t(i)], in, tn.where);
         if (j < 0 || d > kSamePx || nearest(tn.where[size_t(j)], ip, tp.where).first != i) continue;
         const bool known = std::any_of(same.begin(), same.end(), [&](const auto& s) { return s.first == i || s.second == j; });
-        if (!known) same.emplace_back(i, j);
+        if (!known && EpipolarPair(p, kp.corners[size_t(i)], kn.corners[size_t(j)])) same.emplace_back(i, j);
       }
     }
     struct Bearing {

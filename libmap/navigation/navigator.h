@@ -146,6 +146,16 @@ struct LocalizationOptions {
   // were within 5 cm, 4 ran 11.6-28.7 cm wide and 3 were lost (58-79 cm). false = the lines
   // alone.
   bool corner_place = true;
+  // A pair of corners of I_P and I_N met in the view (one scene point to the corners' place) is
+  // kept only within this many pixels (Sampson distance) of the edge's two-view geometry, the
+  // essential matrix of I_P's corners tracked into I_N (none: every pair kept). Corners on a
+  // repeated pattern (the room's dashed poster) pair with the wrong dash in the view: in the
+  // full-size room's first curve, least squares from 30 % under light 1.3, 3 of 10-15 pairs were
+  // another dash's, a third of the pairs' fractions were off and their median put the robot at
+  // 0.93 of the edge where it was at 0.55 (6.7 cm wide, 5.05 with the check). Of the room's 20
+  // curve starts per law (2.94-3.08 m, light 0.7 and 1.3) weighted 18 within 5 cm, the widest
+  // 6.8 (14, 11.7 without), least squares 16, the widest 6.1 (17, 8.5); 3-6 px alike. 0 = off.
+  double corner_pair_epipolar_px = 4.0;
   double expansion_veto = 0.75;
   double expansion_trust_m = 3.0;
   // Lost: the features shared with I_N and I_NN both fall under these for `lost_seconds`. For

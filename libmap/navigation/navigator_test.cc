@@ -339,13 +339,13 @@ TEST(Navigator, MiSwitchesWaitForTheOdometry) {
 // place over the edge's. Sorted. With `turning`, only on edges whose true heading changes by more
 // than 0.05 rad.
 std::vector<double> EdgeFractionErrors(KeyFamily family, const testing::TeachSpec& spec = ShortRoom(),
-                                       bool turning = false) {
+                                       bool turning = false, const NavigatorOptions& options = {}) {
   std::vector<double> error;
   const auto t = testing::MakeTeachMap(spec, family);
   const auto route = Load(t.map);
   EXPECT_TRUE(route);
   if (!route) return error;
-  auto nav = Navigator::Create(route);
+  auto nav = Navigator::Create(route, options);
   EXPECT_TRUE(nav.ok());
   if (!nav.ok()) return error;
   int prev = -1;
@@ -392,6 +392,30 @@ TEST(Navigator, LinesPointsEdgeFractionFollowsTheTeachFrames) {
   ASSERT_GE(error.size(), 20u);
   EXPECT_LT(error[error.size() / 2], 0.02) << "median error (m) over " << error.size() << " frames";
   EXPECT_LT(error[error.size() * 9 / 10], 0.06) << "90th percentile (m)";
+}
+
+// A pair of corners of I_P and I_N met in the view counts for the corners' place only where it
+// fits the edge's epipolar geometry (LocalizationOptions::corner_pair_epipolar_px). On the teach
+// frames, without the view's light change, the true pairs fit it: within 4 px the place is
+// measured about as often as without the check, and as well; no pair fits within 0.01 px, and
+// only the lines measure it then.
+TEST(Navigator, LinesPointsCornerPairsFitTheEdgesEpipolarGeometry) {
+  testing::TeachSpec spec = ShortRoom();
+  spec.max_seconds = 20;
+  spec.fps = 7.5;
+  auto errors = [&](double px) {
+    NavigatorOptions o;
+    o.localization.corner_pair_epipolar_px = px;
+    return EdgeFractionErrors(KeyFamily::kLinesPoints, spec, false, o);
+  };
+  const std::vector<double> off = errors(0.0), within4 = errors(4.0), within001 = errors(0.01);
+  std::printf("place measures: %zu without the check, %zu within 4 px (median %.4f m), %zu within 0.01 px\n",
+              off.size(), within4.size(), within4.empty() ? -1.0 : within4[within4.size() / 2], within001.size());
+  ASSERT_GE(off.size(), 20u);
+  EXPECT_GE(within4.size(), off.size() * 8 / 10);
+  ASSERT_FALSE(within4.empty());
+  EXPECT_LT(within4[within4.size() / 2], 0.02);
+  EXPECT_LT(within001.size(), off.size() / 4);
 }
 
 // MI maps keep no lines: the zoom of the view towards I_N (RegisterMiZoom) against the zoom of
@@ -756,6 +780,9 @@ TEST(Navigator, RefusesExpansionOptionsOutOfRange) {
   o = {};
   o.localization.mi_higher_floor = 1.2;
   refused(o, "mi_higher_floor");
+  o = {};
+  o.localization.corner_pair_epipolar_px = -1;
+  refused(o, "corner_pair_epipolar_px");
 }
 
 TEST(Navigator, RefusesAWrongSizedImageAndAMissingRoute) {

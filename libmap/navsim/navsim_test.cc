@@ -442,8 +442,10 @@ INSTANTIATE_TEST_SUITE_P(
 // the target is kept here, not loosened, with its figures (run with
 // --gtest_also_run_disabled_tests), in an INSTANTIATE_TEST_SUITE_P(DISABLED_KnownFailures,
 // ClosedLoop, ...). Measured on this machine, p95 of the lateral error: in `room` lines + points
-// weighted passes on all five seeds (2, 31, 32, 33, 34: 2.6, 3.1, 3.1, 3.2, 2.9 cm, in CI; with
-// the 0.75 veto 2.6, 4.1, 4.3, 3.2, 5.5), least squares on all five (1.3-2.7 cm, in CI). MI in
+// weighted passes on all five seeds (2, 31, 32, 33, 34: 3.0, 4.0, 3.1, 3.7, 3.5 cm, in CI, on
+// 21 December 21:50 with corner pairs checked against the edge's epipolar geometry; 2.6, 3.1,
+// 3.1, 3.2, 2.9 before it; with the 0.75 veto 2.6, 4.1, 4.3, 3.2, 5.5), least squares on all
+// five (1.2-2.6 cm, in CI; 1.3-2.7 before). MI in
 // `room` passes on all five seeds: 31, 34 and 4 (7.1, 8.1, 9.2 cm, in CI; seed 4 was lost until
 // "MI higher" needed MI with I_NN of 0.225, 13 December 23:55), 32 and 33 (8.6, 5.6 cm).
 // room_corridor MI passes on all seven seeds (12, 21, 22, 32 in CI: 3.0, 3.6, 6.9, 3.9 cm; 31,
