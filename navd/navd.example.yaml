@@ -40,6 +40,9 @@ corner-place: true
 # Lines+points: a pair of corners of I_P and I_N counts for that place only within this many pixels
 # of the two key images' epipolar geometry (0 = off).
 corner-pair-epipolar-px: 4
+# Lines+points: look for a key image's corners first where the taught rotation puts them (off: the
+# law and its look-ahead are measured without it).
+predict-key-rotation: false
 # Lines+points least squares: the look-ahead is taken out only where the lines measured the place.
 least-squares-lead-lines-only: true
 # Lines, and lines+points least squares: an image switch before I_N's place keeps the robot behind

@@ -152,6 +152,11 @@ std::vector<ConfigKey> MakeKeys() {
                      "corners' place only within this many pixels of the two key images' epipolar geometry (4; "
                      "0 = off)",
                      [](NavdConfig& c) -> double& { return c.navigator.localization.corner_pair_epipolar_px; }));
+  k.push_back(Bool("predict-key-rotation",
+                   "navd run, lines+points: a key image's corners are first looked for in the view where the taught "
+                   "rotation between them puts them (off by default: the law, look-ahead and veto are measured "
+                   "without it)",
+                   [](NavdConfig& c) -> bool& { return c.navigator.localization.predict_key_rotation; }));
   k.push_back(Bool("least-squares-lead-lines-only",
                    "navd run, lines+points least squares: the look-ahead is taken out only where the lines measured "
                    "the place along the edge, not where the corners did (on by default)",

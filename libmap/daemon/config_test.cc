@@ -28,6 +28,7 @@ robust-mi-initial: no
 expansion-gain: 0.3
 corner-place: no
 corner-pair-epipolar-px: 2.5
+predict-key-rotation: yes
 least-squares-lead-lines-only: no
 carry-early-switch: no
 weighted-expansion-veto: 0.8
@@ -93,6 +94,7 @@ TEST(ConfigTest, EveryKeyIsParsed) {
   EXPECT_DOUBLE_EQ(c.navigator.localization.expansion_gain, 0.3);
   EXPECT_FALSE(c.navigator.localization.corner_place);
   EXPECT_DOUBLE_EQ(c.navigator.localization.corner_pair_epipolar_px, 2.5);
+  EXPECT_TRUE(c.navigator.localization.predict_key_rotation);
   EXPECT_FALSE(c.navigator.least_squares_lead_on_lines_place);
   EXPECT_FALSE(c.navigator.carry_early_switch);
   EXPECT_DOUBLE_EQ(c.navigator.weighted_expansion_veto, 0.8);

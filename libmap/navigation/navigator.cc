@@ -490,16 +490,24 @@ struct Navigator::Impl {
     return std::nullopt;
   }
 
-  // What the law gives on the taught path at the robot's place (since_switch along the edge
-  // (I_P, I_N)): see LeadCompensation. nullopt without the key images' odometry.
-  std::optional<double> LawLead() const {
+  // The taught heading at the robot's place (since_switch along the edge (I_P, I_N)), the key
+  // images' odometry heading interpolated along the edge; nullopt without it or an edge.
+  std::optional<double> HeadingHere() const {
+    if (prev < 0 || prev + 1 >= n_keys()) return std::nullopt;
     const NavKey& kp = route.keys[size_t(prev)];
-    const NavKey& kn = route.keys[size_t(prev + 1)];
     const double len = route.edges[size_t(prev)].length_m;
     const auto dn = EdgeTurn(prev);
     if (!dn || !(len > 0)) return std::nullopt;
-    const double f = std::clamp(since_switch / len, 0.0, 1.0);
-    const double here = kp.odometry->theta + f * *dn;
+    return kp.odometry->theta + std::clamp(since_switch / len, 0.0, 1.0) * *dn;
+  }
+
+  // What the law gives on the taught path at the robot's place (since_switch along the edge
+  // (I_P, I_N)): see LeadCompensation. nullopt without the key images' odometry.
+  std::optional<double> LawLead() const {
+    const NavKey& kn = route.keys[size_t(prev + 1)];
+    const auto at = HeadingHere();
+    if (!at) return std::nullopt;
+    const double here = *at;
     double lead = o.weights.lambda * std::remainder(kn.odometry->theta - here, 2 * M_PI);
     if (prev + 2 < n_keys()) {
       const NavKey& knn = route.keys[size_t(prev + 2)];
@@ -566,6 +574,32 @@ struct Navigator::Impl {
   };
   // `pose`: also estimate the relative pose (pose_known, ahead). Only I_N's is used (the switching
   // rule), and it is the costliest part of a tracking after the KLT itself.
+  // Where key image k's corners are first looked for in the view: their own positions, or with
+  // LocalizationOptions::predict_key_rotation where the rotation about the vertical from k's
+  // taught heading to the one at the robot's place moves them (a corner the rotation takes
+  // behind the camera stays where it is).
+  std::vector<cv::Point2f> FirstPrediction(int k) const {
+    const NavKey& key = route.keys[size_t(k)];
+    const auto here = o.localization.predict_key_rotation && key.odometry ? HeadingHere() : std::nullopt;
+    if (!here) return key.corners;
+    // The view is turned by a (counter-clockwise) from the key image: a bearing to the right of
+    // the key image's optical axis is a + that to the right of the view's.
+    const double a = std::remainder(*here - key.odometry->theta, 2 * M_PI);
+    const double ca = std::cos(a), sa = std::sin(a);
+    std::vector<cv::Point2f> out;
+    out.reserve(key.corners.size());
+    for (const cv::Point2f& q : key.corners) {
+      const double xn = (q.x - cx) / fx, yn = (q.y - cy) / fy;
+      const double depth = ca - xn * sa;
+      if (!(depth > 0.1)) {
+        out.push_back(q);
+        continue;
+      }
+      out.emplace_back(float(cx + fx * (xn * ca + sa) / depth), float(cy + fy * yn / depth));
+    }
+    return out;
+  }
+
   Tracked Track(const Current& c, int k, bool pose) {
     const NavKey& key = route.keys[size_t(k)];
     Tracked t;
@@ -573,7 +607,7 @@ struct Navigator::Impl {
     t.where.assign(key.corners.size(), cv::Point2f());
     if (key.corners.empty()) return t;
     auto pit = predicted.find(k);
-    if (pit == predicted.end()) pit = predicted.emplace(k, key.corners).first;
+    if (pit == predicted.end()) pit = predicted.emplace(k, FirstPrediction(k)).first;
     const std::vector<TrackedPoint> tr = TrackCorners(*key.reference, *c.tracking, {}, &pit->second);
     std::vector<cv::Point2f> a, b;
     for (const auto& p : tr) {

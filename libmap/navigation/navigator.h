@@ -156,6 +156,22 @@ struct LocalizationOptions {
   // curve starts per law (2.94-3.08 m, light 0.7 and 1.3) weighted 18 within 5 cm, the widest
   // 6.8 (14, 11.7 without), least squares 16, the widest 6.1 (17, 8.5); 3-6 px alike. 0 = off.
   double corner_pair_epipolar_px = 4.0;
+  // Lines + points: the first KLT track of a key image's corners into the view (when it becomes
+  // I_N or I_NN) starts from where the rotation between the view and the key image puts them,
+  // the taught heading at the robot's place (the key images' odometry) less the key image's;
+  // false = from the corners' own positions (no motion). From no motion KLT loses corners that
+  // move further than its pyramid reaches, and the ones it keeps are stuck at about no motion:
+  // a pure translation fits them whatever it is, so the essential matrix's RANSAC keeps them.
+  // Measured on the full-size room_corridor (least squares from the start, light 1.3): on the
+  // frames where the view is turned more than 0.06 rad from I_N, the points' law (7.6) towards
+  // I_N is 0.095 rad/s (median) from the true heading difference, and the lines' 0.014; with
+  // the rotation 0.017. The points' law is blind in turns without it, and the lead compensation,
+  // the veto and the curvature feed-forward were measured so: with it, the CI room's ten
+  // lines + points cases ran 3.8-15 cm wide (corridor and room_corridor 0.4-4.2, passing); with
+  // it and all of the look-ahead taken out (lead_lines_points.fraction 1) the full-size room's
+  // four runs under light 0.7 2.4 / 3.9 / 3.6 / 8.3 cm (weighted, least squares; start, 30 %).
+  // Off until those are measured again with it.
+  bool predict_key_rotation = false;
   double expansion_veto = 0.75;
   double expansion_trust_m = 3.0;
   // Lost: the features shared with I_N and I_NN both fall under these for `lost_seconds`. For

@@ -418,6 +418,61 @@ TEST(Navigator, LinesPointsCornerPairsFitTheEdgesEpipolarGeometry) {
   EXPECT_LT(within001.size(), off.size() / 4);
 }
 
+// The points' law (7.6) on the teach frames of the room's first turn against the true rotation
+// it should turn by, w_N (theta_N - theta) + w_NN (theta_NN - theta) (lambda 1, the teach run's
+// headings): |omega_points - that| per frame where the rotation is over 0.06 rad, sorted.
+std::vector<double> PointsLawErrorsInTurns(bool predict_key_rotation) {
+  testing::TeachSpec spec = ShortRoom();
+  spec.max_seconds = 20;
+  spec.fps = 7.5;
+  std::vector<double> error;
+  const auto t = testing::MakeTeachMap(spec, KeyFamily::kLinesPoints);
+  const auto route = Load(t.map);
+  EXPECT_TRUE(route);
+  if (!route) return error;
+  NavigatorOptions o;
+  o.localization.predict_key_rotation = predict_key_rotation;
+  auto nav = Navigator::Create(route, o);
+  EXPECT_TRUE(nav.ok());
+  if (!nav.ok()) return error;
+  const auto theta = [&](int key) { return t.truth[size_t(route->keys[size_t(key)].frame_index)].pose.theta; };
+  const int64_t frames = route->keys.back().frame_index + 1;
+  for (int64_t i = 0; i < frames; ++i) {
+    const Pose2& x = t.truth[size_t(i)].pose;
+    auto step = (*nav)->Step(TeachFrame(t, i), double(i) / spec.fps, x);
+    EXPECT_TRUE(step.ok()) << step.status().ToString();
+    if (!step.ok() || step->state != NavState::kLocalized) break;
+    if (!step->omega_points || step->next + 1 >= int(route->keys.size())) continue;
+    const double to_n = std::remainder(theta(step->next) - x.theta, 2 * M_PI);
+    const double to_nn = std::remainder(theta(step->next + 1) - x.theta, 2 * M_PI);
+    const double want = 0.7 * to_n + 0.3 * to_nn;
+    if (std::abs(want) > 0.06) error.push_back(std::abs(*step->omega_points - want));
+  }
+  std::sort(error.begin(), error.end());
+  return error;
+}
+
+// Lines + points: from no motion KLT loses the corners of a key image turned from the view
+// further than its pyramid reaches and keeps some stuck at no motion, which the essential
+// matrix's RANSAC cannot tell from a pure translation: in turns the points' law sees little of
+// the rotation (on the first frame after a switch it reads about 0). Started where the taught
+// rotation puts them (predict_key_rotation), more of the tracks follow the turn.
+TEST(Navigator, LinesPointsKeyRotationPredictionLetsThePointsLawSeeTurns) {
+  const std::vector<double> off = PointsLawErrorsInTurns(false), on = PointsLawErrorsInTurns(true);
+  const auto within = [](const std::vector<double>& e) {
+    return double(std::count_if(e.begin(), e.end(), [](double x) { return x < 0.03; })) / double(std::max<size_t>(e.size(), 1));
+  };
+  std::printf("points' law in turns within 0.03 rad/s of the rotation: %.2f of %zu frames from no motion (median "
+              "off by %.4f), %.2f of %zu with the rotation predicted (%.4f)\n",
+              within(off), off.size(), off.empty() ? -1.0 : off[off.size() / 2], within(on), on.size(),
+              on.empty() ? -1.0 : on[on.size() / 2]);
+  ASSERT_GE(off.size(), 10u);
+  ASSERT_GE(on.size(), 10u);
+  EXPECT_LT(within(off), 0.15);
+  EXPECT_GT(within(on), 0.3);
+  EXPECT_LT(on[on.size() / 2], off[off.size() / 2]);
+}
+
 // MI maps keep no lines: the zoom of the view towards I_N (RegisterMiZoom) against the zoom of
 // the edge itself, on the edges where it is measured (straight ones) and kept (the gate).
 TEST(Navigator, MiEdgeFractionFollowsTheTeachFrames) {
