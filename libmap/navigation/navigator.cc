@@ -504,10 +504,10 @@ struct Navigator::Impl {
   // What the law gives on the taught path at the robot's place (since_switch along the edge
   // (I_P, I_N)): see LeadCompensation. nullopt without the key images' odometry.
   std::optional<double> LawLead() const {
-    const NavKey& kn = route.keys[size_t(prev + 1)];
     const auto at = HeadingHere();
     if (!at) return std::nullopt;
     const double here = *at;
+    const NavKey& kn = route.keys[size_t(prev + 1)];
     double lead = o.weights.lambda * std::remainder(kn.odometry->theta - here, 2 * M_PI);
     if (prev + 2 < n_keys()) {
       const NavKey& knn = route.keys[size_t(prev + 2)];
@@ -572,8 +572,7 @@ struct Navigator::Impl {
     bool ahead = false;              // the camera of I_a is ahead of the key image's (see Ahead)
     double expansion = 0;            // median distance ratio of inlier pairs, I_a over the key image
   };
-  // `pose`: also estimate the relative pose (pose_known, ahead). Only I_N's is used (the switching
-  // rule), and it is the costliest part of a tracking after the KLT itself.
+
   // Where key image k's corners are first looked for in the view: their own positions, or with
   // LocalizationOptions::predict_key_rotation where the rotation about the vertical from k's
   // taught heading to the one at the robot's place moves them (a corner the rotation takes
@@ -600,6 +599,8 @@ struct Navigator::Impl {
     return out;
   }
 
+  // `pose`: also estimate the relative pose (pose_known, ahead). Only I_N's is used (the switching
+  // rule), and it is the costliest part of a tracking after the KLT itself.
   Tracked Track(const Current& c, int k, bool pose) {
     const NavKey& key = route.keys[size_t(k)];
     Tracked t;
