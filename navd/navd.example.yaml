@@ -26,6 +26,8 @@ features: ""
 law: weighted
 # Lines law (6.13): robust (each line's error, wrong matches rejected) or centroid (the thesis's).
 lines-law: robust
+# Lines+points: the points' law (7.6), centroid (the thesis's) or robust (per corner, outliers rejected).
+points-law: centroid
 # MI: occlusion-robust MI (image tiles that disagree left out) for initial localization
 # (robust-mi-initial) and for the law (robust-mi).
 robust-mi-initial: true
@@ -43,6 +45,9 @@ corner-pair-epipolar-px: 4
 # Lines+points: look for a key image's corners first where the taught rotation puts them (off: the
 # law and its look-ahead are measured without it).
 predict-key-rotation: false
+# Lines+points: the same from the rotation the two images' shift shows (phase correlation); where its
+# peak is weak, as predict-key-rotation says.
+view-key-rotation: false
 # Lines+points least squares: the look-ahead is taken out only where the lines measured the place.
 least-squares-lead-lines-only: true
 # Lines, and lines+points least squares: an image switch before I_N's place keeps the robot behind

@@ -77,6 +77,19 @@ ConfigKey Bool(std::string name, std::string help, Getter field, bool is_flag = 
           }};
 }
 
+// A law's form, robust or centroid (LinesLawForm).
+template <typename Getter>
+ConfigKey LawForm(std::string name, std::string help, Getter field) {
+  return {std::move(name), std::move(help), false,
+          [field](NavdConfig& c, const std::string& v) -> Status {
+            auto form = ParseLinesLawForm(v);
+            if (!form.ok()) return InvalidArgument("expected robust or centroid, got '" + v + "'");
+            field(c) = *form;
+            return Status::Ok();
+          },
+          [field](const NavdConfig& c) { return std::string(LinesLawFormName(field(const_cast<NavdConfig&>(c)))); }};
+}
+
 std::vector<ConfigKey> MakeKeys() {
   std::vector<ConfigKey> k;
   k.push_back(Text("robot",
@@ -123,16 +136,14 @@ std::vector<ConfigKey> MakeKeys() {
                  return Status::Ok();
                },
                [](const NavdConfig& c) { return std::string(CombineLawName(c.navigator.law)); }});
-  k.push_back({"lines-law",
-               "navd run: lines law (6.13) robust (per line, outliers rejected; default) or centroid (the thesis's)",
-               false,
-               [](NavdConfig& c, const std::string& v) -> Status {
-                 auto form = ParseLinesLawForm(v);
-                 if (!form.ok()) return InvalidArgument("expected robust or centroid, got '" + v + "'");
-                 c.navigator.weights.lines_form = *form;
-                 return Status::Ok();
-               },
-               [](const NavdConfig& c) { return std::string(LinesLawFormName(c.navigator.weights.lines_form)); }});
+  k.push_back(LawForm("lines-law",
+                       "navd run: lines law (6.13) robust (per line, outliers rejected; default) or centroid (the "
+                       "thesis's)",
+                       [](NavdConfig& c) -> LinesLawForm& { return c.navigator.weights.lines_form; }));
+  k.push_back(LawForm("points-law",
+                       "navd run, lines+points: points law (7.6) centroid (the thesis's; default) or robust (per "
+                       "corner, outliers rejected, as the lines' robust form)",
+                       [](NavdConfig& c) -> LinesLawForm& { return c.navigator.weights.points_form; }));
   k.push_back(Bool("robust-mi",
                    "navd run, MI: the law leaves out the image tiles occlusion-robust MI rejects (off by default)",
                    [](NavdConfig& c) -> bool& { return c.navigator.localization.robust_mi; }));
@@ -157,6 +168,11 @@ std::vector<ConfigKey> MakeKeys() {
                    "rotation between them puts them (off by default: the law, look-ahead and veto are measured "
                    "without it)",
                    [](NavdConfig& c) -> bool& { return c.navigator.localization.predict_key_rotation; }));
+  k.push_back(Bool("view-key-rotation",
+                   "navd run, lines+points: a key image's corners are first looked for in the view where the "
+                   "rotation the two images' shift shows puts them (phase correlation; off by default; before "
+                   "predict-key-rotation)",
+                   [](NavdConfig& c) -> bool& { return c.navigator.localization.view_key_rotation; }));
   k.push_back(Bool("least-squares-lead-lines-only",
                    "navd run, lines+points least squares: the look-ahead is taken out only where the lines measured "
                    "the place along the edge, not where the corners did (on by default)",

@@ -23,12 +23,14 @@ route: corridor
 features: lines
 law: least-squares
 lines-law: centroid
+points-law: robust
 robust-mi: yes
 robust-mi-initial: no
 expansion-gain: 0.3
 corner-place: no
 corner-pair-epipolar-px: 2.5
 predict-key-rotation: yes
+view-key-rotation: yes
 least-squares-lead-lines-only: no
 carry-early-switch: no
 weighted-expansion-veto: 0.8
@@ -95,6 +97,8 @@ TEST(ConfigTest, EveryKeyIsParsed) {
   EXPECT_FALSE(c.navigator.localization.corner_place);
   EXPECT_DOUBLE_EQ(c.navigator.localization.corner_pair_epipolar_px, 2.5);
   EXPECT_TRUE(c.navigator.localization.predict_key_rotation);
+  EXPECT_TRUE(c.navigator.localization.view_key_rotation);
+  EXPECT_EQ(c.navigator.weights.points_form, LinesLawForm::kRobust);
   EXPECT_FALSE(c.navigator.least_squares_lead_on_lines_place);
   EXPECT_FALSE(c.navigator.carry_early_switch);
   EXPECT_DOUBLE_EQ(c.navigator.weighted_expansion_veto, 0.8);

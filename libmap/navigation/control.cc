@@ -171,6 +171,15 @@ std::optional<LawTerm> LinesLaw(const std::vector<std::pair<PolarLine, PolarLine
 std::optional<LawTerm> PointsLaw(const std::vector<PointFeaturePair>& to_n, const std::vector<PointFeaturePair>& to_nn,
                                  const LawWeights& w) {
   if (to_n.empty() && to_nn.empty()) return std::nullopt;
+  if (w.points_form == LinesLawForm::kRobust) {
+    // The lines' robust form on the points' residuals x_a - x_key and Jacobians J_wP (7.4).
+    const auto [wn, wnn] = SideWeights(!to_n.empty(), !to_nn.empty(), w.h1, w.h2);
+    std::vector<LineResidual> r;
+    r.reserve(to_n.size() + to_nn.size());
+    for (const auto& p : to_n) r.push_back({p.x_a - p.x_key, 1 + p.x_a * p.x_a, wn / double(to_n.size()), 0});
+    for (const auto& p : to_nn) r.push_back({p.x_a - p.x_key, 1 + p.x_a * p.x_a, wnn / double(to_nn.size()), 1});
+    return RobustLinesLaw(r, w);
+  }
   auto centroid = [](const std::vector<PointFeaturePair>& m, double* e, double* j) {
     *e = *j = 0;
     for (const auto& p : m) {

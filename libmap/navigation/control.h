@@ -71,6 +71,9 @@ struct LawWeights {
   // kRobust: the least residual scale (normalized units; 0.003 is 1.5 px at f = 500 px), so that
   // lines that agree to the pixel are not rejected for tiny differences.
   double robust_scale_floor = 0.003;
+  // The points' law (7.6): the centroid of the corners' errors (kCentroid, the thesis's) or the
+  // lines' robust form on them (kRobust: per corner, outliers rejected).
+  LinesLawForm points_form = LinesLawForm::kCentroid;
   Status Validate() const;
 };
 

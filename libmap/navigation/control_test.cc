@@ -174,6 +174,30 @@ TEST(PointsLaw, SignAndMagnitude) {
   EXPECT_NEAR(t->omega, -0.04, 0.004);
 }
 
+TEST(PointsLaw, RobustFormRejectsCornersStuckAtNoMotion) {
+  // Eight corners seen from a view turned by 0.04 and three that KLT left where they were in the
+  // key image (no motion): the centroid reads 3/11 less of the rotation; the robust form
+  // (LawWeights::points_form) drops the stuck ones.
+  std::vector<PointFeaturePair> p;
+  for (int i = 0; i < 8; ++i) {
+    const Eigen::Vector3d X(-1.2 + 0.3 * i, 0.1 * (i % 3) - 0.1, 2.0 + 0.25 * i);
+    p.push_back({Project(X, 0).x(), Project(X, 0.04).x()});
+  }
+  for (double x : {-0.3, 0.05, 0.4}) p.push_back({x, x});
+  LawWeights robust;
+  robust.points_form = LinesLawForm::kRobust;
+  const auto r = PointsLaw(p, {}, robust), c = PointsLaw(p, {}, LawWeights{});
+  ASSERT_TRUE(r && c);
+  EXPECT_NEAR(r->omega, -0.04, 0.003);
+  EXPECT_EQ(r->count, 8);
+  EXPECT_GT(std::abs(c->omega + 0.04), 0.008);
+  // Without the stuck ones both forms agree.
+  p.resize(8);
+  const auto r8 = PointsLaw(p, {}, robust), c8 = PointsLaw(p, {}, LawWeights{});
+  ASSERT_TRUE(r8 && c8);
+  EXPECT_NEAR(r8->omega, c8->omega, 0.002);
+}
+
 TEST(CombinedLaws, WeightedAndLeastSquares) {
   LawTerm l{-0.2, 0.1, 2.0, 30}, p{-0.1, 0.1, 1.0, 10};
   auto wa = WeightedLaw(l, p);

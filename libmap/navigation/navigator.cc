@@ -51,6 +51,9 @@ Status LocalizationOptions::Validate() const {
   if (!(expansion_veto >= 0 && expansion_veto <= 1)) return InvalidArgument("expansion_veto must be in [0, 1]");
   if (!(expansion_trust_m >= 0)) return InvalidArgument("expansion_trust_m must be >= 0");
   if (!(corner_pair_epipolar_px >= 0)) return InvalidArgument("corner_pair_epipolar_px must be >= 0");
+  if (!(view_rotation_min_response >= 0 && view_rotation_min_response < 1)) {
+    return InvalidArgument("view_rotation_min_response must be in [0, 1)");
+  }
   return Status::Ok();
 }
 
@@ -573,17 +576,39 @@ struct Navigator::Impl {
     double expansion = 0;            // median distance ratio of inlier pairs, I_a over the key image
   };
 
-  // Where key image k's corners are first looked for in the view: their own positions, or with
-  // LocalizationOptions::predict_key_rotation where the rotation about the vertical from k's
-  // taught heading to the one at the robot's place moves them (a corner the rotation takes
-  // behind the camera stays where it is).
-  std::vector<cv::Point2f> FirstPrediction(int k) const {
+  // The rotation about the vertical from key image k to the view that the two images' shift
+  // shows (LocalizationOptions::view_key_rotation); nullopt where the correlation's peak is weak.
+  std::optional<double> ShiftRotation(int k, const Current& c) const {
     const NavKey& key = route.keys[size_t(k)];
-    const auto here = o.localization.predict_key_rotation && key.odometry ? HeadingHere() : std::nullopt;
-    if (!here) return key.corners;
+    if (!key.reference || !c.tracking) return std::nullopt;
+    constexpr double kScale = 0.25;
+    cv::Mat a, b, window;
+    cv::resize(key.reference->image.intensity, a, {}, kScale, kScale, cv::INTER_AREA);
+    cv::resize(c.tracking->intensity, b, a.size(), 0, 0, cv::INTER_AREA);
+    cv::createHanningWindow(window, a.size(), CV_32F);
+    double response = 0;
+    const cv::Point2d shift = cv::phaseCorrelate(a, b, window, &response);
+    if (!(response > o.localization.view_rotation_min_response)) return std::nullopt;
+    // A rotation by a moves the principal point's bearing to the side by a: x = fx tan(a).
+    return std::atan(shift.x / kScale / fx);
+  }
+
+  // Where key image k's corners are first looked for in the view: their own positions, or where
+  // the rotation about the vertical from k to the view moves them (a corner the rotation takes
+  // behind the camera stays where it is). The rotation is the view's own
+  // (LocalizationOptions::view_key_rotation), else with predict_key_rotation the taught heading
+  // at the robot's place less k's.
+  std::vector<cv::Point2f> FirstPrediction(int k, const Current& c) const {
+    const NavKey& key = route.keys[size_t(k)];
+    std::optional<double> turn;
+    if (o.localization.view_key_rotation) turn = ShiftRotation(k, c);
+    if (!turn && o.localization.predict_key_rotation && key.odometry) {
+      if (const auto here = HeadingHere()) turn = std::remainder(*here - key.odometry->theta, 2 * M_PI);
+    }
+    if (!turn) return key.corners;
     // The view is turned by a (counter-clockwise) from the key image: a bearing to the right of
     // the key image's optical axis is a + that to the right of the view's.
-    const double a = std::remainder(*here - key.odometry->theta, 2 * M_PI);
+    const double a = *turn;
     const double ca = std::cos(a), sa = std::sin(a);
     std::vector<cv::Point2f> out;
     out.reserve(key.corners.size());
@@ -608,7 +633,7 @@ struct Navigator::Impl {
     t.where.assign(key.corners.size(), cv::Point2f());
     if (key.corners.empty()) return t;
     auto pit = predicted.find(k);
-    if (pit == predicted.end()) pit = predicted.emplace(k, FirstPrediction(k)).first;
+    if (pit == predicted.end()) pit = predicted.emplace(k, FirstPrediction(k, c)).first;
     const std::vector<TrackedPoint> tr = TrackCorners(*key.reference, *c.tracking, {}, &pit->second);
     std::vector<cv::Point2f> a, b;
     for (const auto& p : tr) {

@@ -421,7 +421,7 @@ TEST(Navigator, LinesPointsCornerPairsFitTheEdgesEpipolarGeometry) {
 // The points' law (7.6) on the teach frames of the room's first turn against the true rotation
 // it should turn by, w_N (theta_N - theta) + w_NN (theta_NN - theta) (lambda 1, the teach run's
 // headings): |omega_points - that| per frame where the rotation is over 0.06 rad, sorted.
-std::vector<double> PointsLawErrorsInTurns(bool predict_key_rotation) {
+std::vector<double> PointsLawErrorsInTurns(bool predict_key_rotation, bool view_key_rotation = false) {
   testing::TeachSpec spec = ShortRoom();
   spec.max_seconds = 20;
   spec.fps = 7.5;
@@ -432,6 +432,7 @@ std::vector<double> PointsLawErrorsInTurns(bool predict_key_rotation) {
   if (!route) return error;
   NavigatorOptions o;
   o.localization.predict_key_rotation = predict_key_rotation;
+  o.localization.view_key_rotation = view_key_rotation;
   auto nav = Navigator::Create(route, o);
   EXPECT_TRUE(nav.ok());
   if (!nav.ok()) return error;
@@ -456,21 +457,27 @@ std::vector<double> PointsLawErrorsInTurns(bool predict_key_rotation) {
 // further than its pyramid reaches and keeps some stuck at no motion, which the essential
 // matrix's RANSAC cannot tell from a pure translation: in turns the points' law sees little of
 // the rotation (on the first frame after a switch it reads about 0). Started where the taught
-// rotation puts them (predict_key_rotation), more of the tracks follow the turn.
+// rotation puts them (predict_key_rotation), or the rotation the images' shift shows
+// (view_key_rotation), more of the tracks follow the turn.
 TEST(Navigator, LinesPointsKeyRotationPredictionLetsThePointsLawSeeTurns) {
   const std::vector<double> off = PointsLawErrorsInTurns(false), on = PointsLawErrorsInTurns(true);
+  const std::vector<double> view = PointsLawErrorsInTurns(false, true);
   const auto within = [](const std::vector<double>& e) {
     return double(std::count_if(e.begin(), e.end(), [](double x) { return x < 0.03; })) / double(std::max<size_t>(e.size(), 1));
   };
+  const auto median = [](const std::vector<double>& e) { return e.empty() ? -1.0 : e[e.size() / 2]; };
   std::printf("points' law in turns within 0.03 rad/s of the rotation: %.2f of %zu frames from no motion (median "
-              "off by %.4f), %.2f of %zu with the rotation predicted (%.4f)\n",
-              within(off), off.size(), off.empty() ? -1.0 : off[off.size() / 2], within(on), on.size(),
-              on.empty() ? -1.0 : on[on.size() / 2]);
+              "off by %.4f), %.2f of %zu with the taught rotation (%.4f), %.2f of %zu with the images' shift (%.4f)\n",
+              within(off), off.size(), median(off), within(on), on.size(), median(on), within(view), view.size(),
+              median(view));
   ASSERT_GE(off.size(), 10u);
   ASSERT_GE(on.size(), 10u);
+  ASSERT_GE(view.size(), 10u);
   EXPECT_LT(within(off), 0.15);
   EXPECT_GT(within(on), 0.3);
-  EXPECT_LT(on[on.size() / 2], off[off.size() / 2]);
+  EXPECT_LT(median(on), median(off));
+  EXPECT_GT(within(view), 0.3);
+  EXPECT_LT(median(view), median(off));
 }
 
 // MI maps keep no lines: the zoom of the view towards I_N (RegisterMiZoom) against the zoom of
@@ -838,6 +845,9 @@ TEST(Navigator, RefusesExpansionOptionsOutOfRange) {
   o = {};
   o.localization.corner_pair_epipolar_px = -1;
   refused(o, "corner_pair_epipolar_px");
+  o = {};
+  o.localization.view_rotation_min_response = 1;
+  refused(o, "view_rotation_min_response");
 }
 
 TEST(Navigator, RefusesAWrongSizedImageAndAMissingRoute) {
