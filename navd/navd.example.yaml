@@ -48,6 +48,8 @@ predict-key-rotation: false
 # Lines+points: the same from the rotation the two images' shift shows (phase correlation); where its
 # peak is weak, as predict-key-rotation says.
 view-key-rotation: false
+# Lines+points: the corners' place needs corner pairs of at least this many scene points (0 = off).
+corner-place-min-corners: 0
 # Lines+points least squares: the look-ahead is taken out only where the lines measured the place.
 least-squares-lead-lines-only: true
 # Lines, and lines+points least squares: an image switch before I_N's place keeps the robot behind

@@ -77,6 +77,19 @@ ConfigKey Bool(std::string name, std::string help, Getter field, bool is_flag = 
           }};
 }
 
+// A count (a whole number >= 0).
+template <typename Getter>
+ConfigKey Count(std::string name, std::string help, Getter field) {
+  return {std::move(name), std::move(help), false,
+          [field](NavdConfig& c, const std::string& v) -> Status {
+            VMAP_ASSIGN_OR_RETURN(double x, ParseNumber(v));
+            if (!(x >= 0 && x == std::floor(x) && x < 1e6)) return InvalidArgument("expected a whole number >= 0, got '" + v + "'");
+            field(c) = int(x);
+            return Status::Ok();
+          },
+          [field](const NavdConfig& c) { return std::to_string(field(const_cast<NavdConfig&>(c))); }};
+}
+
 // A law's form, robust or centroid (LinesLawForm).
 template <typename Getter>
 ConfigKey LawForm(std::string name, std::string help, Getter field) {
@@ -168,6 +181,10 @@ std::vector<ConfigKey> MakeKeys() {
                    "rotation between them puts them (off by default: the law, look-ahead and veto are measured "
                    "without it)",
                    [](NavdConfig& c) -> bool& { return c.navigator.localization.predict_key_rotation; }));
+  k.push_back(Count("corner-place-min-corners",
+                    "navd run, lines+points: the corners' place needs corner pairs of at least this many scene "
+                    "points (0 = off, the default)",
+                    [](NavdConfig& c) -> int& { return c.navigator.localization.corner_place_min_corners; }));
   k.push_back(Bool("view-key-rotation",
                    "navd run, lines+points: a key image's corners are first looked for in the view where the "
                    "rotation the two images' shift shows puts them (phase correlation; off by default; before "

@@ -31,6 +31,7 @@ corner-place: no
 corner-pair-epipolar-px: 2.5
 predict-key-rotation: yes
 view-key-rotation: yes
+corner-place-min-corners: 6
 least-squares-lead-lines-only: no
 carry-early-switch: no
 weighted-expansion-veto: 0.8
@@ -98,6 +99,7 @@ TEST(ConfigTest, EveryKeyIsParsed) {
   EXPECT_DOUBLE_EQ(c.navigator.localization.corner_pair_epipolar_px, 2.5);
   EXPECT_TRUE(c.navigator.localization.predict_key_rotation);
   EXPECT_TRUE(c.navigator.localization.view_key_rotation);
+  EXPECT_EQ(c.navigator.localization.corner_place_min_corners, 6);
   EXPECT_EQ(c.navigator.weights.points_form, LinesLawForm::kRobust);
   EXPECT_FALSE(c.navigator.least_squares_lead_on_lines_place);
   EXPECT_FALSE(c.navigator.carry_early_switch);
@@ -192,6 +194,10 @@ TEST(ConfigTest, ErrorsNameFileAndLine) {
       << s.message();
   s = ApplyConfigText(c, "lines-law: median\n", "navd.yaml");
   EXPECT_NE(s.message().find("navd.yaml:1: lines-law: expected robust or centroid, got 'median'"), std::string::npos)
+      << s.message();
+  s = ApplyConfigText(c, "corner-place-min-corners: 2.5\n", "navd.yaml");
+  EXPECT_NE(s.message().find("navd.yaml:1: corner-place-min-corners: expected a whole number >= 0, got '2.5'"),
+            std::string::npos)
       << s.message();
   s = ApplyConfigText(c, "law: fast\n", "navd.yaml");
   EXPECT_NE(s.message().find("navd.yaml:1: law: expected weighted or least-squares"),

@@ -51,6 +51,7 @@ Status LocalizationOptions::Validate() const {
   if (!(expansion_veto >= 0 && expansion_veto <= 1)) return InvalidArgument("expansion_veto must be in [0, 1]");
   if (!(expansion_trust_m >= 0)) return InvalidArgument("expansion_trust_m must be >= 0");
   if (!(corner_pair_epipolar_px >= 0)) return InvalidArgument("corner_pair_epipolar_px must be >= 0");
+  if (corner_place_min_corners < 0) return InvalidArgument("corner_place_min_corners must be >= 0");
   if (!(view_rotation_min_response >= 0 && view_rotation_min_response < 1)) {
     return InvalidArgument("view_rotation_min_response must be in [0, 1)");
   }
@@ -875,6 +876,7 @@ struct Navigator::Impl {
       if (!tn.inlier[size_t(j)]) continue;
       v.push_back({bearing(kp.corners[size_t(i)]), bearing(kn.corners[size_t(j)]), bearing(tn.where[size_t(j)])});
     }
+    if (v.size() < size_t(o.localization.corner_place_min_corners)) return std::nullopt;
     std::vector<double> f;
     for (size_t i = 0; i < v.size(); ++i) {
       for (size_t k = i + 1; k < v.size(); ++k) {

@@ -184,6 +184,13 @@ struct LocalizationOptions {
   // room's eight runs are within 4.3 cm but three others of the 24 are not (README, "Since 22
   // December 00:00"). Off. Like predict_key_rotation it ignores lens distortion (a KLT start).
   bool view_key_rotation = false;
+  // The corners' place needs pairs of corners from at least this many scene points (0 = any
+  // that give the 8 pair places AgreedFraction needs, which 4 can). In the full-size
+  // room_corridor (weighted from 30 % under light 1.3, with view_key_rotation, points-law robust
+  // and all of the look-ahead taken out) 4 corners set the place 8 cm ahead before the dense-key
+  // turn into the corridor, and the robot cut the turn (11.0 cm; 4.7 with 6). With the defaults
+  // 6 moves the full-size lines + points runs both ways (README, "Since 22 December 00:00"). Off.
+  int corner_place_min_corners = 0;
   double view_rotation_min_response = 0.05;
   double expansion_veto = 0.75;
   double expansion_trust_m = 3.0;

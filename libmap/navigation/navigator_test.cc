@@ -418,6 +418,29 @@ TEST(Navigator, LinesPointsCornerPairsFitTheEdgesEpipolarGeometry) {
   EXPECT_LT(within001.size(), off.size() / 4);
 }
 
+// The corners' place from pairs of fewer scene points than corner_place_min_corners is not
+// taken. On the teach frames the pairs are many: 6 keeps the measures (103 of 103, as well);
+// with 1000 only the lines measure the place.
+TEST(Navigator, LinesPointsCornerPlaceNeedsEnoughCorners) {
+  testing::TeachSpec spec = ShortRoom();
+  spec.max_seconds = 20;
+  spec.fps = 7.5;
+  auto errors = [&](int n) {
+    NavigatorOptions o;
+    o.localization.corner_place_min_corners = n;
+    return EdgeFractionErrors(KeyFamily::kLinesPoints, spec, false, o);
+  };
+  const std::vector<double> any = errors(0), six = errors(6), many = errors(1000);
+  std::printf("place measures: %zu from any corners, %zu from 6 or more (median %.4f m), %zu from 1000\n", any.size(),
+              six.size(), six.empty() ? -1.0 : six[six.size() / 2], many.size());
+  ASSERT_GE(any.size(), 20u);
+  EXPECT_LE(six.size(), any.size());
+  EXPECT_GT(six.size(), many.size());
+  ASSERT_FALSE(six.empty());
+  EXPECT_LT(six[six.size() / 2], 0.02);
+  EXPECT_LT(many.size(), any.size() / 4);
+}
+
 // The points' law (7.6) on the teach frames of the room's first turn against the true rotation
 // it should turn by, w_N (theta_N - theta) + w_NN (theta_NN - theta) (lambda 1, the teach run's
 // headings): |omega_points - that| per frame where the rotation is over 0.06 rad, sorted.
@@ -845,6 +868,9 @@ TEST(Navigator, RefusesExpansionOptionsOutOfRange) {
   o = {};
   o.localization.corner_pair_epipolar_px = -1;
   refused(o, "corner_pair_epipolar_px");
+  o = {};
+  o.localization.corner_place_min_corners = -1;
+  refused(o, "corner_place_min_corners");
   o = {};
   o.localization.view_rotation_min_response = 1;
   refused(o, "view_rotation_min_response");
