@@ -31,6 +31,14 @@ testing::TeachSpec ShortRoom() {
   return s;
 }
 
+// The CI room's teach run as lines + points cases see it: 20 s at 7.5 frames/s (its first turn).
+testing::TeachSpec ShortRoomAtCiRate() {
+  testing::TeachSpec s = ShortRoom();
+  s.max_seconds = 20;
+  s.fps = 7.5;
+  return s;
+}
+
 std::shared_ptr<const NavRoute> Load(const fs::path& map, const NavRouteOptions& o) {
   auto store = MapStore::Open(map);
   EXPECT_TRUE(store.ok()) << store.status().ToString();
@@ -383,10 +391,7 @@ TEST(Navigator, EdgeFractionFollowsTheTeachFrames) {
 // (PointsEdgeFraction). The CI room's teach run (20 s at 7.5 frames/s), whose views hold too few
 // near-vertical lines for EdgeFraction.
 TEST(Navigator, LinesPointsEdgeFractionFollowsTheTeachFrames) {
-  testing::TeachSpec spec = ShortRoom();
-  spec.max_seconds = 20;
-  spec.fps = 7.5;
-  const std::vector<double> error = EdgeFractionErrors(KeyFamily::kLinesPoints, spec);
+  const std::vector<double> error = EdgeFractionErrors(KeyFamily::kLinesPoints, ShortRoomAtCiRate());
   std::printf("lines + points place: %zu measures, median %.4f m, p90 %.4f m\n", error.size(),
               error.empty() ? -1.0 : error[error.size() / 2], error.empty() ? -1.0 : error[error.size() * 9 / 10]);
   ASSERT_GE(error.size(), 20u);
@@ -400,13 +405,10 @@ TEST(Navigator, LinesPointsEdgeFractionFollowsTheTeachFrames) {
 // measured about as often as without the check, and as well; no pair fits within 0.01 px, and
 // only the lines measure it then.
 TEST(Navigator, LinesPointsCornerPairsFitTheEdgesEpipolarGeometry) {
-  testing::TeachSpec spec = ShortRoom();
-  spec.max_seconds = 20;
-  spec.fps = 7.5;
-  auto errors = [&](double px) {
+  auto errors = [](double px) {
     NavigatorOptions o;
     o.localization.corner_pair_epipolar_px = px;
-    return EdgeFractionErrors(KeyFamily::kLinesPoints, spec, false, o);
+    return EdgeFractionErrors(KeyFamily::kLinesPoints, ShortRoomAtCiRate(), false, o);
   };
   const std::vector<double> off = errors(0.0), within4 = errors(4.0), within001 = errors(0.01);
   std::printf("place measures: %zu without the check, %zu within 4 px (median %.4f m), %zu within 0.01 px\n",
@@ -422,13 +424,10 @@ TEST(Navigator, LinesPointsCornerPairsFitTheEdgesEpipolarGeometry) {
 // taken. On the teach frames the pairs are many: 6 keeps the measures (103 of 103, as well);
 // with 1000 only the lines measure the place.
 TEST(Navigator, LinesPointsCornerPlaceNeedsEnoughCorners) {
-  testing::TeachSpec spec = ShortRoom();
-  spec.max_seconds = 20;
-  spec.fps = 7.5;
-  auto errors = [&](int n) {
+  auto errors = [](int n) {
     NavigatorOptions o;
     o.localization.corner_place_min_corners = n;
-    return EdgeFractionErrors(KeyFamily::kLinesPoints, spec, false, o);
+    return EdgeFractionErrors(KeyFamily::kLinesPoints, ShortRoomAtCiRate(), false, o);
   };
   const std::vector<double> any = errors(0), six = errors(6), many = errors(1000);
   std::printf("place measures: %zu from any corners, %zu from 6 or more (median %.4f m), %zu from 1000\n", any.size(),
@@ -445,9 +444,7 @@ TEST(Navigator, LinesPointsCornerPlaceNeedsEnoughCorners) {
 // it should turn by, w_N (theta_N - theta) + w_NN (theta_NN - theta) (lambda 1, the teach run's
 // headings): |omega_points - that| per frame where the rotation is over 0.06 rad, sorted.
 std::vector<double> PointsLawErrorsInTurns(bool predict_key_rotation, bool view_key_rotation = false) {
-  testing::TeachSpec spec = ShortRoom();
-  spec.max_seconds = 20;
-  spec.fps = 7.5;
+  const testing::TeachSpec spec = ShortRoomAtCiRate();
   std::vector<double> error;
   const auto t = testing::MakeTeachMap(spec, KeyFamily::kLinesPoints);
   const auto route = Load(t.map);
