@@ -21,6 +21,33 @@ std::vector<cv::Point2d> NormalizePoints(const std::vector<cv::Point2f>& pixels,
   return out;
 }
 
+std::vector<cv::Point2f> TurnPixelsAboutVertical(const std::vector<cv::Point2f>& pixels, double angle, const Camera& camera) {
+  std::vector<cv::Point2f> out = pixels;
+  if (pixels.empty()) return out;
+  const double ca = std::cos(angle), sa = std::sin(angle);
+  const std::vector<cv::Point2d> rays = NormalizePoints(pixels, camera);
+  std::vector<cv::Point3d> turned;
+  std::vector<size_t> which;
+  turned.reserve(rays.size());
+  for (size_t i = 0; i < rays.size(); ++i) {
+    const double depth = ca - rays[i].x * sa;
+    if (!(depth > 0.1)) continue;
+    turned.emplace_back((rays[i].x * ca + sa) / depth, rays[i].y / depth, 1.0);
+    which.push_back(i);
+  }
+  if (turned.empty()) return out;
+  const cv::Matx33d k(camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1);
+  std::vector<cv::Point2d> px;
+  cv::projectPoints(turned, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), k, camera.distortion, px);
+  for (size_t j = 0; j < which.size(); ++j) out[which[j]] = cv::Point2f(float(px[j].x), float(px[j].y));
+  return out;
+}
+
+double BearingOfShift(double dx, const Camera& camera) {
+  const std::vector<cv::Point2d> ray = NormalizePoints({cv::Point2f(float(camera.cx + dx), float(camera.cy))}, camera);
+  return std::atan(ray[0].x);
+}
+
 Status EssentialRansacOptions::Validate() const {
   if (!(threshold_px > 0.0)) return InvalidArgument("essential RANSAC: threshold_px must be positive");
   if (!(confidence > 0.0 && confidence < 1.0)) {

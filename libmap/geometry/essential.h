@@ -16,6 +16,17 @@ namespace vmap {
 // Pixel coordinates -> normalized coordinates K^-1 x with the camera's lens distortion removed.
 std::vector<cv::Point2d> NormalizePoints(const std::vector<cv::Point2f>& pixels, const Camera& camera);
 
+// Where pixels of an image land in the image of the same camera turned by `angle` rad about its
+// vertical (y) axis, to the left for angle > 0 (a bearing right of the optical axis grows by
+// angle): each pixel's ray with the lens distortion removed, turned, projected back through it.
+// A pixel the turn takes behind the camera, or nearly beside it, stays where it was.
+std::vector<cv::Point2f> TurnPixelsAboutVertical(const std::vector<cv::Point2f>& pixels, double angle, const Camera& camera);
+
+// The bearing (rad, right of the optical axis) of the pixel `dx` to the right of the principal
+// point, through the lens model: the rotation about the vertical that moves the image's centre
+// by dx.
+double BearingOfShift(double dx, const Camera& camera);
+
 struct EssentialRansacOptions {
   double threshold_px = 1.5;  // Sampson distance threshold, pixels (divided by the mean focal)
   double confidence = 0.999;

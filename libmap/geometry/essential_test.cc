@@ -1,5 +1,6 @@
 #include "libmap/geometry/essential.h"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -35,6 +36,68 @@ TEST(EssentialTest, NormalizePointsUndoesDistortion) {
     EXPECT_NEAR(n[i].x, rays[i].x, 1e-4);
     EXPECT_NEAR(n[i].y, rays[i].y, 1e-4);
   }
+}
+
+// Scene points seen by a camera with barrel distortion, then by the same camera turned about its
+// vertical axis: TurnPixelsAboutVertical takes the first image's pixels to the second's.
+TEST(EssentialTest, TurnPixelsAboutVerticalFollowsTheLens) {
+  Camera c = TestCamera();
+  c.distortion = {-0.29, 0.08, 0.0, 0.0};
+  const cv::Matx33d k(c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1);
+  std::vector<cv::Point3d> scene;
+  for (double x = -1.5; x <= 1.5; x += 0.5) {
+    for (double y = -0.8; y <= 0.8; y += 0.4) scene.emplace_back(x, y, 4.0 + 0.5 * x);
+  }
+  for (double angle : {0.25, -0.25, 0.05}) {
+    // The camera turned left by angle: a point's bearing grows by angle (x towards z).
+    const double ca = std::cos(angle), sa = std::sin(angle);
+    std::vector<cv::Point3d> turned;
+    for (const auto& p : scene) turned.emplace_back(p.x * ca + p.z * sa, p.y, -p.x * sa + p.z * ca);
+    std::vector<cv::Point2d> before, after;
+    cv::projectPoints(scene, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), k, c.distortion, before);
+    cv::projectPoints(turned, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), k, c.distortion, after);
+    const std::vector<cv::Point2f> px(before.begin(), before.end());
+    const std::vector<cv::Point2f> got = TurnPixelsAboutVertical(px, angle, c);
+    Camera pinhole = c;
+    pinhole.distortion.clear();
+    const std::vector<cv::Point2f> no_lens = TurnPixelsAboutVertical(px, angle, pinhole);
+    ASSERT_EQ(got.size(), px.size());
+    double worst = 0, worst_no_lens = 0;
+    for (size_t i = 0; i < px.size(); ++i) {
+      worst = std::max(worst, cv::norm(cv::Point2d(got[i]) - after[i]));
+      worst_no_lens = std::max(worst_no_lens, cv::norm(cv::Point2d(no_lens[i]) - after[i]));
+    }
+    EXPECT_LT(worst, 0.01) << "angle " << angle;
+    // Ignoring the lens is pixels off: the test tells the two apart.
+    EXPECT_GT(worst_no_lens, 2.0) << "angle " << angle;
+  }
+  // Without distortion: the pinhole formula, and nothing moves at angle 0.
+  Camera pinhole = TestCamera();
+  const std::vector<cv::Point2f> q = {{100, 50}, {320, 240}, {600, 400}};
+  const auto same = TurnPixelsAboutVertical(q, 0.0, pinhole);
+  for (size_t i = 0; i < q.size(); ++i) EXPECT_NEAR(cv::norm(same[i] - q[i]), 0.0, 1e-3);
+  const auto turned = TurnPixelsAboutVertical({cv::Point2f(320, 240)}, 0.1, pinhole);
+  EXPECT_NEAR(turned[0].x, 320 + 500 * std::tan(0.1), 1e-3);
+  EXPECT_NEAR(turned[0].y, 240, 1e-3);
+  // A turn that takes a pixel behind the camera leaves it.
+  const auto behind = TurnPixelsAboutVertical({cv::Point2f(0, 240)}, -1.5, pinhole);
+  EXPECT_NEAR(behind[0].x, 0, 1e-6);
+  EXPECT_TRUE(TurnPixelsAboutVertical({}, 0.3, pinhole).empty());
+}
+
+TEST(EssentialTest, BearingOfShiftFollowsTheLens) {
+  Camera c = TestCamera();
+  EXPECT_NEAR(BearingOfShift(0, c), 0, 1e-9);
+  EXPECT_NEAR(BearingOfShift(100, c), std::atan(100.0 / 500), 1e-6);
+  EXPECT_NEAR(BearingOfShift(-100, c), -std::atan(100.0 / 500), 1e-6);
+  // Barrel distortion: the pixel 200 px right of the centre sees a ray further out than 200 / fx.
+  c.distortion = {-0.29, 0.08, 0.0, 0.0};
+  const double b = BearingOfShift(200, c);
+  std::vector<cv::Point2d> px;
+  const cv::Matx33d k(c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1);
+  cv::projectPoints(std::vector<cv::Point3d>{{std::tan(b), 0, 1}}, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), k, c.distortion, px);
+  EXPECT_NEAR(px[0].x, c.cx + 200, 0.05);
+  EXPECT_GT(b, std::atan(200.0 / 500) + 0.01);
 }
 
 TEST(EssentialTest, SampsonDistanceOfASidewaysTranslation) {

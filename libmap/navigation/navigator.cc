@@ -590,8 +590,8 @@ struct Navigator::Impl {
     double response = 0;
     const cv::Point2d shift = cv::phaseCorrelate(a, b, window, &response);
     if (!(response > o.localization.view_rotation_min_response)) return std::nullopt;
-    // A rotation by a moves the principal point's bearing to the side by a: x = fx tan(a).
-    return std::atan(shift.x / kScale / fx);
+    // A rotation by a moves the principal point's bearing to the side by a.
+    return BearingOfShift(shift.x / kScale, route.camera);
   }
 
   // Where key image k's corners are first looked for in the view: their own positions, or where
@@ -607,22 +607,9 @@ struct Navigator::Impl {
       if (const auto here = HeadingHere()) turn = std::remainder(*here - key.odometry->theta, 2 * M_PI);
     }
     if (!turn) return key.corners;
-    // The view is turned by a (counter-clockwise) from the key image: a bearing to the right of
-    // the key image's optical axis is a + that to the right of the view's.
-    const double a = *turn;
-    const double ca = std::cos(a), sa = std::sin(a);
-    std::vector<cv::Point2f> out;
-    out.reserve(key.corners.size());
-    for (const cv::Point2f& q : key.corners) {
-      const double xn = (q.x - cx) / fx, yn = (q.y - cy) / fy;
-      const double depth = ca - xn * sa;
-      if (!(depth > 0.1)) {
-        out.push_back(q);
-        continue;
-      }
-      out.emplace_back(float(cx + fx * (xn * ca + sa) / depth), float(cy + fy * yn / depth));
-    }
-    return out;
+    // The view is turned by the rotation (counter-clockwise) from the key image: a bearing to the
+    // right of the key image's optical axis is that much more to the right of the view's.
+    return TurnPixelsAboutVertical(key.corners, *turn, route.camera);
   }
 
   // `pose`: also estimate the relative pose (pose_known, ahead). Only I_N's is used (the switching

@@ -174,15 +174,16 @@ struct LocalizationOptions {
   bool predict_key_rotation = false;
   // The same from the rotation the view itself shows (before predict_key_rotation): the key
   // image's and the view's shift by phase correlation at a quarter of the resolution, the
-  // horizontal shift read as a bearing at the principal point, where the correlation's peak
-  // (its response, 0-1) is over view_rotation_min_response. In the full-size room's first curve
+  // horizontal shift read as the bearing of the pixel it moves the principal point to, where
+  // the correlation's peak (its response, 0-1) is over view_rotation_min_response. In the full-size room's first curve
   // the shifts of I_NN's first tracks were -119 and -94 px where its tracked corners then moved
   // by a median -121 and -94, and those first tracks kept 35-55 inliers (from no motion 8-13).
   // The law, look-ahead and veto were tuned with the points blind in turns: with this alone the
   // full-size lines + points runs go wider (least squares in the room 8.5-10.4 cm); with it, all
   // of the look-ahead taken out wherever the place is known and the robust points' law, the
   // room's eight runs are within 4.3 cm but three others of the 24 are not (README, "Since 22
-  // December 00:00"). Off. Like predict_key_rotation it ignores lens distortion (a KLT start).
+  // December 00:00"). Off. Both predictions go through the camera's lens model (the shift's
+  // bearing by BearingOfShift, the corners turned by TurnPixelsAboutVertical).
   bool view_key_rotation = false;
   // The corners' place needs pairs of corners from at least this many scene points (0 = any
   // that give the 8 pair places AgreedFraction needs, which 4 can). In the full-size
