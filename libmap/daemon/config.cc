@@ -90,17 +90,17 @@ ConfigKey Count(std::string name, std::string help, Getter field) {
           [field](const NavdConfig& c) { return std::to_string(field(const_cast<NavdConfig&>(c))); }};
 }
 
-// A law's form, robust or centroid (LinesLawForm).
+// A law's form, robust or centroid (FeatureLawForm).
 template <typename Getter>
 ConfigKey LawForm(std::string name, std::string help, Getter field) {
   return {std::move(name), std::move(help), false,
           [field](NavdConfig& c, const std::string& v) -> Status {
-            auto form = ParseLinesLawForm(v);
+            auto form = ParseFeatureLawForm(v);
             if (!form.ok()) return InvalidArgument("expected robust or centroid, got '" + v + "'");
             field(c) = *form;
             return Status::Ok();
           },
-          [field](const NavdConfig& c) { return std::string(LinesLawFormName(field(const_cast<NavdConfig&>(c)))); }};
+          [field](const NavdConfig& c) { return std::string(FeatureLawFormName(field(const_cast<NavdConfig&>(c)))); }};
 }
 
 std::vector<ConfigKey> MakeKeys() {
@@ -152,11 +152,11 @@ std::vector<ConfigKey> MakeKeys() {
   k.push_back(LawForm("lines-law",
                        "navd run: lines law (6.13) robust (per line, outliers rejected; default) or centroid (the "
                        "thesis's)",
-                       [](NavdConfig& c) -> LinesLawForm& { return c.navigator.weights.lines_form; }));
+                       [](NavdConfig& c) -> FeatureLawForm& { return c.navigator.weights.lines_form; }));
   k.push_back(LawForm("points-law",
                        "navd run, lines+points: points law (7.6) centroid (the thesis's; default) or robust (per "
                        "corner, outliers rejected, as the lines' robust form)",
-                       [](NavdConfig& c) -> LinesLawForm& { return c.navigator.weights.points_form; }));
+                       [](NavdConfig& c) -> FeatureLawForm& { return c.navigator.weights.points_form; }));
   k.push_back(Bool("robust-mi",
                    "navd run, MI: the law leaves out the image tiles occlusion-robust MI rejects (off by default)",
                    [](NavdConfig& c) -> bool& { return c.navigator.localization.robust_mi; }));

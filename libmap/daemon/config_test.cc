@@ -91,7 +91,7 @@ TEST(ConfigTest, EveryKeyIsParsed) {
   EXPECT_EQ(c.route, "corridor");
   EXPECT_EQ(c.features, KeyFamily::kLines);
   EXPECT_EQ(c.navigator.law, CombineLaw::kLeastSquares);
-  EXPECT_EQ(c.navigator.weights.lines_form, LinesLawForm::kCentroid);
+  EXPECT_EQ(c.navigator.weights.lines_form, FeatureLawForm::kCentroid);
   EXPECT_TRUE(c.navigator.localization.robust_mi);
   EXPECT_FALSE(c.navigator.localization.robust_mi_initial);
   EXPECT_DOUBLE_EQ(c.navigator.localization.expansion_gain, 0.3);
@@ -100,7 +100,7 @@ TEST(ConfigTest, EveryKeyIsParsed) {
   EXPECT_TRUE(c.navigator.localization.predict_key_rotation);
   EXPECT_TRUE(c.navigator.localization.view_key_rotation);
   EXPECT_EQ(c.navigator.localization.corner_place_min_corners, 6);
-  EXPECT_EQ(c.navigator.weights.points_form, LinesLawForm::kRobust);
+  EXPECT_EQ(c.navigator.weights.points_form, FeatureLawForm::kRobust);
   EXPECT_FALSE(c.navigator.least_squares_lead_on_lines_place);
   EXPECT_FALSE(c.navigator.carry_early_switch);
   EXPECT_DOUBLE_EQ(c.navigator.weighted_expansion_veto, 0.8);

@@ -125,7 +125,7 @@ std::optional<LawTerm> RobustLinesLaw(const std::vector<LineResidual>& r, const 
 std::optional<LawTerm> LinesLaw(const std::vector<std::pair<PolarLine, PolarLine>>& to_n,
                                 const std::vector<std::pair<PolarLine, PolarLine>>& to_nn, const LawWeights& w) {
   if (to_n.empty() && to_nn.empty()) return std::nullopt;
-  if (w.lines_form == LinesLawForm::kRobust) {
+  if (w.lines_form == FeatureLawForm::kRobust) {
     // Each side's lines enter with its weight shared among them, as in the centroid form.
     const auto [wn, wnn] = SideWeights(!to_n.empty(), !to_nn.empty(), w.h1, w.h2);
     std::vector<LineResidual> r;
@@ -171,7 +171,7 @@ std::optional<LawTerm> LinesLaw(const std::vector<std::pair<PolarLine, PolarLine
 std::optional<LawTerm> PointsLaw(const std::vector<PointFeaturePair>& to_n, const std::vector<PointFeaturePair>& to_nn,
                                  const LawWeights& w) {
   if (to_n.empty() && to_nn.empty()) return std::nullopt;
-  if (w.points_form == LinesLawForm::kRobust) {
+  if (w.points_form == FeatureLawForm::kRobust) {
     // The lines' robust form on the points' residuals x_a - x_key and Jacobians J_wP (7.4).
     const auto [wn, wnn] = SideWeights(!to_n.empty(), !to_nn.empty(), w.h1, w.h2);
     std::vector<LineResidual> r;
@@ -261,11 +261,11 @@ std::optional<LawTerm> MiLaw(const std::optional<MiTerm>& n, const std::optional
   return t;
 }
 
-const char* LinesLawFormName(LinesLawForm form) { return form == LinesLawForm::kRobust ? "robust" : "centroid"; }
+const char* FeatureLawFormName(FeatureLawForm form) { return form == FeatureLawForm::kRobust ? "robust" : "centroid"; }
 
-StatusOr<LinesLawForm> ParseLinesLawForm(std::string_view name) {
-  if (name == "robust") return LinesLawForm::kRobust;
-  if (name == "centroid") return LinesLawForm::kCentroid;
+StatusOr<FeatureLawForm> ParseFeatureLawForm(std::string_view name) {
+  if (name == "robust") return FeatureLawForm::kRobust;
+  if (name == "centroid") return FeatureLawForm::kCentroid;
   return InvalidArgument("unknown lines law '" + std::string(name) + "' (expected robust or centroid)");
 }
 

@@ -42,8 +42,10 @@ struct PointFeaturePair {
   double x_a = 0.0;
 };
 
-// How the lines law (6.13) turns the matched lines into one error and one Jacobian.
-enum class LinesLawForm {
+// How a family's law turns its matched features into one error and one Jacobian: the lines law
+// (6.13, LawWeights::lines_form) and the points' (7.6, LawWeights::points_form, where J_i is
+// 1 + x_i^2 and kCentroid is the thesis's). Described here for the lines.
+enum class FeatureLawForm {
   // The thesis: the centroid of the foot-point abscissae and the mean of the lines' Jacobians,
   // omega = -lambda mean(e_i) / mean(J_i). One line matched to a wrong line of the key image
   // shifts the centroid by its error / n, and the mean Jacobian divides that: near-horizontal
@@ -67,13 +69,13 @@ struct LawWeights {
   double h1 = 0.7;      // weight of the error to I_N (h1 for lines, g1 for points)
   double h2 = 0.3;      // weight of the error to I_NN (feed-forward)
   double epsilon = 0.01;  // guard on J_a (6.13): |J| is never below it
-  LinesLawForm lines_form = LinesLawForm::kRobust;
+  FeatureLawForm lines_form = FeatureLawForm::kRobust;
   // kRobust: the least residual scale (normalized units; 0.003 is 1.5 px at f = 500 px), so that
   // lines that agree to the pixel are not rejected for tiny differences.
   double robust_scale_floor = 0.003;
   // The points' law (7.6): the centroid of the corners' errors (kCentroid, the thesis's) or the
   // lines' robust form on them (kRobust: per corner, outliers rejected).
-  LinesLawForm points_form = LinesLawForm::kCentroid;
+  FeatureLawForm points_form = FeatureLawForm::kCentroid;
   Status Validate() const;
 };
 
@@ -90,8 +92,8 @@ struct LawTerm {
 std::pair<double, double> SideWeights(bool have_n, bool have_nn, double h1, double h2);
 
 // (6.13): omega = -lambda / (J_a +- eps) (h1 (X_a - X_N) + h2 (X_a - X_NN)), X the centroid of
-// the foot-point abscissae (LinesLawForm::kCentroid), or its robust per-line form (kRobust, the
-// default: see LinesLawForm). `to_n` / `to_nn`: lines of I_a matched in I_N / I_NN (the thesis
+// the foot-point abscissae (FeatureLawForm::kCentroid), or its robust per-line form (kRobust, the
+// default: see FeatureLawForm). `to_n` / `to_nn`: lines of I_a matched in I_N / I_NN (the thesis
 // uses the three-view set for both; when only one side has matches its weight is 1). nullopt when
 // no line is given. kRobust reports error and jacobian such that omega = -lambda error / jacobian
 // and jacobian^2 is the mean J_i^2 of the lines kept (what (7.10) combines), count the lines kept.
@@ -114,8 +116,8 @@ struct MiTerm {
 };
 std::optional<LawTerm> MiLaw(const std::optional<MiTerm>& n, const std::optional<MiTerm>& nn, const LawWeights& w);
 
-const char* LinesLawFormName(LinesLawForm form);  // "robust", "centroid"
-StatusOr<LinesLawForm> ParseLinesLawForm(std::string_view name);
+const char* FeatureLawFormName(FeatureLawForm form);  // "robust", "centroid"
+StatusOr<FeatureLawForm> ParseFeatureLawForm(std::string_view name);
 
 enum class CombineLaw { kWeighted, kLeastSquares };
 const char* CombineLawName(CombineLaw law);  // "weighted", "least-squares"

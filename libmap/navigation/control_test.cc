@@ -81,7 +81,7 @@ TEST(LinesLaw, TurnsBackTowardsTheKeyImage) {
 
 TEST(LinesLaw, FeedForwardWeights) {
   LawWeights w;  // h1 = 0.7, h2 = 0.3
-  w.lines_form = LinesLawForm::kCentroid;
+  w.lines_form = FeatureLawForm::kCentroid;
   auto to_n = RotatedLines(0.02), to_nn = RotatedLines(0.10);
   auto both = LinesLaw(to_n, to_nn, w);
   auto n_only = LinesLaw(to_n, {}, w);
@@ -115,7 +115,7 @@ TEST(LinesLaw, RobustFormIsTheCentroidLawForLinesOfEqualJacobian) {
   std::vector<std::pair<PolarLine, PolarLine>> m;
   for (double x : {-0.3, -0.1, 0.2, 0.35}) m.push_back({PolarLine{std::abs(x + 0.02), x + 0.02 >= 0 ? 0.0 : M_PI}, PolarLine{std::abs(x), x >= 0 ? 0.0 : M_PI}});
   LawWeights c;
-  c.lines_form = LinesLawForm::kCentroid;
+  c.lines_form = FeatureLawForm::kCentroid;
   const LawWeights r;  // kRobust
   auto a = LinesLaw(m, {}, c), b = LinesLaw(m, {}, r);
   ASSERT_TRUE(a && b);
@@ -138,7 +138,7 @@ TEST(LinesLaw, RobustFormHoldsWithWrongMatchesInACorner) {
   }
   m[1].second = PolarLine::FromPoints({-0.25, -0.5}, {-0.25, 0.5});
   LawWeights c;
-  c.lines_form = LinesLawForm::kCentroid;
+  c.lines_form = FeatureLawForm::kCentroid;
   auto centroid = LinesLaw(m, {}, c);
   auto robust = LinesLaw(m, {}, LawWeights{});
   ASSERT_TRUE(centroid && robust);
@@ -154,7 +154,7 @@ TEST(LinesLaw, RobustFormRejectsAWrongMatch) {
   m.push_back({PolarLine::FromPoints({0.1, -0.5}, {0.1, 0.5}), PolarLine::FromPoints({-0.2, -0.5}, {-0.2, 0.5})});
   m.push_back(RotatedLines(-0.03)[0]);  // a second view of a good line keeps the majority clear
   LawWeights c;
-  c.lines_form = LinesLawForm::kCentroid;
+  c.lines_form = FeatureLawForm::kCentroid;
   auto robust = LinesLaw(m, {}, LawWeights{});
   auto centroid = LinesLaw(m, {}, c);
   ASSERT_TRUE(robust && centroid);
@@ -185,7 +185,7 @@ TEST(PointsLaw, RobustFormRejectsCornersStuckAtNoMotion) {
   }
   for (double x : {-0.3, 0.05, 0.4}) p.push_back({x, x});
   LawWeights robust;
-  robust.points_form = LinesLawForm::kRobust;
+  robust.points_form = FeatureLawForm::kRobust;
   const auto r = PointsLaw(p, {}, robust), c = PointsLaw(p, {}, LawWeights{});
   ASSERT_TRUE(r && c);
   EXPECT_NEAR(r->omega, -0.04, 0.003);
