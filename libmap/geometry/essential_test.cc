@@ -38,6 +38,34 @@ TEST(EssentialTest, NormalizePointsUndoesDistortion) {
   }
 }
 
+// Out to a wide lens's image corners: the desk sequence's camera (fx 420.5, k1 -0.297, k2 0.081),
+// whose corner pixels see rays at a normalized radius of about 1.03. OpenCV's default iterations
+// were 0.43 px off there.
+TEST(EssentialTest, NormalizePointsUndoesDistortionToTheImageCorners) {
+  Camera c;
+  c.width = 710;
+  c.height = 500;
+  c.fx = 420.506712;
+  c.fy = 420.610940;
+  c.cx = 355.208298;
+  c.cy = 250.336787;
+  c.distortion = {-0.296609, 0.080818, 0.0, 0.0};
+  const cv::Matx33d k(c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1);
+  std::vector<cv::Point3d> rays;
+  for (double r : {0.2, 0.5, 0.8, 0.95, 1.03}) {
+    for (double a : {0.3, 2.0, 3.5, 5.5}) rays.emplace_back(r * std::cos(a), r * std::sin(a), 1.0);
+  }
+  std::vector<cv::Point2d> px;
+  cv::projectPoints(rays, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), k, c.distortion, px);
+  const auto n = NormalizePoints(std::vector<cv::Point2f>(px.begin(), px.end()), c);
+  ASSERT_EQ(n.size(), rays.size());
+  for (size_t i = 0; i < rays.size(); ++i) {
+    // 1e-5 of the focal length: about 0.004 px (float pixels carry about 3e-5 px).
+    EXPECT_NEAR(n[i].x, rays[i].x, 1e-5) << "ray " << i;
+    EXPECT_NEAR(n[i].y, rays[i].y, 1e-5) << "ray " << i;
+  }
+}
+
 // Scene points seen by a camera with barrel distortion, then by the same camera turned about its
 // vertical axis: TurnPixelsAboutVertical takes the first image's pixels to the second's.
 TEST(EssentialTest, TurnPixelsAboutVerticalFollowsTheLens) {
