@@ -28,6 +28,7 @@ const char* NavStateName(NavState s) {
 
 Status LocalizationOptions::Validate() const {
   if (shortlist < 0) return InvalidArgument("shortlist must be >= 0");
+  if (shortlist_min_matches < 0) return InvalidArgument("shortlist_min_matches must be >= 0");
   if (min_initial_matches < 1) return InvalidArgument("min_initial_matches must be >= 1");
   if (!(min_initial_mi_ratio > 0 && min_initial_mi_ratio < 1)) return InvalidArgument("min_initial_mi_ratio must be in (0, 1)");
   if (switch_frames < 1) return InvalidArgument("switch_frames must be >= 1");
@@ -335,6 +336,7 @@ struct Navigator::Impl {
     std::iota(candidates.begin(), candidates.end(), 0);
     const int shortlist = o.localization.shortlist;
     int lo = 0, hi = n - 1;  // the climb stays within [lo, hi]
+    bool shortlisted = false;
     if (near && o.localization.relocalize_window > 0) {
       lo = std::max(0, *near - o.localization.relocalize_window);
       hi = std::min(n - 1, *near + 1 + o.localization.relocalize_window);
@@ -347,6 +349,7 @@ struct Navigator::Impl {
       std::partial_sort(candidates.begin(), candidates.begin() + shortlist, candidates.end(),
                         [&](int a, int b) { return corr[size_t(a)] > corr[size_t(b)]; });
       candidates.resize(size_t(shortlist));
+      shortlisted = true;
     }
     std::map<int, double> scores;
     auto score = [&](int k) {
@@ -358,26 +361,37 @@ struct Navigator::Impl {
     };
     int best = -1;
     double best_score = -1;
-    for (int k : candidates) {
-      const double s = score(k);
-      if (s > best_score) {
-        best_score = s;
-        best = k;
+    // The best of `keys`, then the climb: the shortlist's best is a start, not the answer. The
+    // global descriptor is a whole-image correlation, and a person in view or a light change can
+    // leave the right key image out of the shortlist while its neighbour is in it. Climb along
+    // the route while a neighbour scores higher (room, a walker in view: the shortlist's best
+    // was 1.5 m ahead of the robot and its neighbours, scored only afterwards, beat it).
+    auto search = [&](const std::vector<int>& keys) {
+      for (int k : keys) {
+        const double s = score(k);
+        if (s > best_score) {
+          best_score = s;
+          best = k;
+        }
       }
-    }
-    // The shortlist's best is a start, not the answer: the global descriptor is a whole-image
-    // correlation, and a person in view or a light change can leave the right key image out of
-    // the shortlist while its neighbour is in it. Climb along the route while a neighbour scores
-    // higher (room, a walker in view: the shortlist's best was 1.5 m ahead of the robot and its
-    // neighbours, scored only afterwards, beat it).
-    for (;;) {
-      int up = best;
-      for (int k : {best - 1, best + 1}) {
-        if (k >= lo && k <= hi && score(k) > score(up)) up = k;
+      for (;;) {
+        int up = best;
+        for (int k : {best - 1, best + 1}) {
+          if (k >= lo && k <= hi && score(k) > score(up)) up = k;
+        }
+        if (up == best) break;
+        best = up;
+        best_score = score(up);
       }
-      if (up == best) break;
-      best = up;
-      best_score = score(up);
+    };
+    search(candidates);
+    // A shortlist that holds no key image near the robot: its best shares few features, and
+    // every key image is scored (LocalizationOptions::shortlist_min_matches).
+    if (shortlisted && route.family != KeyFamily::kMi && best_score < o.localization.shortlist_min_matches) {
+      std::vector<int> all(static_cast<size_t>(n));
+      std::iota(all.begin(), all.end(), 0);
+      search(all);
+      r.whole_route = true;
     }
     // The better neighbour j of i; (I_P, I_N) = (I_j, I_i) if i > j, else (I_i, I_j).
     int j;

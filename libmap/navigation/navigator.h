@@ -26,6 +26,14 @@ struct LocalizationOptions {
   // Initial localization: the key images whose shortlist descriptor correlates best with the
   // current image are scored fully (with their neighbours); 0 scores every key image (thesis).
   int shortlist = 8;
+  // Lines families: where the shortlist's best key image (after the climb along the route)
+  // shares fewer features than this, every key image is scored (0 = never). A walker in view
+  // misleads the global descriptor: in the full-size room (lines + points, from 2.98 m, walkers
+  // of seed 3) the shortlist held key images 17-18 and 35-41 only, its best (41, near the
+  // route's end) shared 14-15 features, and the runs ended at once or were lost (36 and 98 cm);
+  // scoring the whole route found key image 6 with 249-262 (the right places score 106-283 in
+  // the full-size worlds, lines alone 30-64).
+  int shortlist_min_matches = 40;
   // The best key image must share at least this many features (lines, lines+points: matched
   // lines plus verified ORB points) or reach this normalized MI (MI: MI / MI(I_a, I_a)).
   int min_initial_matches = 12;
@@ -305,6 +313,7 @@ struct InitialLocalization {
   int prev = -1, next = -1; // (I_P, I_N) route positions
   double best_score = 0.0;  // matched features, or normalized MI
   int candidates = 0;       // key images fully scored
+  bool whole_route = false; // the shortlist's best scored too low and every key image was scored
   std::vector<std::pair<int, double>> scores;  // (route position, score) of each, best first
   double ms = 0.0;
 };

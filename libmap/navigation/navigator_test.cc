@@ -5,6 +5,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -103,6 +105,56 @@ TEST_P(NavigatorFamilies, InitialLocalizationFindsTheSegment) {
     ++tried;
   }
   EXPECT_GE(exact, tried * 2 / 3);
+}
+
+// A shortlist that misses: every key image's global descriptor is swapped for the one half the
+// route away, so the shortlist of 2 holds only key images far from the view. Its best shares few
+// features; with shortlist_min_matches every key image is then scored and the right one found.
+TEST(Navigator, InitialLocalizationScoresTheWholeRouteWhenTheShortlistMisses) {
+  const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kLinesPoints);
+  const auto loaded = Load(t.map);
+  ASSERT_TRUE(loaded);
+  auto swapped = std::make_shared<NavRoute>(*loaded);
+  const size_t n = swapped->keys.size();
+  ASSERT_GE(n, 6u);
+  for (size_t k = 0; k < n; ++k) swapped->keys[k].thumbnail = loaded->keys[(k + n / 2) % n].thumbnail;
+  int misled = 0, found = 0, whole = 0, tried = 0;
+  double least_right = 1e9, most_misled = 0;
+  for (size_t k = 0; k + 1 < n; ++k) {
+    const int64_t mid = (loaded->keys[k].frame_index + loaded->keys[k + 1].frame_index) / 2;
+    const cv::Mat view = TeachFrame(t, mid);
+    NavigatorOptions off;
+    off.localization.shortlist = 2;
+    off.localization.shortlist_min_matches = 0;
+    NavigatorOptions on = off;
+    on.localization.shortlist_min_matches = 40;
+    auto a = Navigator::Create(swapped, off);
+    auto b = Navigator::Create(swapped, on);
+    ASSERT_TRUE(a.ok() && b.ok());
+    auto la = (*a)->Localize(view);
+    auto lb = (*b)->Localize(view);
+    ASSERT_TRUE(la.ok() && lb.ok());
+    ++tried;
+    EXPECT_FALSE(la->whole_route);
+    if (std::abs(la->prev - int(k)) > 1) {
+      ++misled;
+      most_misled = std::max(most_misled, la->best_score);
+    }
+    if (std::abs(lb->prev - int(k)) <= 1) {
+      ++found;
+      least_right = std::min(least_right, lb->best_score);
+    }
+    if (lb->whole_route) {
+      ++whole;
+      EXPECT_EQ(lb->candidates, int(n));
+    }
+  }
+  std::printf("%d frames: misled by the shortlist %d (best scores up to %.0f); with the fallback %d right (scores from %.0f), %d scored the whole route\n",
+              tried, misled, most_misled, found, least_right, whole);
+  EXPECT_GE(misled, tried / 2);
+  EXPECT_EQ(found, tried);
+  EXPECT_GE(whole, misled);
+  EXPECT_LT(most_misled, 40);
 }
 
 TEST_P(NavigatorFamilies, LawTurnsTowardsTheTaughtHeading) {

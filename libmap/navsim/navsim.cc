@@ -299,7 +299,7 @@ nlohmann::json InitialJson(const std::optional<InitialLocalization>& l) {
   nlohmann::json scores = nlohmann::json::array();
   for (const auto& [k, v] : l->scores) scores.push_back({{"position", k}, {"score", v}});
   return {{"ok", l->ok}, {"best", l->best}, {"prev", l->prev}, {"next", l->next}, {"best_score", l->best_score},
-          {"scores", std::move(scores)}, {"ms", l->ms}};
+          {"whole_route", l->whole_route}, {"candidates", l->candidates}, {"scores", std::move(scores)}, {"ms", l->ms}};
 }
 
 }  // namespace
