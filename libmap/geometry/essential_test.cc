@@ -39,12 +39,12 @@ TEST(EssentialTest, NormalizePointsUndoesDistortion) {
 }
 
 // Out to a wide lens's image corners: the desk sequence's camera (fx 420.5, k1 -0.297, k2 0.081),
-// whose corner pixels see rays at a normalized radius of about 1.03. OpenCV's default iterations
-// were 0.43 px off there.
+// whose 752x480 image's corner pixels see rays at a normalized radius of 1.03-1.09. OpenCV's
+// default iterations were 0.43 px off at 1.03.
 TEST(EssentialTest, NormalizePointsUndoesDistortionToTheImageCorners) {
   Camera c;
-  c.width = 710;
-  c.height = 500;
+  c.width = 752;
+  c.height = 480;
   c.fx = 420.506712;
   c.fy = 420.610940;
   c.cx = 355.208298;
@@ -52,7 +52,7 @@ TEST(EssentialTest, NormalizePointsUndoesDistortionToTheImageCorners) {
   c.distortion = {-0.296609, 0.080818, 0.0, 0.0};
   const cv::Matx33d k(c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1);
   std::vector<cv::Point3d> rays;
-  for (double r : {0.2, 0.5, 0.8, 0.95, 1.03}) {
+  for (double r : {0.2, 0.5, 0.8, 0.95, 1.03, 1.09}) {
     for (double a : {0.3, 2.0, 3.5, 5.5}) rays.emplace_back(r * std::cos(a), r * std::sin(a), 1.0);
   }
   std::vector<cv::Point2d> px;
