@@ -29,7 +29,8 @@ std::vector<cv::Point2d> NormalizePoints(const std::vector<cv::Point2f>& pixels,
   return out;
 }
 
-std::vector<cv::Point2f> TurnPixelsAboutVertical(const std::vector<cv::Point2f>& pixels, double angle, const Camera& camera) {
+std::vector<cv::Point2f> TurnPixelsAboutVertical(const std::vector<cv::Point2f>& pixels, double angle,
+                                                const Camera& camera) {
   std::vector<cv::Point2f> out = pixels;
   if (pixels.empty()) return out;
   const double ca = std::cos(angle), sa = std::sin(angle);

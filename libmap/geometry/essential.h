@@ -20,7 +20,8 @@ std::vector<cv::Point2d> NormalizePoints(const std::vector<cv::Point2f>& pixels,
 // vertical (y) axis, to the left for angle > 0 (a bearing right of the optical axis grows by
 // angle): each pixel's ray with the lens distortion removed, turned, projected back through it.
 // A pixel the turn takes behind the camera, or nearly beside it, stays where it was.
-std::vector<cv::Point2f> TurnPixelsAboutVertical(const std::vector<cv::Point2f>& pixels, double angle, const Camera& camera);
+std::vector<cv::Point2f> TurnPixelsAboutVertical(const std::vector<cv::Point2f>& pixels, double angle,
+                                                const Camera& camera);
 
 // The bearing (rad, right of the optical axis) of the pixel `dx` to the right of the principal
 // point, through the lens model: the rotation about the vertical that moves the image's centre

@@ -123,7 +123,8 @@ TEST(EssentialTest, BearingOfShiftFollowsTheLens) {
   const double b = BearingOfShift(200, c);
   std::vector<cv::Point2d> px;
   const cv::Matx33d k(c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1);
-  cv::projectPoints(std::vector<cv::Point3d>{{std::tan(b), 0, 1}}, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), k, c.distortion, px);
+  cv::projectPoints(std::vector<cv::Point3d>{{std::tan(b), 0, 1}}, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), k,
+                    c.distortion, px);
   EXPECT_NEAR(px[0].x, c.cx + 200, 0.05);
   EXPECT_GT(b, std::atan(200.0 / 500) + 0.01);
 }

@@ -30,9 +30,10 @@ struct LocalizationOptions {
   // shares fewer features than this, every key image is scored (0 = never). A walker in view
   // misleads the global descriptor: in the full-size room (lines + points, from 2.98 m, walkers
   // of seed 3) the shortlist held key images 17-18 and 35-41 only, its best (41, near the
-  // route's end) shared 14-15 features, and the runs ended at once or were lost (36 and 98 cm);
+  // route's end) shared 14-15 features, and the four runs failed (three stopped for the end
+  // 3.7-4.3 m short of it, one was lost 98 cm off the path);
   // scoring the whole route found key image 6 with 249-262 (the right places score 106-283 in
-  // the full-size worlds, lines alone 30-64).
+  // the full-size worlds, lines alone 30-81).
   int shortlist_min_matches = 40;
   // The best key image must share at least this many features (lines, lines+points: matched
   // lines plus verified ORB points) or reach this normalized MI (MI: MI / MI(I_a, I_a)).
@@ -183,9 +184,10 @@ struct LocalizationOptions {
   // The same from the rotation the view itself shows (before predict_key_rotation): the key
   // image's and the view's shift by phase correlation at a quarter of the resolution, the
   // horizontal shift read as the bearing of the pixel it moves the principal point to, where
-  // the correlation's peak (its response, 0-1) is over view_rotation_min_response. In the full-size room's first curve
-  // the shifts of I_NN's first tracks were -119 and -94 px where its tracked corners then moved
-  // by a median -121 and -94, and those first tracks kept 35-55 inliers (from no motion 8-13).
+  // the correlation's peak (its response, 0-1) is over view_rotation_min_response. In the
+  // full-size room's first curve the shifts of I_NN's first tracks were -119 and -94 px where
+  // its tracked corners then moved by a median -121 and -94, and those first tracks kept 35-55
+  // inliers (from no motion 8-13).
   // The law, look-ahead and veto were tuned with the points blind in turns: with this alone the
   // full-size lines + points runs go wider (least squares in the room 8.5-10.4 cm); with it, all
   // of the look-ahead taken out wherever the place is known and the robust points' law, the

@@ -149,7 +149,8 @@ TEST(Navigator, InitialLocalizationScoresTheWholeRouteWhenTheShortlistMisses) {
       EXPECT_EQ(lb->candidates, int(n));
     }
   }
-  std::printf("%d frames: misled by the shortlist %d (best scores up to %.0f); with the fallback %d right (scores from %.0f), %d scored the whole route\n",
+  std::printf("%d frames: misled by the shortlist %d (best scores up to %.0f); with the fallback "
+              "%d right (scores from %.0f), %d scored the whole route\n",
               tried, misled, most_misled, found, least_right, whole);
   EXPECT_GE(misled, tried / 2);
   EXPECT_EQ(found, tried);
