@@ -120,17 +120,18 @@ TEST(Navigator, InitialLocalizationScoresTheWholeRouteWhenTheShortlistMisses) {
   for (size_t k = 0; k < n; ++k) swapped->keys[k].thumbnail = loaded->keys[(k + n / 2) % n].thumbnail;
   int misled = 0, found = 0, whole = 0, tried = 0;
   double least_right = 1e9, most_misled = 0;
+  NavigatorOptions off;
+  off.localization.shortlist = 2;
+  off.localization.shortlist_min_matches = 0;
+  NavigatorOptions on = off;
+  on.localization.shortlist_min_matches = 40;
+  // Localize does not change a navigator's state: one of each serves every frame.
+  auto a = Navigator::Create(swapped, off);
+  auto b = Navigator::Create(swapped, on);
+  ASSERT_TRUE(a.ok() && b.ok());
   for (size_t k = 0; k + 1 < n; ++k) {
     const int64_t mid = (loaded->keys[k].frame_index + loaded->keys[k + 1].frame_index) / 2;
     const cv::Mat view = TeachFrame(t, mid);
-    NavigatorOptions off;
-    off.localization.shortlist = 2;
-    off.localization.shortlist_min_matches = 0;
-    NavigatorOptions on = off;
-    on.localization.shortlist_min_matches = 40;
-    auto a = Navigator::Create(swapped, off);
-    auto b = Navigator::Create(swapped, on);
-    ASSERT_TRUE(a.ok() && b.ok());
     auto la = (*a)->Localize(view);
     auto lb = (*b)->Localize(view);
     ASSERT_TRUE(la.ok() && lb.ok());
