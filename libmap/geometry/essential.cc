@@ -22,8 +22,8 @@ std::vector<cv::Point2d> NormalizePoints(const std::vector<cv::Point2f>& pixels,
     return out;
   }
   // OpenCV's default of 5 fixed-point iterations leaves a wide lens's image corners off: with
-  // k1 = -0.29, k2 = 0.08 (the desk sequence's camera) 0.1 px at a normalized radius of 0.8 and
-  // 0.43 px at 1.0, the corner of that camera's image. Iterated to convergence instead.
+  // k1 = -0.29, k2 = 0.08 (about the desk sequence's camera) 0.1 px at a normalized radius of 0.8
+  // and 0.43 px at 1.0; that camera's image corners are at 1.03-1.09. Iterated to convergence.
   const cv::TermCriteria converged(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 50, 1e-12);
   cv::undistortPoints(in, out, k, camera.distortion, cv::noArray(), cv::noArray(), converged);
   return out;

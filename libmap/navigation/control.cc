@@ -266,7 +266,7 @@ const char* FeatureLawFormName(FeatureLawForm form) { return form == FeatureLawF
 StatusOr<FeatureLawForm> ParseFeatureLawForm(std::string_view name) {
   if (name == "robust") return FeatureLawForm::kRobust;
   if (name == "centroid") return FeatureLawForm::kCentroid;
-  return InvalidArgument("unknown lines law '" + std::string(name) + "' (expected robust or centroid)");
+  return InvalidArgument("unknown law form '" + std::string(name) + "' (expected robust or centroid)");
 }
 
 const char* CombineLawName(CombineLaw law) { return law == CombineLaw::kWeighted ? "weighted" : "least-squares"; }
