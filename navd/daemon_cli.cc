@@ -562,6 +562,11 @@ int BenchSim(DaemonCli& cli) {
   if (!b.worlds.empty()) o.worlds = b.worlds;
   o.teach_max_seconds = b.max_seconds;
   o.fps = b.fps;
+  o.seeds = b.seeds;
+  o.reuse_teach = b.reuse_teach;
+  auto config = Resolve(cli);
+  if (!config.ok()) return Fail("bench-sim", config.status());
+  o.navigator = config->navigator;
   for (const std::string& w : o.worlds) {
     const auto file = o.worlds_dir / (w + ".yaml");
     if (!std::filesystem::exists(file))
@@ -677,8 +682,24 @@ void AddNavigationCommands(CLI::App& app, DaemonCli& cli) {
                     "World to run (repeatable; default room, corridor, room_corridor)");
   bench->add_option("--fps", b.fps, "Camera rate of the repeat runs, frames/s")
       ->capture_default_str();
-  bench->add_flag("--json", b.json, "Print {rows: [...], teach: [...], text} as JSON on stdout");
+  bench
+      ->add_option("--seeds", b.seeds,
+                   "Seeds of the repeat runs (noise, walkers), comma-separated: every row runs once per seed")
+      ->delimiter(',')
+      ->expected(1, 1000)
+      ->capture_default_str();
+  bench->add_flag("--reuse-teach", b.reuse_teach,
+                  "Reuse a world's teach recording and maps left in --work by an earlier bench with the same "
+                  "world file and teach settings (teach.json says so)");
+  bench->add_flag("--json", b.json, "Print {rows: [...], summary: [...], teach: [...], text} as JSON on stdout");
   bench->add_flag("-q,--quiet", b.quiet, "No progress lines");
+  bench->add_option("--config", cli.config_file,
+                    "navd.yaml with navigation defaults for the options below (its db, route, features and law "
+                    "are not used: the bench sets them per row)");
+  // The navigation settings of every run (not the map, route, family or law: the bench sets them).
+  AddConfigOptions(bench, cli, [](const std::string& key) {
+    return ReplayKey(key) && key != "db" && key != "route" && key != "features" && key != "law";
+  });
 }
 
 bool NavigationCommandParsed(const DaemonCli& cli) {

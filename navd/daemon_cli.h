@@ -8,13 +8,15 @@
 //   navd run --robot URL --camera URL --db MAP.db [--route NAME] [--calibration CAM.yaml]
 //            [--config navd.yaml] [every navd.yaml key]       a repeat run with a robot
 //   navd replay --db MAP.db --route NAME --images DIR [--odometry CSV] [--json]
-//   navd bench-sim [--work DIR] [--max-seconds S] [--json]
+//   navd bench-sim [--work DIR] [--max-seconds S] [--seeds 1,2,...] [--reuse-teach] [--json]
+//                  [--config navd.yaml] [the navigation keys]
 // `record` shares --camera, --out, --force, --fps, --speed and --max-seconds with `record --sim`:
 // with --sim they keep their simulator meaning, with --robot --camera is the camera URL, --fps
 // the camera-fps key and --speed the teach-speed key.
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <utility>
@@ -50,6 +52,8 @@ struct BenchCli {
   std::vector<std::string> worlds;
   double max_seconds = 0.0;
   double fps = 15.0;
+  std::vector<uint64_t> seeds = {1};
+  bool reuse_teach = false;
   bool json = false;
   bool quiet = false;
 };

@@ -384,7 +384,13 @@ TEST_F(CliTest, NavdNavigationCommandsDescribeTheirOptions) {
     EXPECT_NE(r.out.find(s), std::string::npos) << s;
   r = RunCommand(dir_, {NAVD_PATH, "bench-sim", "--help"});
   EXPECT_EQ(r.exit_code, 0);
-  for (const char* s : {"--work", "--max-seconds", "--json"}) EXPECT_NE(r.out.find(s), std::string::npos) << s;
+  for (const char* s : {"--work", "--max-seconds", "--json", "--seeds", "--reuse-teach", "--config", "--servo-gain",
+                        "--points-law"})
+    EXPECT_NE(r.out.find(s), std::string::npos) << s;
+  // The bench sets the map, route, family and law per row.
+  for (const char* s : {"--db ", "--route ", "--features ", "--law "}) EXPECT_EQ(r.out.find(s), std::string::npos) << s;
+  r = RunCommand(dir_, {NAVD_PATH, "bench-sim", "--seeds", "1,x"});
+  EXPECT_NE(r.exit_code, 0);
   r = RunCommand(dir_, {NAVD_PATH, "record", "--help"});
   EXPECT_EQ(r.out.find("--cruise-speed"), std::string::npos);  // a run's key, not a recording's
   r = RunCommand(dir_, {NAVD_PATH, "run", "--sim", "w.yaml", "--robot", "none"});

@@ -1,8 +1,13 @@
 // Teach maps for repeat runs and the `navd bench-sim` table.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
+#include <optional>
 #include <sstream>
 
+#include "libmap/core/files.h"
+#include "libmap/core/sha256.h"
 #include "libmap/mapping/select_keys.h"
 #include "libmap/navsim/navsim.h"
 #include "libmap/ops/import.h"
@@ -34,26 +39,137 @@ constexpr BenchLaw kBenchLaws[] = {{KeyFamily::kLines, CombineLaw::kWeighted},
 // The law column: only lines+points combines two laws.
 std::string LawLabel(const BenchLaw& l) { return l.family == KeyFamily::kLinesPoints ? CombineLawName(l.law) : "-"; }
 
-std::string TableText(const nlohmann::json& rows) {
+std::string TableText(const nlohmann::json& rows, const nlohmann::json& families) {
   std::ostringstream out;
-  char buf[320];
-  std::snprintf(buf, sizeof buf, "%-14s %-12s %-13s %7s %5s %4s %-7s %8s %8s %9s %6s %8s  %s\n", "world", "family",
-                "law", "start_m", "light", "occl", "result", "lat_p95", "lat_max", "place_p95", "keysw", "ms_med", "failure");
+  char buf[360];
+  std::snprintf(buf, sizeof buf, "%-14s %-12s %-13s %7s %5s %4s %5s %-7s %8s %8s %-4s %9s %6s %8s  %s\n", "world",
+                "family", "law", "start_m", "light", "occl", "seed", "result", "lat_p95", "lat_max", "goal",
+                "place_p95", "keysw", "ms_med", "failure");
   out << buf;
   for (const auto& r : rows) {
-    std::snprintf(buf, sizeof buf, "%-14s %-12s %-13s %7.2f %5.2f %4s %-7s %8.3f %8.3f %9.3f %6d %8.1f  %s\n",
+    std::snprintf(buf, sizeof buf, "%-14s %-12s %-13s %7.2f %5.2f %4s %5llu %-7s %8.3f %8.3f %-4s %9.3f %6d %8.1f  %s\n",
                   r["world"].get<std::string>().c_str(), r["family"].get<std::string>().c_str(),
                   r["law"].get<std::string>().c_str(), r["start_m"].get<double>(), r["light"].get<double>(),
-                  r["occluders"].get<bool>() ? "on" : "off", r["success"].get<bool>() ? "ok" : "FAIL",
-                  r["lateral_p95_m"].get<double>(), r["lateral_max_m"].get<double>(), r["place_p95_m"].get<double>(),
-                  r["key_switches"].get<int>(),
-                  r["processing_ms_median"].get<double>(), r["failure"].get<std::string>().c_str());
+                  r["occluders"].get<bool>() ? "on" : "off", static_cast<unsigned long long>(r["seed"].get<uint64_t>()),
+                  r["success"].get<bool>() ? "ok" : "FAIL", r["lateral_p95_m"].get<double>(),
+                  r["lateral_max_m"].get<double>(), r["within_goal"].get<bool>() ? "ok" : "over",
+                  r["place_p95_m"].get<double>(), r["key_switches"].get<int>(), r["processing_ms_median"].get<double>(),
+                  r["failure"].get<std::string>().c_str());
     out << buf;
   }
-  int ok = 0;
-  for (const auto& r : rows) ok += r["success"].get<bool>();
-  out << ok << " of " << rows.size() << " runs succeeded\n";
+  int ok = 0, within = 0;
+  for (const auto& r : rows) {
+    ok += r["success"].get<bool>();
+    within += r["within_goal"].get<bool>();
+  }
+  out << ok << " of " << rows.size() << " runs succeeded; " << within << " of " << rows.size()
+      << " within the lateral goal (p95 5 cm lines families, 10 cm MI)\n";
+  if (rows.size() > families.size()) {
+    out << "\n";
+    std::snprintf(buf, sizeof buf, "%-14s %-12s %-13s %5s %5s %6s %11s %10s\n", "world", "family", "law", "runs", "ok",
+                  "within", "p95_median", "p95_worst");
+    out << buf;
+    for (const auto& f : families) {
+      std::snprintf(buf, sizeof buf, "%-14s %-12s %-13s %5d %5d %6d %11.3f %10.3f\n",
+                    f["world"].get<std::string>().c_str(), f["family"].get<std::string>().c_str(),
+                    f["law"].get<std::string>().c_str(), f["runs"].get<int>(), f["succeeded"].get<int>(),
+                    f["within_goal"].get<int>(), f["lateral_p95_median_m"].get<double>(),
+                    f["lateral_p95_max_m"].get<double>());
+      out << buf;
+    }
+  }
   return out.str();
+}
+
+// One summary per (world, family, law) over its rows (consecutive in `rows`).
+nlohmann::json FamilySummaries(const nlohmann::json& rows) {
+  nlohmann::json out = nlohmann::json::array();
+  size_t i = 0;
+  while (i < rows.size()) {
+    size_t j = i;
+    std::vector<double> p95;
+    int ok = 0, within = 0;
+    while (j < rows.size() && rows[j]["world"] == rows[i]["world"] && rows[j]["family"] == rows[i]["family"] &&
+           rows[j]["law"] == rows[i]["law"]) {
+      p95.push_back(rows[j]["lateral_p95_m"].get<double>());
+      ok += rows[j]["success"].get<bool>();
+      within += rows[j]["within_goal"].get<bool>();
+      ++j;
+    }
+    std::sort(p95.begin(), p95.end());
+    const size_t n = p95.size();
+    const double median = n % 2 ? p95[n / 2] : 0.5 * (p95[n / 2 - 1] + p95[n / 2]);
+    out.push_back({{"world", rows[i]["world"]},
+                   {"family", rows[i]["family"]},
+                   {"law", rows[i]["law"]},
+                   {"runs", int(n)},
+                   {"succeeded", ok},
+                   {"within_goal", within},
+                   {"lateral_p95_median_m", median},
+                   {"lateral_p95_max_m", p95.back()}});
+    i = j;
+  }
+  return out;
+}
+
+// SHA-256 of a file's bytes; empty when it cannot be read (then no stamp matches).
+std::string FileHash(const fs::path& file) {
+  auto bytes = ReadFileBytes(file);
+  return bytes.ok() ? Sha256Hex(*bytes) : std::string();
+}
+
+// What a world's teach maps were made from: equal stamps, equal maps.
+nlohmann::json TeachSettings(const TeachMapsOptions& o) {
+  nlohmann::json families = nlohmann::json::array();
+  for (KeyFamily f : o.families) families.push_back(KeyFamilyName(f));
+  return {{"world_file_hash", FileHash(o.world_file)}, {"path", o.path_name}, {"fps", o.fps},
+          {"speed", o.speed}, {"max_seconds", o.max_seconds}, {"map_frames", o.map_frames},
+          {"seed", o.seed}, {"reference_frames", o.reference_frames}, {"families", families}};
+}
+
+constexpr const char* kTeachStamp = "teach.json";
+
+// The teach maps an earlier bench left in o.out_dir, when its stamp matches `o` and every file
+// is there; nullopt otherwise.
+std::optional<TeachMaps> ReusableTeachMaps(const TeachMapsOptions& o) {
+  std::ifstream in(o.out_dir / kTeachStamp);
+  if (!in) return std::nullopt;
+  const nlohmann::json stamp = nlohmann::json::parse(in, nullptr, false);
+  if (stamp.is_discarded() || !stamp.is_object() || stamp.value("settings", nlohmann::json()) != TeachSettings(o))
+    return std::nullopt;
+  TeachMaps out;
+  out.recording = o.out_dir / "rec";
+  if (!fs::exists(out.recording / "groundtruth.csv")) return std::nullopt;
+  const nlohmann::json keys = stamp.value("key_images", nlohmann::json::object());
+  for (KeyFamily family : o.families) {
+    TeachMap m;
+    m.family = family;
+    m.map = o.out_dir / MapFileName(family);
+    if (!fs::exists(m.map) || !keys.contains(KeyFamilyName(family))) return std::nullopt;
+    m.key_images = keys[KeyFamilyName(family)].get<int64_t>();
+    out.maps.push_back(m);
+  }
+  out.frames = stamp.value("frames", int64_t{0});
+  out.path_length_m = stamp.value("length_m", 0.0);
+  if (out.frames <= 0 || !(out.path_length_m > 0)) return std::nullopt;
+  return out;
+}
+
+Status WriteTeachStamp(const TeachMapsOptions& o, const TeachMaps& maps) {
+  nlohmann::json keys = nlohmann::json::object();
+  for (const auto& m : maps.maps) keys[KeyFamilyName(m.family)] = m.key_images;
+  const nlohmann::json stamp = {{"settings", TeachSettings(o)}, {"frames", maps.frames},
+                                {"length_m", maps.path_length_m}, {"key_images", keys}};
+  const fs::path file = o.out_dir / kTeachStamp, tmp = o.out_dir / (std::string(kTeachStamp) + ".tmp");
+  {
+    std::ofstream out(tmp);
+    out << stamp.dump(2) << "\n";
+    if (!out) return IoError(tmp.string() + ": cannot write");
+  }
+  std::error_code ec;
+  fs::rename(tmp, file, ec);
+  if (ec) return IoError(file.string() + ": cannot write: " + ec.message());
+  return Status::Ok();
 }
 
 }  // namespace
@@ -119,6 +235,8 @@ StatusOr<TeachMaps> RecordTeachMaps(const TeachMapsOptions& o, const std::atomic
   return out;
 }
 
+double LateralGoalM(KeyFamily family) { return family == KeyFamily::kMi ? 0.10 : 0.05; }
+
 Status BenchSimOptions::Validate() const {
   if (work_dir.empty()) return InvalidArgument("bench-sim: a work folder is required");
   if (worlds.empty()) return InvalidArgument("bench-sim: no world");
@@ -129,7 +247,8 @@ Status BenchSimOptions::Validate() const {
   for (const auto& c : conditions) {
     if (!(c.light_gain > 0)) return InvalidArgument("bench-sim: light gains must be positive");
   }
-  if (start_fractions.empty() || conditions.empty()) return InvalidArgument("bench-sim: nothing to run");
+  if (start_fractions.empty() || conditions.empty() || seeds.empty())
+    return InvalidArgument("bench-sim: nothing to run");
   return navigator.Validate();
 }
 
@@ -146,66 +265,89 @@ StatusOr<nlohmann::json> RunBenchSim(const BenchSimOptions& o, const BenchSimPro
     to.speed = o.teach_speed;
     to.max_seconds = o.teach_max_seconds;
     to.reference_frames = true;  // the recording stays in the work folder: three maps need not copy it
-    VMAP_ASSIGN_OR_RETURN(TeachMaps maps, RecordTeachMaps(to, cancel));
+    std::optional<TeachMaps> reused;
+    if (o.reuse_teach) reused = ReusableTeachMaps(to);
+    TeachMaps maps;
+    if (reused) {
+      maps = std::move(*reused);
+    } else {
+      // No stamp while the maps are being made: a bench stopped half-way leaves nothing to reuse.
+      std::error_code ec;
+      fs::remove(to.out_dir / kTeachStamp, ec);
+      VMAP_ASSIGN_OR_RETURN(maps, RecordTeachMaps(to, cancel));
+      VMAP_RETURN_IF_ERROR(WriteTeachStamp(to, maps));
+    }
     nlohmann::json keys = nlohmann::json::object();
     for (const auto& m : maps.maps) keys[KeyFamilyName(m.family)] = m.key_images;
-    teach.push_back({{"world", world}, {"frames", maps.frames}, {"length_m", maps.path_length_m}, {"key_images", keys}});
+    teach.push_back({{"world", world},
+                     {"frames", maps.frames},
+                     {"length_m", maps.path_length_m},
+                     {"key_images", keys},
+                     {"reused", reused.has_value()}});
     if (progress) {
-      char buf[200];
-      std::snprintf(buf, sizeof buf, "%s: teach run of %lld frames, %.1f m", world.c_str(),
-                    static_cast<long long>(maps.frames), maps.path_length_m);
+      const std::string note = reused ? " (reused from " + to.out_dir.string() + ")" : std::string();
+      char buf[240];
+      std::snprintf(buf, sizeof buf, "%s: teach run of %lld frames, %.1f m%s", world.c_str(),
+                    static_cast<long long>(maps.frames), maps.path_length_m, note.c_str());
       progress(buf);
     }
     for (const BenchLaw& law : kBenchLaws) {
       const TeachMap* map = maps.Find(law.family);
       for (double fraction : o.start_fractions) {
         for (const auto& condition : o.conditions) {
-          SimRunOptions so;
-          so.map_path = map->map;
-          so.route = "teach";
-          so.world_file = world_file;
-          so.navigator = o.navigator;
-          so.navigator.law = law.law;
-          if (fraction > 0) so.start_at = fraction * maps.path_length_m;
-          so.seed = o.seed;
-          so.light_gain = condition.light_gain;
-          so.occluders = condition.occluders;
-          so.fps = o.fps;
-          VMAP_ASSIGN_OR_RETURN(SimRunSummary r, RunNavSim(so, {}, cancel));
-          nlohmann::json row = {{"world", world},
-                                {"family", KeyFamilyName(law.family)},
-                                {"law", LawLabel(law)},
-                                {"start", fraction > 0 ? "part-way" : "start"},
-                                {"start_m", so.start_at.value_or(0.0)},
-                                {"light", condition.light_gain},
-                                {"occluders", condition.occluders},
-                                {"success", r.success},
-                                {"reached_end", r.reached_end},
-                                {"failure", r.failure},
-                                {"lateral_p95_m", r.lateral_error_m.p95},
-                                {"lateral_max_m", r.lateral_error_m.max},
-                                {"place_p95_m", r.place_error_m.p95},
-                                {"end_error_m", r.end_error_m},
-                                {"key_switches", r.key_switches},
-                                {"relocalizations", r.relocalizations},
-                                {"processing_ms_median", r.processing_ms.median},
-                                {"frames", r.frames}};
-          if (progress) {
-            char buf[320];
-            std::snprintf(buf, sizeof buf, "%s %s %s start %.1f m light %.1f occluders %s: %s, lateral p95 %.3f m",
-                          world.c_str(), KeyFamilyName(law.family), LawLabel(law).c_str(), so.start_at.value_or(0.0),
-                          condition.light_gain, condition.occluders ? "on" : "off",
-                          r.success ? "ok" : r.failure.c_str(), r.lateral_error_m.p95);
-            progress(buf);
+          for (uint64_t seed : o.seeds) {
+            SimRunOptions so;
+            so.map_path = map->map;
+            so.route = "teach";
+            so.world_file = world_file;
+            so.navigator = o.navigator;
+            so.navigator.law = law.law;
+            if (fraction > 0) so.start_at = fraction * maps.path_length_m;
+            so.seed = seed;
+            so.light_gain = condition.light_gain;
+            so.occluders = condition.occluders;
+            so.fps = o.fps;
+            VMAP_ASSIGN_OR_RETURN(SimRunSummary r, RunNavSim(so, {}, cancel));
+            nlohmann::json row = {{"world", world},
+                                  {"family", KeyFamilyName(law.family)},
+                                  {"law", LawLabel(law)},
+                                  {"start", fraction > 0 ? "part-way" : "start"},
+                                  {"start_m", so.start_at.value_or(0.0)},
+                                  {"light", condition.light_gain},
+                                  {"occluders", condition.occluders},
+                                  {"seed", seed},
+                                  {"success", r.success},
+                                  {"reached_end", r.reached_end},
+                                  {"failure", r.failure},
+                                  {"lateral_p95_m", r.lateral_error_m.p95},
+                                  {"lateral_max_m", r.lateral_error_m.max},
+                                  {"lateral_goal_m", LateralGoalM(law.family)},
+                                  {"within_goal", r.success && r.lateral_error_m.p95 <= LateralGoalM(law.family)},
+                                  {"place_p95_m", r.place_error_m.p95},
+                                  {"end_error_m", r.end_error_m},
+                                  {"key_switches", r.key_switches},
+                                  {"relocalizations", r.relocalizations},
+                                  {"processing_ms_median", r.processing_ms.median},
+                                  {"frames", r.frames}};
+            if (progress) {
+              char buf[320];
+              std::snprintf(buf, sizeof buf, "%s %s %s start %.1f m light %.1f occluders %s seed %llu: %s, lateral p95 %.3f m",
+                            world.c_str(), KeyFamilyName(law.family), LawLabel(law).c_str(), so.start_at.value_or(0.0),
+                            condition.light_gain, condition.occluders ? "on" : "off",
+                            static_cast<unsigned long long>(seed), r.success ? "ok" : r.failure.c_str(), r.lateral_error_m.p95);
+              progress(buf);
+            }
+            rows.push_back(std::move(row));
           }
-          rows.push_back(std::move(row));
         }
       }
     }
   }
   nlohmann::json out;
-  out["text"] = TableText(rows);
+  nlohmann::json summary = FamilySummaries(rows);
+  out["text"] = TableText(rows, summary);
   out["rows"] = std::move(rows);
+  out["summary"] = std::move(summary);
   out["teach"] = std::move(teach);
   return out;
 }

@@ -190,21 +190,34 @@ struct BenchSimOptions {
   // Start places: 0 = the teach start, else this fraction of the teach length along it.
   std::vector<double> start_fractions = {0.0, 0.3};
   std::vector<BenchSimCondition> conditions = {{0.7, true}, {1.3, true}};
-  uint64_t seed = 1;
+  // Seeds of the repeat runs (odometry and image noise, the walkers): every row runs once per seed.
+  // The teach runs keep their own fixed seed (TeachMapsOptions::seed), so all seeds repeat the
+  // same maps.
+  std::vector<uint64_t> seeds = {1};
+  // Reuse a world's teach recording and maps from an earlier bench in work_dir when they were made
+  // with the same world file and teach settings (the stamp work_dir/<world>/teach.json says so);
+  // otherwise they are made again. Maps made by an older vmap whose key selection differs are
+  // not detected: leave this off after such a change.
+  bool reuse_teach = false;
   NavigatorOptions navigator;        // navigator.law is overridden per row
   Status Validate() const;
 };
 
+// The goal on a run's lateral error p95: 5 cm for the lines families, 10 cm for MI.
+double LateralGoalM(KeyFamily family);
+
 // One line of text per finished run (for a progress display).
 using BenchSimProgressFn = std::function<void(const std::string& line)>;
 
-// Runs every (world, family/law, start, condition): lines, lines+points weighted, lines+points
-// least-squares, mi. Returns {"rows": [{world, family, law, start, start_m, light, occluders,
-// success, reached_end, failure, lateral_p95_m, lateral_max_m, place_p95_m, end_error_m, key_switches,
-// relocalizations, processing_ms_median, frames}, ...], "teach": [{world, frames, length_m,
-// key_images: {family: n}}], "text": "the table as fixed-width text"}. A run that fails to
-// navigate is a row with success false; errors (a world that does not load, a teach run that
-// cannot be recorded) are returned.
+// Runs every (world, family/law, start, condition, seed): lines, lines+points weighted,
+// lines+points least-squares, mi. Returns {"rows": [{world, family, law, start, start_m, light,
+// occluders, seed, success, reached_end, failure, lateral_p95_m, lateral_max_m, lateral_goal_m,
+// within_goal, place_p95_m, end_error_m, key_switches, relocalizations, processing_ms_median,
+// frames}, ...], "summary": [{world, family, law, runs, succeeded, within_goal, lateral_p95_max_m,
+// lateral_p95_median_m}, ...], "teach": [{world, frames, length_m, key_images: {family: n},
+// reused}], "text": "the tables as fixed-width text"}. `within_goal`: the run succeeded and its
+// lateral p95 is within LateralGoalM. A run that fails to navigate is a row with success false;
+// errors (a world that does not load, a teach run that cannot be recorded) are returned.
 StatusOr<nlohmann::json> RunBenchSim(const BenchSimOptions& options, const BenchSimProgressFn& progress = {},
                                      const std::atomic<bool>* cancel = nullptr);
 

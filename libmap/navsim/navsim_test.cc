@@ -294,9 +294,56 @@ TEST(BenchSim, OneRowPerFamilyAndLaw) {
   EXPECT_NE(text.find("place_p95"), std::string::npos);
   EXPECT_NE(text.find("of 4 runs succeeded"), std::string::npos) << text;
   std::printf("%s", text.c_str());
-  // The maps are in the work folder, one per family, with the recording beside them.
+  // The maps are in the work folder, one per family, with the recording beside them, and the
+  // stamp that says what they were made from.
   EXPECT_TRUE(fs::exists(dir / "work" / "room" / "lines_points.db"));
   EXPECT_TRUE(fs::exists(dir / "work" / "room" / "rec" / "groundtruth.csv"));
+  EXPECT_TRUE(fs::exists(dir / "work" / "room" / "teach.json"));
+  EXPECT_FALSE(teach[0]["reused"].get<bool>());
+  const auto& summary = (*r)["summary"];
+  ASSERT_EQ(summary.size(), 4u);
+  for (size_t i = 0; i < summary.size(); ++i) {
+    EXPECT_EQ(summary[i]["runs"], 1);
+    EXPECT_EQ(summary[i]["lateral_p95_max_m"], rows[i]["lateral_p95_m"]);
+    EXPECT_EQ(rows[i]["seed"], 1);
+    EXPECT_EQ(rows[i]["within_goal"].get<bool>(),
+              rows[i]["success"].get<bool>() &&
+                  rows[i]["lateral_p95_m"].get<double>() <= rows[i]["lateral_goal_m"].get<double>());
+  }
+  EXPECT_EQ(rows[3]["lateral_goal_m"], 0.10);  // MI
+  EXPECT_EQ(rows[0]["lateral_goal_m"], 0.05);
+
+  // Two seeds on the same maps, reused: each row runs once per seed, seed 1's rows are the first
+  // bench's (the runs are deterministic), and the summary spans both seeds.
+  o.reuse_teach = true;
+  o.seeds = {1, 2};
+  auto two = RunBenchSim(o);
+  ASSERT_TRUE(two.ok()) << two.status().ToString();
+  EXPECT_TRUE((*two)["teach"][0]["reused"].get<bool>());
+  const auto& rows2 = (*two)["rows"];
+  ASSERT_EQ(rows2.size(), 8u);
+  for (size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_EQ(rows2[2 * i]["seed"], 1);
+    EXPECT_EQ(rows2[2 * i + 1]["seed"], 2);
+    EXPECT_EQ(rows2[2 * i]["family"], rows[i]["family"]);
+    EXPECT_EQ(rows2[2 * i]["lateral_p95_m"], rows[i]["lateral_p95_m"]) << i;
+    EXPECT_EQ(rows2[2 * i]["frames"], rows[i]["frames"]) << i;
+    EXPECT_EQ((*two)["summary"][i]["runs"], 2);
+  }
+  EXPECT_NE((*two)["text"].get<std::string>().find("p95_worst"), std::string::npos);
+
+  // A stamp that does not match (other teach settings, or damaged) is not reused: the maps are
+  // made again and the stamp rewritten.
+  {
+    std::ofstream(dir / "work" / "room" / "teach.json") << "{not json";
+  }
+  o.seeds = {1};
+  auto again = RunBenchSim(o);
+  ASSERT_TRUE(again.ok()) << again.status().ToString();
+  EXPECT_FALSE((*again)["teach"][0]["reused"].get<bool>());
+  EXPECT_EQ((*again)["rows"][0]["lateral_p95_m"], rows[0]["lateral_p95_m"]);
+  o.seeds = {};
+  EXPECT_FALSE(RunBenchSim(o).ok());
 }
 
 // ---------------------------------------------------------------------------------------------
