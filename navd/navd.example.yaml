@@ -24,6 +24,9 @@ route: ""
 features: ""
 # lines+points: weighted (7.7) or least-squares (7.10) combination of the two laws.
 law: weighted
+# Lines+points least squares: precision (each family weighed by its features' count, Jacobian and
+# residual scale) or jacobian (by the squared Jacobians, the thesis's (7.10)).
+least-squares-weights: precision
 # Lines law (6.13): robust (each line's error, wrong matches rejected) or centroid (the thesis's).
 lines-law: robust
 # Lines+points: the points' law (7.6), centroid (the thesis's) or robust (per corner, outliers rejected).
@@ -50,8 +53,9 @@ predict-key-rotation: false
 view-key-rotation: false
 # Lines+points: the corners' place needs corner pairs of at least this many scene points (0 = off).
 corner-place-min-corners: 0
-# Lines+points least squares: the look-ahead is taken out only where the lines measured the place.
-least-squares-lead-lines-only: true
+# Lines+points least squares: the look-ahead is taken out only where the lines measured the place
+# (off: wherever the place is known).
+least-squares-lead-lines-only: false
 # Lines, and lines+points least squares: an image switch before I_N's place keeps the robot behind
 # the new I_P, as MI's do (the weighted law drops it).
 carry-early-switch: true

@@ -149,6 +149,20 @@ std::vector<ConfigKey> MakeKeys() {
                  return Status::Ok();
                },
                [](const NavdConfig& c) { return std::string(CombineLawName(c.navigator.law)); }});
+  k.push_back({"least-squares-weights",
+               "navd run, lines+points least squares: how (7.10) weighs the two families, precision (each by its "
+               "features' count, Jacobian and residual scale; default) or jacobian (by the squared Jacobians, the "
+               "thesis's)",
+               false,
+               [](NavdConfig& c, const std::string& v) -> Status {
+                 auto weights = ParseLeastSquaresWeights(v);
+                 if (!weights.ok()) return InvalidArgument("expected precision or jacobian, got '" + v + "'");
+                 c.navigator.weights.least_squares = *weights;
+                 return Status::Ok();
+               },
+               [](const NavdConfig& c) {
+                 return std::string(LeastSquaresWeightsName(c.navigator.weights.least_squares));
+               }});
   k.push_back(LawForm("lines-law",
                        "navd run: lines law (6.13) robust (per line, outliers rejected; default) or centroid (the "
                        "thesis's)",
@@ -192,7 +206,7 @@ std::vector<ConfigKey> MakeKeys() {
                    [](NavdConfig& c) -> bool& { return c.navigator.localization.view_key_rotation; }));
   k.push_back(Bool("least-squares-lead-lines-only",
                    "navd run, lines+points least squares: the look-ahead is taken out only where the lines measured "
-                   "the place along the edge, not where the corners did (on by default)",
+                   "the place along the edge, not where the corners did (off by default)",
                    [](NavdConfig& c) -> bool& { return c.navigator.least_squares_lead_on_lines_place; }));
   k.push_back(Bool("carry-early-switch",
                    "navd run, lines and lines+points least squares: where the place along the edge is known, an image "

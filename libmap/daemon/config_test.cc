@@ -32,7 +32,8 @@ corner-pair-epipolar-px: 2.5
 predict-key-rotation: yes
 view-key-rotation: yes
 corner-place-min-corners: 6
-least-squares-lead-lines-only: no
+least-squares-lead-lines-only: yes
+least-squares-weights: jacobian
 carry-early-switch: no
 weighted-expansion-veto: 0.8
 lead-compensation: 0
@@ -101,7 +102,8 @@ TEST(ConfigTest, EveryKeyIsParsed) {
   EXPECT_TRUE(c.navigator.localization.view_key_rotation);
   EXPECT_EQ(c.navigator.localization.corner_place_min_corners, 6);
   EXPECT_EQ(c.navigator.weights.points_form, FeatureLawForm::kRobust);
-  EXPECT_FALSE(c.navigator.least_squares_lead_on_lines_place);
+  EXPECT_TRUE(c.navigator.least_squares_lead_on_lines_place);
+  EXPECT_EQ(c.navigator.weights.least_squares, LeastSquaresWeights::kJacobian);
   EXPECT_FALSE(c.navigator.carry_early_switch);
   EXPECT_DOUBLE_EQ(c.navigator.weighted_expansion_veto, 0.8);
   EXPECT_DOUBLE_EQ(c.navigator.lead_lines_points.fraction, 0.0);

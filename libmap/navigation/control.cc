@@ -59,6 +59,17 @@ struct LineResidual {
   int side = 0;  // 0: to I_N, 1: to I_NN
 };
 
+// 1.4826 times the median |e_i + J_i delta| (the MAD's estimate of the residuals' standard
+// deviation), floored.
+double ResidualScale(const std::vector<LineResidual>& r, double delta, double floor) {
+  if (r.empty()) return floor;
+  std::vector<double> res;
+  res.reserve(r.size());
+  for (const auto& x : r) res.push_back(std::abs(x.e + x.j * delta));
+  std::nth_element(res.begin(), res.begin() + res.size() / 2, res.end());
+  return std::max(1.4826 * res[res.size() / 2], floor);
+}
+
 // The weighted median of the values, weights > 0.
 double WeightedMedian(std::vector<std::pair<double, double>> vw) {
   std::sort(vw.begin(), vw.end());
@@ -117,6 +128,7 @@ std::optional<LawTerm> RobustLinesLaw(const std::vector<LineResidual>& r, const 
   t.error = -delta * t.jacobian;
   t.omega = w.lambda * delta;  // = -lambda error / jacobian
   t.count = std::max(kept[0], kept[1]);  // lines, as the centroid form counts them
+  t.scale = ResidualScale(r, delta, w.robust_scale_floor);
   return t;
 }
 
@@ -165,6 +177,11 @@ std::optional<LawTerm> LinesLaw(const std::vector<std::pair<PolarLine, PolarLine
   t.jacobian = Guard(j, w.epsilon);
   t.omega = -w.lambda / t.jacobian * e;  // (6.13)
   t.count = int(std::max(to_n.size(), to_nn.size()));
+  std::vector<LineResidual> r;
+  r.reserve(to_n.size() + to_nn.size());
+  for (const auto& [a, k] : to_n) r.push_back({a.X() - k.X(), a.JOmega(), 1, 0});
+  for (const auto& [a, k] : to_nn) r.push_back({a.X() - k.X(), a.JOmega(), 1, 1});
+  t.scale = ResidualScale(r, t.omega / w.lambda, w.robust_scale_floor);
   return t;
 }
 
@@ -206,6 +223,11 @@ std::optional<LawTerm> PointsLaw(const std::vector<PointFeaturePair>& to_n, cons
   t.jacobian = j;  // >= 1: no guard needed
   t.omega = -w.lambda / j * e;  // (7.6)
   t.count = int(std::max(to_n.size(), to_nn.size()));
+  std::vector<LineResidual> r;
+  r.reserve(to_n.size() + to_nn.size());
+  for (const auto& p : to_n) r.push_back({p.x_a - p.x_key, 1 + p.x_a * p.x_a, 1, 0});
+  for (const auto& p : to_nn) r.push_back({p.x_a - p.x_key, 1 + p.x_a * p.x_a, 1, 1});
+  t.scale = ResidualScale(r, t.omega / w.lambda, w.robust_scale_floor);
   return t;
 }
 
@@ -225,6 +247,24 @@ std::optional<LawTerm> WeightedLaw(const std::optional<LawTerm>& lines, const st
 std::optional<LawTerm> LeastSquaresLaw(const std::optional<LawTerm>& lines, const std::optional<LawTerm>& points,
                                        const LawWeights& w) {
   if (!lines && !points) return std::nullopt;
+  if (w.least_squares == LeastSquaresWeights::kPrecision && lines && points && lines->scale > 0 && points->scale > 0) {
+    // Each family's omega weighed by its information n J^2 / sigma^2: the stacked rows of its
+    // features (n of them, Jacobian J), divided by their residual scale.
+    double sum_info = 0, sum = 0;
+    for (const LawTerm* term : {&*lines, &*points}) {
+      const double info = term->count * term->jacobian * term->jacobian / (term->scale * term->scale);
+      sum_info += info;
+      sum += info * term->omega;
+    }
+    if (sum_info > 0) {
+      LawTerm t;
+      t.omega = sum / sum_info;
+      t.jacobian = 1.0;
+      t.error = -t.omega / w.lambda;  // omega = -lambda error / jacobian
+      t.count = lines->count + points->count;
+      return t;
+    }
+  }
   double num = 0, den = 0;
   int count = 0;
   for (const auto* term : {&lines, &points}) {
@@ -259,6 +299,16 @@ std::optional<LawTerm> MiLaw(const std::optional<MiTerm>& n, const std::optional
   t.jacobian = 1.0;
   t.count = int(n.has_value()) + int(nn.has_value());
   return t;
+}
+
+const char* LeastSquaresWeightsName(LeastSquaresWeights w) {
+  return w == LeastSquaresWeights::kPrecision ? "precision" : "jacobian";
+}
+
+StatusOr<LeastSquaresWeights> ParseLeastSquaresWeights(std::string_view name) {
+  if (name == "precision") return LeastSquaresWeights::kPrecision;
+  if (name == "jacobian") return LeastSquaresWeights::kJacobian;
+  return InvalidArgument("unknown least-squares weights '" + std::string(name) + "' (expected precision or jacobian)");
 }
 
 const char* FeatureLawFormName(FeatureLawForm form) { return form == FeatureLawForm::kRobust ? "robust" : "centroid"; }

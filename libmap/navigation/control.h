@@ -64,6 +64,24 @@ enum class FeatureLawForm {
   kRobust,
 };
 
+// How least squares (7.10) weighs the lines' and the points' terms.
+enum class LeastSquaresWeights {
+  // The thesis's (7.10): by the squared Jacobians, -lambda (J_L e_L + J_P e_P) / (J_L^2 + J_P^2).
+  // In views of mixed lines J_L is small (the lines' mean J_i^2 0.02-0.3 against the points'
+  // about 1), so the law is nearly the points' alone, and in turns where the corners are few,
+  // stuck or read the wrong way it follows them (full-size room from the start, walker seeds
+  // 2-4: 5.6-14 cm).
+  kJacobian,
+  // vmap (the default): every feature's row e_i + J_i delta = 0 stacked as (7.8) does, each
+  // family's rows divided by its residual scale sigma (LawTerm::scale): each family's omega
+  // weighed by its information n J^2 / sigma^2. A family whose features agree on one rotation
+  // weighs more than one whose features scatter (corners over a wide range of depths, outliers
+  // of the centroid form). Full size, 48 least-squares runs over walker seeds 1-4 (with
+  // NavigatorOptions::least_squares_lead_on_lines_place off): 1 over 5 cm (10.4), mean 2.4 cm,
+  // against 8 (up to 14.0 cm), mean 3.8 with kJacobian.
+  kPrecision,
+};
+
 struct LawWeights {
   double lambda = 1.0;  // gain
   double h1 = 0.7;      // weight of the error to I_N (h1 for lines, g1 for points)
@@ -76,6 +94,7 @@ struct LawWeights {
   // The points' law (7.6): the centroid of the corners' errors (kCentroid, the thesis's) or the
   // lines' robust form on them (kRobust: per corner, outliers rejected).
   FeatureLawForm points_form = FeatureLawForm::kCentroid;
+  LeastSquaresWeights least_squares = LeastSquaresWeights::kPrecision;
   Status Validate() const;
 };
 
@@ -85,6 +104,10 @@ struct LawTerm {
   double error = 0.0;  // the weighted feature error e (normalized units)
   double jacobian = 0.0;  // J_omega
   int count = 0;       // features that entered the law
+  // The residual scale of the family's fit: 1.4826 times the median |e_i + J_i delta| over its
+  // features (both sides), floored at LawWeights::robust_scale_floor; normalized units. 0 where
+  // it is not measured (MI, a combined law).
+  double scale = 0.0;
 };
 
 // The weights (w_N, w_NN) of the errors to I_N and I_NN: (h1, h2) normalized to sum 1, or all of
@@ -104,7 +127,10 @@ std::optional<LawTerm> PointsLaw(const std::vector<PointFeaturePair>& to_n, cons
                                  const LawWeights& w);
 // (7.7): (n omega_L + m omega_P) / (n + m); either may be missing.
 std::optional<LawTerm> WeightedLaw(const std::optional<LawTerm>& lines, const std::optional<LawTerm>& points);
-// (7.10): -lambda (J_L e_L + J_P e_P) / (J_L^2 + J_P^2), e the weighted errors of each family.
+// (7.10): -lambda (J_L e_L + J_P e_P) / (J_L^2 + J_P^2), e the weighted errors of each family
+// (LeastSquaresWeights::kJacobian), or each family's omega weighed by n J^2 / scale^2
+// (kPrecision, the default; a term whose scale is not measured falls back to kJacobian).
+// Either may be missing: then it is the other's.
 std::optional<LawTerm> LeastSquaresLaw(const std::optional<LawTerm>& lines, const std::optional<LawTerm>& points,
                                        const LawWeights& w);
 // (5.23): omega = -lambda (h1 L_N / H_N + h2 L_NN / H_NN), L and H the gradient and Hessian of MI
@@ -120,6 +146,9 @@ const char* FeatureLawFormName(FeatureLawForm form);  // "robust", "centroid"
 StatusOr<FeatureLawForm> ParseFeatureLawForm(std::string_view name);
 
 enum class CombineLaw { kWeighted, kLeastSquares };
+const char* LeastSquaresWeightsName(LeastSquaresWeights w);  // "precision", "jacobian"
+StatusOr<LeastSquaresWeights> ParseLeastSquaresWeights(std::string_view name);
+
 const char* CombineLawName(CombineLaw law);  // "weighted", "least-squares"
 StatusOr<CombineLaw> ParseCombineLaw(std::string_view name);
 

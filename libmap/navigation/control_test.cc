@@ -203,13 +203,72 @@ TEST(CombinedLaws, WeightedAndLeastSquares) {
   auto wa = WeightedLaw(l, p);
   ASSERT_TRUE(wa);
   EXPECT_NEAR(wa->omega, (30 * -0.2 + 10 * -0.1) / 40.0, 1e-12);  // (7.7)
-  auto ls = LeastSquaresLaw(l, p, LawWeights{});
+  LawWeights jacobian;
+  jacobian.least_squares = LeastSquaresWeights::kJacobian;
+  auto ls = LeastSquaresLaw(l, p, jacobian);
   ASSERT_TRUE(ls);
   EXPECT_NEAR(ls->omega, -(2.0 * 0.1 + 1.0 * 0.1) / (4.0 + 1.0), 1e-12);  // (7.10)
+  // Terms without a measured scale fall back to (7.10) under the default weights.
+  EXPECT_NEAR(LeastSquaresLaw(l, p, LawWeights{})->omega, ls->omega, 1e-12);
   // Either family alone.
   EXPECT_NEAR(WeightedLaw(l, std::nullopt)->omega, -0.2, 1e-12);
   EXPECT_NEAR(LeastSquaresLaw(std::nullopt, p, LawWeights{})->omega, -0.1, 1e-12);
   EXPECT_FALSE(WeightedLaw(std::nullopt, std::nullopt));
+}
+
+// LeastSquaresWeights::kPrecision: each family's omega weighed by n J^2 / scale^2. Lines whose
+// Jacobian is small but which agree to the pixel outweigh corners that scatter, which (7.10)'s
+// J^2 weights do not let them; a family whose features scatter more weighs less.
+TEST(CombinedLaws, LeastSquaresByPrecision) {
+  LawTerm lines{-0.2, 0.06, 0.3, 20, 0.003}, points{-0.05, 0.05, 1.0, 10, 0.03};
+  const double info_l = 20 * 0.09 / (0.003 * 0.003), info_p = 10 * 1.0 / (0.03 * 0.03);
+  auto t = LeastSquaresLaw(lines, points, LawWeights{});
+  ASSERT_TRUE(t);
+  EXPECT_NEAR(t->omega, (info_l * -0.2 + info_p * -0.05) / (info_l + info_p), 1e-12);
+  EXPECT_LT(t->omega, -0.18);  // mostly the lines'
+  EXPECT_EQ(t->count, 30);
+  EXPECT_NEAR(-LawWeights{}.lambda * t->error / t->jacobian, t->omega, 1e-12);
+  LawWeights jacobian;
+  jacobian.least_squares = LeastSquaresWeights::kJacobian;
+  EXPECT_GT(LeastSquaresLaw(lines, points, jacobian)->omega, -0.07);  // (7.10): mostly the points'
+  // Lines that scatter ten times more: now the points weigh more.
+  lines.scale = 0.03;
+  EXPECT_GT(LeastSquaresLaw(lines, points, LawWeights{})->omega, -0.1);
+  // Either family alone is its own omega.
+  EXPECT_NEAR(LeastSquaresLaw(std::nullopt, points, LawWeights{})->omega, -0.05, 1e-12);
+  EXPECT_NEAR(LeastSquaresLaw(lines, std::nullopt, LawWeights{})->omega, -0.2, 1e-12);
+}
+
+// The laws report their residual scale: 1.4826 times the median |e_i + J_i delta|, floored.
+TEST(CombinedLaws, FamiliesReportTheirResidualScale) {
+  const LawWeights w;
+  // Corners at x = 0 (J = 1) with errors 0, 0.02, ..., 0.08: the centroid's delta is -0.04 and
+  // the residuals' median magnitude 0.02.
+  std::vector<PointFeaturePair> pn;
+  for (int i = 0; i < 5; ++i) pn.push_back({-0.02 * i, 0.0});
+  auto p = PointsLaw(pn, {}, w);
+  ASSERT_TRUE(p);
+  EXPECT_NEAR(p->omega, -0.04, 1e-12);
+  EXPECT_NEAR(p->scale, 1.4826 * 0.02, 1e-9);
+  // Corners that agree: the floor.
+  std::vector<PointFeaturePair> same(5, PointFeaturePair{0.1, 0.13});
+  EXPECT_DOUBLE_EQ(PointsLaw(same, {}, w)->scale, w.robust_scale_floor);
+  // Vertical lines (J = 1 + rho^2 cos 0 at theta = 0) shifted alike, one of them by much more: the
+  // robust form rejects it, and the scale stays at the floor.
+  std::vector<std::pair<PolarLine, PolarLine>> to_n;
+  for (int i = 0; i < 6; ++i) {
+    const double x = -0.3 + 0.1 * i;
+    const double shift = i == 5 ? 0.2 : 0.01;
+    to_n.push_back({PolarLine{std::abs(x + shift), x + shift >= 0 ? 0.0 : M_PI}, PolarLine{std::abs(x), x >= 0 ? 0.0 : M_PI}});
+  }
+  auto l = LinesLaw(to_n, {}, w);
+  ASSERT_TRUE(l);
+  EXPECT_DOUBLE_EQ(l->scale, w.robust_scale_floor);
+  EXPECT_EQ(l->count, 5);
+  LawWeights centroid = w;
+  centroid.lines_form = FeatureLawForm::kCentroid;
+  // The centroid form keeps the wrong line: its fit leaves residuals of the order of its error / n.
+  EXPECT_GT(LinesLaw(to_n, {}, centroid)->scale, 0.01);
 }
 
 TEST(MiLaw, NewtonStepPerKeyImage) {

@@ -279,8 +279,12 @@ struct NavigatorOptions {
   // without). The weighted law (7.7) needs it there (the room's five weighted cases 3.2-5.8 cm,
   // 4.2-8.3 without). Both measured before the corners' place was gated and voted; with both,
   // least squares 1.1-4.1 cm (1.3-2.7 with carry_early_switch), weighted 2.6-5.5.
-  // false = wherever the place is known.
-  bool least_squares_lead_on_lines_place = true;
+  // false (the default since LeastSquaresWeights::kPrecision) = wherever the place is known: with
+  // the families weighed by their residual scale the law follows the lines as the weighted law
+  // and the lines' law do, and needs the look-ahead out as they do. Full size, the 48
+  // least-squares runs of walker seeds 1-4 with kPrecision: 1 over 5 cm with false (mean 2.4 cm),
+  // 5 with true (mean 3.0; the room's part-way starts 5.1-6.1 cm, where the look-ahead stayed in).
+  bool least_squares_lead_on_lines_place = false;
   // Lines, and lines + points least squares, where the place along the edge is known: an image
   // rule that switches before I_N's place keeps the robot that far behind the new I_P, as MI's do
   // (LocalizationOptions::expansion_gain), instead of dropping the difference. In the CI room's
