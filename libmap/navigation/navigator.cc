@@ -29,6 +29,8 @@ const char* NavStateName(NavState s) {
 Status LocalizationOptions::Validate() const {
   if (shortlist < 0) return InvalidArgument("shortlist must be >= 0");
   if (shortlist_min_matches < 0) return InvalidArgument("shortlist_min_matches must be >= 0");
+  if (!(shortlist_min_mi >= 0) || !std::isfinite(shortlist_min_mi))
+    return InvalidArgument("shortlist_min_mi must be >= 0");
   if (min_initial_matches < 1) return InvalidArgument("min_initial_matches must be >= 1");
   if (!(min_initial_mi_ratio > 0 && min_initial_mi_ratio < 1)) return InvalidArgument("min_initial_mi_ratio must be in (0, 1)");
   if (switch_frames < 1) return InvalidArgument("switch_frames must be >= 1");
@@ -385,9 +387,12 @@ struct Navigator::Impl {
       }
     };
     search(candidates);
-    // A shortlist that holds no key image near the robot: its best shares few features, and
-    // every key image is scored (LocalizationOptions::shortlist_min_matches).
-    if (shortlisted && route.family != KeyFamily::kMi && best_score < o.localization.shortlist_min_matches) {
+    // A shortlist that holds no key image near the robot: its best shares few features or has a
+    // low MI, and every key image is scored (LocalizationOptions::shortlist_min_matches,
+    // shortlist_min_mi).
+    const bool weak = route.family == KeyFamily::kMi ? best_score < o.localization.shortlist_min_mi
+                                                     : best_score < o.localization.shortlist_min_matches;
+    if (shortlisted && weak) {
       std::vector<int> all(static_cast<size_t>(n));
       std::iota(all.begin(), all.end(), 0);
       search(all);

@@ -35,6 +35,17 @@ struct LocalizationOptions {
   // scoring the whole route found key image 6 with 249-262 (the right places score 106-283 in
   // the full-size worlds, lines alone 30-81).
   int shortlist_min_matches = 40;
+  // MI: the same where the shortlist's best (after the climb) scores below this normalized MI
+  // (0 = never, the default). Off because walkers fool MI's scores either way. Full size, MI
+  // under walker seeds 2-4: in the room the shortlist held no key image near the robot on 6 of 24
+  // starts (part-way under seeds 2 and 3, from the start under seed 4; a walker in view), its best
+  // scored 0.21-0.64, and the runs failed or went 55-105 cm wide. With 0.8, scoring the whole route
+  // (12-14 ms per key image: 2 s for room_corridor's 143) found the right place on 3 of them (8.0,
+  // 9.7 and 7.0 cm); on the other 3 the walker lowered the right key image's MI below a wrong
+  // one's (seed 2 part-way under 0.7: key image 36 0.66, the right one, 8, 0.51). But in the CI
+  // room (MI part-way, seed 34) the shortlist's best was right at 0.33 and the whole route found
+  // a wrong key image at 0.39 (the run failed, 26 cm). The right places score 0.33-1.3.
+  double shortlist_min_mi = 0.0;
   // The best key image must share at least this many features (lines, lines+points: matched
   // lines plus verified ORB points) or reach this normalized MI (MI: MI / MI(I_a, I_a)).
   int min_initial_matches = 12;

@@ -109,9 +109,13 @@ TEST_P(NavigatorFamilies, InitialLocalizationFindsTheSegment) {
 
 // A shortlist that misses: every key image's global descriptor is swapped for the one half the
 // route away, so the shortlist of 2 holds only key images far from the view. Its best shares few
-// features; with shortlist_min_matches every key image is then scored and the right one found.
-TEST(Navigator, InitialLocalizationScoresTheWholeRouteWhenTheShortlistMisses) {
-  const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kLinesPoints);
+// features (lines + points) or has a low MI; with shortlist_min_matches (shortlist_min_mi) every
+// key image is then scored and the right one found.
+TEST_P(NavigatorFamilies, InitialLocalizationScoresTheWholeRouteWhenTheShortlistMisses) {
+  const KeyFamily family = GetParam();
+  if (family == KeyFamily::kLines) GTEST_SKIP() << "the lines + points case covers the feature count";
+  const bool mi = family == KeyFamily::kMi;
+  const auto t = testing::MakeTeachMap(ShortRoom(), family);
   const auto loaded = Load(t.map);
   ASSERT_TRUE(loaded);
   auto swapped = std::make_shared<NavRoute>(*loaded);
@@ -123,11 +127,14 @@ TEST(Navigator, InitialLocalizationScoresTheWholeRouteWhenTheShortlistMisses) {
   NavigatorOptions off;
   off.localization.shortlist = 2;
   off.localization.shortlist_min_matches = 0;
-  NavigatorOptions on = off;
-  on.localization.shortlist_min_matches = 40;
+  off.localization.shortlist_min_mi = 0;
+  NavigatorOptions on_short = off;
+  on_short.localization.shortlist_min_matches = NavigatorOptions().localization.shortlist_min_matches;  // 40
+  on_short.localization.shortlist_min_mi = 0.8;  // off by default (see LocalizationOptions)
+  const double threshold = mi ? on_short.localization.shortlist_min_mi : on_short.localization.shortlist_min_matches;
   // Localize does not change a navigator's state: one of each serves every frame.
   auto a = Navigator::Create(swapped, off);
-  auto b = Navigator::Create(swapped, on);
+  auto b = Navigator::Create(swapped, on_short);
   ASSERT_TRUE(a.ok() && b.ok());
   for (size_t k = 0; k + 1 < n; ++k) {
     const int64_t mid = (loaded->keys[k].frame_index + loaded->keys[k + 1].frame_index) / 2;
@@ -150,13 +157,13 @@ TEST(Navigator, InitialLocalizationScoresTheWholeRouteWhenTheShortlistMisses) {
       EXPECT_EQ(lb->candidates, int(n));
     }
   }
-  std::printf("%d frames: misled by the shortlist %d (best scores up to %.0f); with the fallback "
-              "%d right (scores from %.0f), %d scored the whole route\n",
-              tried, misled, most_misled, found, least_right, whole);
+  std::printf("%s, %d frames: misled by the shortlist %d (best scores up to %.2f); with the fallback "
+              "%d right (scores from %.2f), %d scored the whole route\n",
+              KeyFamilyName(family), tried, misled, most_misled, found, least_right, whole);
   EXPECT_GE(misled, tried / 2);
   EXPECT_EQ(found, tried);
   EXPECT_GE(whole, misled);
-  EXPECT_LT(most_misled, 40);
+  EXPECT_LT(most_misled, threshold);
 }
 
 TEST_P(NavigatorFamilies, LawTurnsTowardsTheTaughtHeading) {
