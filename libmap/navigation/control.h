@@ -78,7 +78,8 @@ enum class LeastSquaresWeights {
   // weighs more than one whose features scatter (corners over a wide range of depths, outliers
   // of the centroid form). Full size, 48 least-squares runs over walker seeds 1-4 (with
   // NavigatorOptions::least_squares_lead_on_lines_place off): 1 over 5 cm (10.4), mean 2.4 cm,
-  // against 8 (up to 14.0 cm), mean 3.8 with kJacobian.
+  // against 8 (up to 14.0 cm), mean 3.8 with kJacobian and the look-ahead taken out on the lines'
+  // place only (the defaults before).
   kPrecision,
 };
 

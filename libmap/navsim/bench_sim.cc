@@ -140,17 +140,21 @@ std::optional<TeachMaps> ReusableTeachMaps(const TeachMapsOptions& o) {
   TeachMaps out;
   out.recording = o.out_dir / "rec";
   if (!fs::exists(out.recording / "groundtruth.csv")) return std::nullopt;
-  const nlohmann::json keys = stamp.value("key_images", nlohmann::json::object());
-  for (KeyFamily family : o.families) {
-    TeachMap m;
-    m.family = family;
-    m.map = o.out_dir / MapFileName(family);
-    if (!fs::exists(m.map) || !keys.contains(KeyFamilyName(family))) return std::nullopt;
-    m.key_images = keys[KeyFamilyName(family)].get<int64_t>();
-    out.maps.push_back(m);
+  try {  // a stamp edited by hand may hold the wrong types: then it is not reused
+    const nlohmann::json keys = stamp.value("key_images", nlohmann::json::object());
+    for (KeyFamily family : o.families) {
+      TeachMap m;
+      m.family = family;
+      m.map = o.out_dir / MapFileName(family);
+      if (!fs::exists(m.map) || !keys.is_object() || !keys.contains(KeyFamilyName(family))) return std::nullopt;
+      m.key_images = keys[KeyFamilyName(family)].get<int64_t>();
+      out.maps.push_back(m);
+    }
+    out.frames = stamp.value("frames", int64_t{0});
+    out.path_length_m = stamp.value("length_m", 0.0);
+  } catch (const nlohmann::json::exception&) {
+    return std::nullopt;
   }
-  out.frames = stamp.value("frames", int64_t{0});
-  out.path_length_m = stamp.value("length_m", 0.0);
   if (out.frames <= 0 || !(out.path_length_m > 0)) return std::nullopt;
   return out;
 }

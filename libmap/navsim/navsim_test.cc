@@ -332,10 +332,17 @@ TEST(BenchSim, OneRowPerFamilyAndLaw) {
   }
   EXPECT_NE((*two)["text"].get<std::string>().find("p95_worst"), std::string::npos);
 
-  // A stamp that does not match (other teach settings, or damaged) is not reused: the maps are
-  // made again and the stamp rewritten.
+  // A damaged stamp is not reused (here its settings match but a field has the wrong type; one
+  // that does not parse, or of other teach settings, is not either): the maps are made again, the
+  // same, and the stamp rewritten.
   {
-    std::ofstream(dir / "work" / "room" / "teach.json") << "{not json";
+    const fs::path stamp_file = dir / "work" / "room" / "teach.json";
+    std::ifstream in(stamp_file);
+    nlohmann::json stamp = nlohmann::json::parse(in, nullptr, false);
+    ASSERT_TRUE(stamp.is_object());
+    stamp["frames"] = "many";
+    in.close();
+    std::ofstream(stamp_file) << stamp.dump();
   }
   o.seeds = {1};
   auto again = RunBenchSim(o);
