@@ -59,6 +59,8 @@ least-squares-lead-lines-only: false
 # Lines, and lines+points least squares: an image switch before I_N's place keeps the robot behind
 # the new I_P, as MI's do (the weighted law drops it).
 carry-early-switch: true
+# The taught path's curvature fed forward is added after the omega low-pass filter, not before it.
+feedforward-past-filter: false
 # Lines+points weighted, which drops it: where the place is known, an image switch waits while the
 # place is more than 1 - this of the edge (and 3 cm) short of I_N (the other laws 0.75).
 weighted-expansion-veto: 0.85

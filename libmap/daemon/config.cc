@@ -208,6 +208,10 @@ std::vector<ConfigKey> MakeKeys() {
                    "navd run, lines+points least squares: the look-ahead is taken out only where the lines measured "
                    "the place along the edge, not where the corners did (off by default)",
                    [](NavdConfig& c) -> bool& { return c.navigator.least_squares_lead_on_lines_place; }));
+  k.push_back(Bool("feedforward-past-filter",
+                   "navd run: the taught path's curvature fed forward is added after the omega low-pass filter, not "
+                   "before it (off by default)",
+                   [](NavdConfig& c) -> bool& { return c.navigator.velocity.feedforward_past_filter; }));
   k.push_back(Bool("carry-early-switch",
                    "navd run, lines and lines+points least squares: where the place along the edge is known, an image "
                    "switch before I_N's place keeps the robot that far behind the new I_P, as MI's do (on by default; "

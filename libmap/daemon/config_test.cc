@@ -35,6 +35,7 @@ corner-place-min-corners: 6
 least-squares-lead-lines-only: yes
 least-squares-weights: jacobian
 carry-early-switch: no
+feedforward-past-filter: yes
 weighted-expansion-veto: 0.8
 lead-compensation: 0
 lead-aim: 0.1
@@ -105,6 +106,7 @@ TEST(ConfigTest, EveryKeyIsParsed) {
   EXPECT_TRUE(c.navigator.least_squares_lead_on_lines_place);
   EXPECT_EQ(c.navigator.weights.least_squares, LeastSquaresWeights::kJacobian);
   EXPECT_FALSE(c.navigator.carry_early_switch);
+  EXPECT_TRUE(c.navigator.velocity.feedforward_past_filter);
   EXPECT_DOUBLE_EQ(c.navigator.weighted_expansion_veto, 0.8);
   EXPECT_DOUBLE_EQ(c.navigator.lead_lines_points.fraction, 0.0);
   EXPECT_DOUBLE_EQ(c.navigator.lead_lines_points.aim_m, 0.1);

@@ -166,14 +166,20 @@ struct VelocityOptions {
   // to frame, and the simulator runs failed in such corners without it (room, lines: lost at the
   // second turn unfiltered; 9 cm lateral p95 with 0.3 s).
   double filter_tau = 0.3;
+  // The path's curvature fed forward (NavigatorOptions::curvature_feedforward) is added after the
+  // low-pass filter instead of before it (still clamped and rate-limited): it is the taught path's,
+  // not a measurement, and filtered it comes late where the route turns sharply. Off by default
+  // (measured on 6 full-size lines + points rows only, see the README's "Since 22 December 06:50").
+  bool feedforward_past_filter = false;
   Status Validate() const;
 };
 class VelocityShaper {
  public:
   explicit VelocityShaper(const VelocityOptions& options) : o_(options) {}
-  // `omega` from the law, `dt` s since the previous command (<= 0: first command).
+  // `omega` from the law, `dt` s since the previous command (<= 0: first command); `feedforward`
+  // is added after the filter (see VelocityOptions::feedforward_past_filter).
   // Returns (v, omega) to command.
-  std::pair<double, double> Shape(double omega, double dt);
+  std::pair<double, double> Shape(double omega, double dt, double feedforward = 0.0);
   // The robot stopped (lost, paused): the next command ramps from zero.
   void Reset() { last_omega_ = 0.0; filtered_ = 0.0; }
 

@@ -1512,7 +1512,8 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
     }
   }
   out.omega_feedforward = feedforward;
-  const auto [v, w] = s.shaper.Shape(omega + feedforward, dt);
+  const auto [v, w] = s.o.velocity.feedforward_past_filter ? s.shaper.Shape(omega, dt, feedforward)
+                                                           : s.shaper.Shape(omega + feedforward, dt);
   s.last_v = v;
   out.v = v;
   out.omega = w;
