@@ -168,8 +168,10 @@ struct VelocityOptions {
   double filter_tau = 0.3;
   // The path's curvature fed forward (NavigatorOptions::curvature_feedforward) is added after the
   // low-pass filter instead of before it (still clamped and rate-limited): it is the taught path's,
-  // not a measurement, and filtered it comes late where the route turns sharply. Off by default
-  // (measured on 6 full-size lines + points rows only, see the README's "Since 22 December 06:50").
+  // not a measurement, and filtered it comes late where the route turns sharply. Off by default:
+  // it fixed the four full-size lines + points rows over 5 cm in room_corridor's sharp turn and
+  // the room's curve (seeds 2-4; 10.4 -> 1.96 cm), but put two other seed-2 rows over (1.4 ->
+  // 7.35, 4.0 -> 8.8); see the README's "Since 22 December 06:50".
   bool feedforward_past_filter = false;
   Status Validate() const;
 };
