@@ -94,12 +94,7 @@ std::optional<LawTerm> RobustLinesLaw(const std::vector<LineResidual>& r, const 
   double delta = WeightedMedian(std::move(votes));
   std::vector<double> robust(r.size(), 1.0);
   for (int it = 0; it < 8; ++it) {
-    // Scale: 1.4826 MAD of the residuals e_i + J_i delta, floored.
-    std::vector<double> res;
-    res.reserve(r.size());
-    for (const auto& x : r) res.push_back(std::abs(x.e + x.j * delta));
-    std::nth_element(res.begin(), res.begin() + res.size() / 2, res.end());
-    const double sigma = std::max(1.4826 * res[res.size() / 2], w.robust_scale_floor);
+    const double sigma = ResidualScale(r, delta, w.robust_scale_floor);
     const double c = 4.685 * sigma;  // Tukey's biweight constant (95 % efficiency)
     double num = 0, den = 0;
     for (size_t i = 0; i < r.size(); ++i) {
@@ -137,15 +132,14 @@ std::optional<LawTerm> RobustLinesLaw(const std::vector<LineResidual>& r, const 
 std::optional<LawTerm> LinesLaw(const std::vector<std::pair<PolarLine, PolarLine>>& to_n,
                                 const std::vector<std::pair<PolarLine, PolarLine>>& to_nn, const LawWeights& w) {
   if (to_n.empty() && to_nn.empty()) return std::nullopt;
-  if (w.lines_form == FeatureLawForm::kRobust) {
-    // Each side's lines enter with its weight shared among them, as in the centroid form.
-    const auto [wn, wnn] = SideWeights(!to_n.empty(), !to_nn.empty(), w.h1, w.h2);
-    std::vector<LineResidual> r;
-    r.reserve(to_n.size() + to_nn.size());
-    for (const auto& [a, k] : to_n) r.push_back({a.X() - k.X(), a.JOmega(), wn / double(to_n.size()), 0});
-    for (const auto& [a, k] : to_nn) r.push_back({a.X() - k.X(), a.JOmega(), wnn / double(to_nn.size()), 1});
-    return RobustLinesLaw(r, w);
-  }
+  // Each line's equation; each side's lines enter with its weight shared among them, as in the
+  // centroid form (the robust fit uses the weights; the centroid form only the residual scale).
+  const auto [wn, wnn] = SideWeights(!to_n.empty(), !to_nn.empty(), w.h1, w.h2);
+  std::vector<LineResidual> r;
+  r.reserve(to_n.size() + to_nn.size());
+  for (const auto& [a, k] : to_n) r.push_back({a.X() - k.X(), a.JOmega(), wn / double(to_n.size()), 0});
+  for (const auto& [a, k] : to_nn) r.push_back({a.X() - k.X(), a.JOmega(), wnn / double(to_nn.size()), 1});
+  if (w.lines_form == FeatureLawForm::kRobust) return RobustLinesLaw(r, w);
   // Centroid abscissae X_a, X_key over each matched set, J_a over the lines of I_a (6.11).
   auto centroid = [](const std::vector<std::pair<PolarLine, PolarLine>>& m, double* xa, double* xk, double* j) {
     *xa = *xk = *j = 0;
@@ -159,7 +153,6 @@ std::optional<LawTerm> LinesLaw(const std::vector<std::pair<PolarLine, PolarLine
     *xk /= n;
     *j /= n;
   };
-  const auto [wn, wnn] = SideWeights(!to_n.empty(), !to_nn.empty(), w.h1, w.h2);
   double e = 0, j = 0;
   double xa, xk, jj;
   if (!to_n.empty()) {
@@ -177,10 +170,6 @@ std::optional<LawTerm> LinesLaw(const std::vector<std::pair<PolarLine, PolarLine
   t.jacobian = Guard(j, w.epsilon);
   t.omega = -w.lambda / t.jacobian * e;  // (6.13)
   t.count = int(std::max(to_n.size(), to_nn.size()));
-  std::vector<LineResidual> r;
-  r.reserve(to_n.size() + to_nn.size());
-  for (const auto& [a, k] : to_n) r.push_back({a.X() - k.X(), a.JOmega(), 1, 0});
-  for (const auto& [a, k] : to_nn) r.push_back({a.X() - k.X(), a.JOmega(), 1, 1});
   t.scale = ResidualScale(r, t.omega / w.lambda, w.robust_scale_floor);
   return t;
 }
@@ -188,15 +177,14 @@ std::optional<LawTerm> LinesLaw(const std::vector<std::pair<PolarLine, PolarLine
 std::optional<LawTerm> PointsLaw(const std::vector<PointFeaturePair>& to_n, const std::vector<PointFeaturePair>& to_nn,
                                  const LawWeights& w) {
   if (to_n.empty() && to_nn.empty()) return std::nullopt;
-  if (w.points_form == FeatureLawForm::kRobust) {
-    // The lines' robust form on the points' residuals x_a - x_key and Jacobians J_wP (7.4).
-    const auto [wn, wnn] = SideWeights(!to_n.empty(), !to_nn.empty(), w.h1, w.h2);
-    std::vector<LineResidual> r;
-    r.reserve(to_n.size() + to_nn.size());
-    for (const auto& p : to_n) r.push_back({p.x_a - p.x_key, 1 + p.x_a * p.x_a, wn / double(to_n.size()), 0});
-    for (const auto& p : to_nn) r.push_back({p.x_a - p.x_key, 1 + p.x_a * p.x_a, wnn / double(to_nn.size()), 1});
-    return RobustLinesLaw(r, w);
-  }
+  // The points' residuals x_a - x_key and Jacobians J_wP (7.4), weighted as the lines'.
+  const auto [wn, wnn] = SideWeights(!to_n.empty(), !to_nn.empty(), w.h1, w.h2);
+  std::vector<LineResidual> r;
+  r.reserve(to_n.size() + to_nn.size());
+  for (const auto& p : to_n) r.push_back({p.x_a - p.x_key, 1 + p.x_a * p.x_a, wn / double(to_n.size()), 0});
+  for (const auto& p : to_nn) r.push_back({p.x_a - p.x_key, 1 + p.x_a * p.x_a, wnn / double(to_nn.size()), 1});
+  // kRobust: the lines' robust form on them.
+  if (w.points_form == FeatureLawForm::kRobust) return RobustLinesLaw(r, w);
   auto centroid = [](const std::vector<PointFeaturePair>& m, double* e, double* j) {
     *e = *j = 0;
     for (const auto& p : m) {
@@ -206,7 +194,6 @@ std::optional<LawTerm> PointsLaw(const std::vector<PointFeaturePair>& to_n, cons
     *e /= double(m.size());
     *j /= double(m.size());
   };
-  const auto [wn, wnn] = SideWeights(!to_n.empty(), !to_nn.empty(), w.h1, w.h2);
   double e = 0, j = 0, ee, jj;
   if (!to_n.empty()) {
     centroid(to_n, &ee, &jj);
@@ -223,10 +210,6 @@ std::optional<LawTerm> PointsLaw(const std::vector<PointFeaturePair>& to_n, cons
   t.jacobian = j;  // >= 1: no guard needed
   t.omega = -w.lambda / j * e;  // (7.6)
   t.count = int(std::max(to_n.size(), to_nn.size()));
-  std::vector<LineResidual> r;
-  r.reserve(to_n.size() + to_nn.size());
-  for (const auto& p : to_n) r.push_back({p.x_a - p.x_key, 1 + p.x_a * p.x_a, 1, 0});
-  for (const auto& p : to_nn) r.push_back({p.x_a - p.x_key, 1 + p.x_a * p.x_a, 1, 1});
   t.scale = ResidualScale(r, t.omega / w.lambda, w.robust_scale_floor);
   return t;
 }
