@@ -34,6 +34,8 @@ points-law: centroid
 # MI: occlusion-robust MI (image tiles that disagree left out) for initial localization
 # (robust-mi-initial) and for the law (robust-mi).
 robust-mi-initial: true
+# MI: initial localization by the key images' verified ORB points (by MI where they share too few).
+mi-initial-points: false
 robust-mi: false
 # The place along the edge by the view's expansion (lines families: vertical lines; MI: the zoom
 # of the view) pulls the odometry since the last switch by this gain per frame (0 = off); lines

@@ -177,6 +177,10 @@ std::vector<ConfigKey> MakeKeys() {
   k.push_back(Bool("robust-mi-initial",
                    "navd run, MI: initial localization scores key images by occlusion-robust MI (tiles; on by default)",
                    [](NavdConfig& c) -> bool& { return c.navigator.localization.robust_mi_initial; }));
+  k.push_back(Bool("mi-initial-points",
+                   "navd run, MI: initial localization scores key images by their verified ORB points, by MI where "
+                   "those share too few (off by default)",
+                   [](NavdConfig& c) -> bool& { return c.navigator.localization.mi_initial_points; }));
   k.push_back(Number("expansion-gain",
                      "navd run: pull of the place along the edge measured by the view's expansion (lines families: "
                      "vertical lines; MI: the zoom) (0 = off: the thesis's switching rules and the odometry rule alone)",

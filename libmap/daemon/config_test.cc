@@ -26,6 +26,7 @@ lines-law: centroid
 points-law: robust
 robust-mi: yes
 robust-mi-initial: no
+mi-initial-points: yes
 expansion-gain: 0.3
 corner-place: no
 corner-pair-epipolar-px: 2.5
@@ -107,6 +108,7 @@ TEST(ConfigTest, EveryKeyIsParsed) {
   EXPECT_EQ(c.navigator.weights.least_squares, LeastSquaresWeights::kJacobian);
   EXPECT_FALSE(c.navigator.carry_early_switch);
   EXPECT_TRUE(c.navigator.velocity.feedforward_past_filter);
+  EXPECT_TRUE(c.navigator.localization.mi_initial_points);
   EXPECT_DOUBLE_EQ(c.navigator.weighted_expansion_veto, 0.8);
   EXPECT_DOUBLE_EQ(c.navigator.lead_lines_points.fraction, 0.0);
   EXPECT_DOUBLE_EQ(c.navigator.lead_lines_points.aim_m, 0.1);

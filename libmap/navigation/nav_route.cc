@@ -177,6 +177,8 @@ StatusOr<std::shared_ptr<const NavRoute>> LoadNavRoute(MapStore& store, const st
       }
       k.tracking = PrepareTracking(img);
       k.reference = PrepareReferenceCorners(*k.tracking, k.corners);
+    }
+    if (points || (route->family == KeyFamily::kMi && options.mi_points)) {
       if (by_kind.count("orb") && by_kind["orb"]->descriptors) {
         VMAP_ASSIGN_OR_RETURN(k.orb.points, PointsFromFeatures(*by_kind["orb"], id));
         VMAP_ASSIGN_OR_RETURN(cv::Mat d, MatFromMatrixBlob(*by_kind["orb"]->descriptors));

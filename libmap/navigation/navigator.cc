@@ -268,7 +268,7 @@ struct Navigator::Impl {
   // f(I_a, I_k): matched features (lines, lines+points) or normalized MI.
   double Score(const Current& c, int k) {
     const NavKey& key = route.keys[size_t(k)];
-    if (route.family == KeyFamily::kMi) {
+    if (route.family == KeyFamily::kMi && !score_by_points) {
       if (c.mi_score_self < 0) {
         auto self = MutualInformation(c.mi_score, c.mi_score);
         c.mi_score_self = self.ok() ? *self : 0.0;
@@ -288,7 +288,7 @@ struct Navigator::Impl {
     // The scale of the shared pattern, current over key image (Expansion): the verified ORB
     // points when there are enough (they are better placed), else the lines' midpoints.
     double expansion = 0;
-    if (route.family == KeyFamily::kLinesPoints) {
+    if (route.family == KeyFamily::kLinesPoints || score_by_points) {
       if (!current_orb_) current_orb_ = DetectOrb(c.gray);
       const auto m = MatchDescribedPoints(*current_orb_, key.orb);
       if (m.size() >= 5) {
@@ -301,6 +301,12 @@ struct Navigator::Impl {
         if (e.ok()) {
           s += e->num_inliers;
           if (o.localization.scale_sigma > 0 && e->num_inliers >= 12) expansion = Expansion(b, a, e->inlier_mask);
+        } else {
+          // No motion at all (the view is the key image's own, as when teach frames are replayed):
+          // every epipolar geometry fits, the estimate fails, and the points that did not move
+          // count (an MI route, scored by points alone, put teach frame 0 at key images 1-2).
+          constexpr double kStillPx = 1.0;
+          for (size_t i = 0; i < a.size(); ++i) s += cv::norm(a[i] - b[i]) <= kStillPx;
         }
       }
     }
@@ -324,12 +330,33 @@ struct Navigator::Impl {
     return s;
   }
   std::optional<DescribedPoints> current_orb_;
+  // MI: Score counts verified ORB points instead of MI (LocalizationOptions::mi_initial_points).
+  bool score_by_points = false;
+  bool MiKeysHavePoints() const {
+    return std::all_of(route.keys.begin(), route.keys.end(), [](const NavKey& k) { return k.orb.size() > 0; });
+  }
+
+  // MI with mi_initial_points: localize by the key images' ORB points, and by MI where the
+  // points' best shares fewer than min_initial_matches.
+  InitialLocalization Localize(const Current& c, std::optional<int> near = std::nullopt) {
+    const auto t0 = Clock::now();
+    if (family_is_mi() && o.localization.mi_initial_points && MiKeysHavePoints()) {
+      score_by_points = true;
+      InitialLocalization r = LocalizeBy(c, near);
+      score_by_points = false;
+      r.by_points = true;
+      if (r.ok) return r;
+    }
+    InitialLocalization r = LocalizeBy(c, near);
+    r.ms = MsSince(t0);  // with the points' try
+    return r;
+  }
 
   // `near`: relocalization after a stop for lost: the robot stood still since it lost the route
   // at I_P = near, so only the key images within relocalize_window of it are candidates (the
   // whole-route search put MI runs 10 key images back, or at the route's last edge, while a
   // walker stood in view). nullopt: the whole route (initial localization).
-  InitialLocalization Localize(const Current& c, std::optional<int> near = std::nullopt) {
+  InitialLocalization LocalizeBy(const Current& c, std::optional<int> near) {
     const auto t0 = Clock::now();
     current_orb_.reset();
     InitialLocalization r;
@@ -390,8 +417,8 @@ struct Navigator::Impl {
     // A shortlist that holds no key image near the robot: its best shares few features or has a
     // low MI, and every key image is scored (LocalizationOptions::shortlist_min_matches,
     // shortlist_min_mi).
-    const bool weak = route.family == KeyFamily::kMi ? best_score < o.localization.shortlist_min_mi
-                                                     : best_score < o.localization.shortlist_min_matches;
+    const bool by_mi = family_is_mi() && !score_by_points;
+    const bool weak = by_mi ? best_score < o.localization.shortlist_min_mi : best_score < o.localization.shortlist_min_matches;
     if (shortlisted && weak) {
       std::vector<int> all(static_cast<size_t>(n));
       std::iota(all.begin(), all.end(), 0);
@@ -414,8 +441,7 @@ struct Navigator::Impl {
     r.candidates = int(scores.size());
     r.scores.assign(scores.begin(), scores.end());
     std::stable_sort(r.scores.begin(), r.scores.end(), [](const auto& a, const auto& b) { return a.second > b.second; });
-    r.ok = route.family == KeyFamily::kMi ? best_score >= o.localization.min_initial_mi_ratio
-                                          : best_score >= o.localization.min_initial_matches;
+    r.ok = by_mi ? best_score >= o.localization.min_initial_mi_ratio : best_score >= o.localization.min_initial_matches;
     r.ms = MsSince(t0);
     return r;
   }

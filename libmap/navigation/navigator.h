@@ -46,6 +46,18 @@ struct LocalizationOptions {
   // room (MI part-way, seed 34) the shortlist's best was right at 0.33 and the whole route found
   // a wrong key image at 0.39 (the run failed, 26 cm). The right places score 0.33-1.3.
   double shortlist_min_mi = 0.0;
+  // MI routes (vmap, off by default): initial localization and relocalization score the key
+  // images by their verified ORB points (matched, then the essential matrix's RANSAC inliers,
+  // weighted by scale_sigma), as lines + points does, and by MI only where the points' best shares
+  // fewer than min_initial_matches (a view with no texture). Needs the key images' ORB points
+  // (NavRouteOptions::mi_points). Full size (22 December 08:00, MI, walker seeds 1-4, 48 runs) it
+  // found the right place on the 6 room starts where a walker misled MI's scores (55-105 cm wide
+  // or failed; with it 5.2-22 cm), and 5 runs were over 10 cm instead of 9, none failed. But the
+  // CI room's MI part-way cases (seeds 34 and 4) then ran 10.3 and 17.7 cm wide: MI's scores had
+  // put them a key image ahead of the robot (pairs (5, 6) and (6, 7) where it stood between key
+  // images 4 and 5), which hid a lag of MI's law in the room's curve (the place known within
+  // 3 cm, the robot came out 14 cm wide). So it stays off until that lag is understood.
+  bool mi_initial_points = false;
   // The best key image must share at least this many features (lines, lines+points: matched
   // lines plus verified ORB points) or reach this normalized MI (MI: MI / MI(I_a, I_a)).
   int min_initial_matches = 12;
@@ -331,6 +343,9 @@ struct InitialLocalization {
   double best_score = 0.0;  // matched features, or normalized MI
   int candidates = 0;       // key images fully scored
   bool whole_route = false; // the shortlist's best scored too low and every key image was scored
+  // MI routes (LocalizationOptions::mi_initial_points): the scores are verified ORB points; false
+  // where they are normalized MI (the points' best shared too few, or the option is off).
+  bool by_points = false;
   std::vector<std::pair<int, double>> scores;  // (route position, score) of each, best first
   double ms = 0.0;
 };

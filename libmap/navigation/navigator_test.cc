@@ -14,6 +14,7 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
 
 #include "libmap/core/files.h"
 #include "libmap/core/image_io.h"
@@ -84,6 +85,15 @@ TEST_P(NavigatorFamilies, LoadsTheRouteWithItsFeatures) {
     EXPECT_GT(route->keys[0].corners.size(), 50u);
     EXPECT_GT(route->keys[0].orb.size(), 50);
   }
+  if (GetParam() == KeyFamily::kMi) {
+    // ORB points for initial localization (NavRouteOptions::mi_points), none without them.
+    EXPECT_EQ(route->keys[0].orb.size(), 0);
+    NavRouteOptions with_points;
+    with_points.mi_points = true;
+    const auto loaded = Load(t.map, with_points);
+    ASSERT_TRUE(loaded);
+    EXPECT_GT(loaded->keys[0].orb.size(), 50);
+  }
 }
 
 TEST_P(NavigatorFamilies, InitialLocalizationFindsTheSegment) {
@@ -125,6 +135,7 @@ TEST_P(NavigatorFamilies, InitialLocalizationScoresTheWholeRouteWhenTheShortlist
   int misled = 0, found = 0, whole = 0, tried = 0;
   double least_right = 1e9, most_misled = 0;
   NavigatorOptions off;
+  off.localization.mi_initial_points = false;  // MI's own scores (MiLocalizesByPoints... covers points)
   off.localization.shortlist = 2;
   off.localization.shortlist_min_matches = 0;
   off.localization.shortlist_min_mi = 0;
@@ -164,6 +175,59 @@ TEST_P(NavigatorFamilies, InitialLocalizationScoresTheWholeRouteWhenTheShortlist
   EXPECT_EQ(found, tried);
   EXPECT_GE(whole, misled);
   EXPECT_LT(most_misled, threshold);
+}
+
+// MI routes localize by the key images' ORB points with LocalizationOptions::mi_initial_points:
+// a walker hides part of the view. With the left 40 % of each view covered by a dark figure,
+// every frame between two key images still localizes to them (or a neighbouring pair) by points;
+// the key image's own view localizes to it; a view with nothing to match (uniform) is scored by
+// MI, and fails; with the option off (the default) MI scores every view.
+TEST(Navigator, MiLocalizesByPointsAndByMiWhereThePointsShareTooFew) {
+  const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kMi);
+  NavRouteOptions with_points;
+  with_points.mi_points = true;
+  const auto route = Load(t.map, with_points);
+  ASSERT_TRUE(route);
+  NavigatorOptions by_points, by_mi;
+  by_points.localization.mi_initial_points = true;
+  auto points = Navigator::Create(route, by_points);
+  auto mi = Navigator::Create(route, by_mi);
+  ASSERT_TRUE(points.ok() && mi.ok());
+  int tried = 0, right = 0;
+  int least_points = 1 << 30;
+  for (size_t k = 0; k + 1 < route->keys.size(); ++k) {
+    const int64_t mid = (route->keys[k].frame_index + route->keys[k + 1].frame_index) / 2;
+    cv::Mat view = TeachFrame(t, mid).clone();
+    cv::rectangle(view, cv::Rect(0, view.rows / 6, view.cols * 4 / 10, view.rows * 5 / 6), cv::Scalar(40), cv::FILLED);
+    auto loc = (*points)->Localize(view);
+    ASSERT_TRUE(loc.ok());
+    ++tried;
+    EXPECT_TRUE(loc->by_points) << "frame " << mid << ": " << loc->best_score;
+    if (loc->ok && std::abs(loc->prev - int(k)) <= 1) {
+      ++right;
+      least_points = std::min(least_points, int(loc->best_score));
+    }
+    if (k == 0) {
+      auto by = (*mi)->Localize(view);
+      ASSERT_TRUE(by.ok());
+      EXPECT_FALSE(by->by_points);
+      EXPECT_LE(by->best_score, 2.0);  // normalized MI, not a count of points
+    }
+  }
+  std::printf("%d views, left 40 %% hidden: %d right by points (from %d points)\n", tried, right, least_points);
+  EXPECT_EQ(right, tried);
+  // The key image's own view: no motion at all, the essential matrix cannot be estimated, and the
+  // points that did not move count (without that, key images 1-2 won).
+  auto own = (*points)->Localize(TeachFrame(t, route->keys[0].frame_index));
+  ASSERT_TRUE(own.ok());
+  EXPECT_TRUE(own->by_points);
+  EXPECT_EQ(own->best, 0);
+  EXPECT_EQ(own->prev, 0);
+  const cv::Mat uniform(route->keys[0].gray.size(), CV_8UC1, cv::Scalar(128));
+  auto blank = (*points)->Localize(uniform);
+  ASSERT_TRUE(blank.ok());
+  EXPECT_FALSE(blank->by_points);
+  EXPECT_FALSE(blank->ok);
 }
 
 TEST_P(NavigatorFamilies, LawTurnsTowardsTheTaughtHeading) {

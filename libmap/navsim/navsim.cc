@@ -299,7 +299,7 @@ nlohmann::json InitialJson(const std::optional<InitialLocalization>& l) {
   nlohmann::json scores = nlohmann::json::array();
   for (const auto& [k, v] : l->scores) scores.push_back({{"position", k}, {"score", v}});
   return {{"ok", l->ok}, {"best", l->best}, {"prev", l->prev}, {"next", l->next}, {"best_score", l->best_score},
-          {"whole_route", l->whole_route}, {"candidates", l->candidates}, {"scores", std::move(scores)}, {"ms", l->ms}};
+          {"whole_route", l->whole_route}, {"by_points", l->by_points}, {"candidates", l->candidates}, {"scores", std::move(scores)}, {"ms", l->ms}};
 }
 
 }  // namespace
@@ -379,7 +379,9 @@ StatusOr<SimRunSummary> RunNavSim(const SimRunOptions& o, const SimRunProgressFn
   OpenOptions open;
   open.read_only = true;
   VMAP_ASSIGN_OR_RETURN(auto store, MapStore::Open(o.map_path, open));
-  VMAP_ASSIGN_OR_RETURN(std::shared_ptr<const NavRoute> route, LoadNavRoute(*store, o.route, o.route_options));
+  NavRouteOptions ro = o.route_options;
+  ro.mi_points = ro.mi_points || o.navigator.localization.mi_initial_points;
+  VMAP_ASSIGN_OR_RETURN(std::shared_ptr<const NavRoute> route, LoadNavRoute(*store, o.route, ro));
   VMAP_ASSIGN_OR_RETURN(sim::World world, sim::LoadWorld(o.world_file));
   sim::LightSpec light;
   light.gain = o.light_gain;

@@ -102,7 +102,7 @@ StatusOr<SimRunSummary> RunNavSim(const SimRunOptions& options, const SimRunProg
 //   end_error_m, lateral_error_m: {median, p95, max}, place_error_m: {median, p95, max},
 //   place_known_frames, key_switches, relocalizations, frames, processing_ms: {median, p95},
 //   rate_hz, sim_seconds, occluded_frames, closest_walker_m (null without walkers),
-//   initial_localization: {ok, best, prev, next, best_score, whole_route, candidates, scores, ms}},
+//   initial_localization: {ok, best, prev, next, best_score, whole_route, by_points, candidates, scores, ms}},
 //  "frames": [{t, truth: [x, y, theta], odometry: [x, y, theta], state, prev_key, next_key, v,
 //   omega, omega_law, omega_feedforward, omega_lead, omega_lines, omega_points, switch_rule,
 //   shared_n, shared_nn, lines, points, mi_n, mi_nn, edge_fraction, edge_fraction_measured,
