@@ -35,7 +35,7 @@ points-law: centroid
 # (robust-mi-initial) and for the law (robust-mi).
 robust-mi-initial: true
 # MI: initial localization by the key images' verified ORB points (by MI where they share too few).
-mi-initial-points: false
+mi-initial-points: true
 robust-mi: false
 # The place along the edge by the view's expansion (lines families: vertical lines; MI: the zoom
 # of the view) pulls the odometry since the last switch by this gain per frame (0 = off); lines
@@ -70,6 +70,9 @@ lead-compensation: 0.75
 lead-aim: 0.04
 lead-compensation-lines: 0.5
 lead-aim-lines: 0
+# MI: the same where the view registers with I_N (normalized MI 0.5 or more).
+lead-compensation-mi: 0.5
+lead-aim-mi: 0
 # Forward speed, and while turning, m/s; gain and fastest turn of the servoing law (rad/s).
 cruise-speed: 0.15
 turn-speed: 0.08

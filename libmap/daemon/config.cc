@@ -179,7 +179,7 @@ std::vector<ConfigKey> MakeKeys() {
                    [](NavdConfig& c) -> bool& { return c.navigator.localization.robust_mi_initial; }));
   k.push_back(Bool("mi-initial-points",
                    "navd run, MI: initial localization scores key images by their verified ORB points, by MI where "
-                   "those share too few (off by default)",
+                   "those share too few (on by default)",
                    [](NavdConfig& c) -> bool& { return c.navigator.localization.mi_initial_points; }));
   k.push_back(Number("expansion-gain",
                      "navd run: pull of the place along the edge measured by the view's expansion (lines families: "
@@ -238,6 +238,11 @@ std::vector<ConfigKey> MakeKeys() {
                      [](NavdConfig& c) -> double& { return c.navigator.lead_lines.fraction; }));
   k.push_back(Number("lead-aim-lines", "navd run, lines: as lead-aim, m",
                      [](NavdConfig& c) -> double& { return c.navigator.lead_lines.aim_m; }));
+  k.push_back(Number("lead-compensation-mi",
+                     "navd run, MI: as lead-compensation, where the view registers with I_N (normalized MI 0.5 or more)",
+                     [](NavdConfig& c) -> double& { return c.navigator.lead_mi.fraction; }));
+  k.push_back(Number("lead-aim-mi", "navd run, MI: as lead-aim, m",
+                     [](NavdConfig& c) -> double& { return c.navigator.lead_mi.aim_m; }));
   k.push_back(Number("cruise-speed", "navd run: forward speed, m/s",
                      [](NavdConfig& c) -> double& { return c.navigator.velocity.v_cruise; }));
   k.push_back(Number("turn-speed", "navd run: forward speed while turning, m/s",

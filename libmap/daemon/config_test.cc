@@ -26,7 +26,7 @@ lines-law: centroid
 points-law: robust
 robust-mi: yes
 robust-mi-initial: no
-mi-initial-points: yes
+mi-initial-points: no
 expansion-gain: 0.3
 corner-place: no
 corner-pair-epipolar-px: 2.5
@@ -42,6 +42,8 @@ lead-compensation: 0
 lead-aim: 0.1
 lead-compensation-lines: 0.25
 lead-aim-lines: 0.02
+lead-compensation-mi: 0.25
+lead-aim-mi: 0.03
 cruise-speed: 0.2
 turn-speed: 0.1
 servo-gain: 0.8
@@ -108,12 +110,14 @@ TEST(ConfigTest, EveryKeyIsParsed) {
   EXPECT_EQ(c.navigator.weights.least_squares, LeastSquaresWeights::kJacobian);
   EXPECT_FALSE(c.navigator.carry_early_switch);
   EXPECT_TRUE(c.navigator.velocity.feedforward_past_filter);
-  EXPECT_TRUE(c.navigator.localization.mi_initial_points);
+  EXPECT_FALSE(c.navigator.localization.mi_initial_points);
   EXPECT_DOUBLE_EQ(c.navigator.weighted_expansion_veto, 0.8);
   EXPECT_DOUBLE_EQ(c.navigator.lead_lines_points.fraction, 0.0);
   EXPECT_DOUBLE_EQ(c.navigator.lead_lines_points.aim_m, 0.1);
   EXPECT_DOUBLE_EQ(c.navigator.lead_lines.fraction, 0.25);
   EXPECT_DOUBLE_EQ(c.navigator.lead_lines.aim_m, 0.02);
+  EXPECT_DOUBLE_EQ(c.navigator.lead_mi.fraction, 0.25);
+  EXPECT_DOUBLE_EQ(c.navigator.lead_mi.aim_m, 0.03);
   EXPECT_DOUBLE_EQ(c.navigator.velocity.v_cruise, 0.2);
   EXPECT_DOUBLE_EQ(c.navigator.velocity.v_turn, 0.1);
   EXPECT_DOUBLE_EQ(c.navigator.weights.lambda, 0.8);

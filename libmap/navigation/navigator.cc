@@ -67,7 +67,8 @@ Status NavigatorOptions::Validate() const {
   if (!(weighted_expansion_veto >= 0 && weighted_expansion_veto <= 1)) {
     return InvalidArgument("weighted_expansion_veto must be in [0, 1]");
   }
-  for (const auto& [name, c] : {std::pair{"lead_lines", lead_lines}, std::pair{"lead_lines_points", lead_lines_points}}) {
+  for (const auto& [name, c] : {std::pair{"lead_lines", lead_lines}, std::pair{"lead_lines_points", lead_lines_points},
+                                std::pair{"lead_mi", lead_mi}}) {
     if (!(c.fraction >= 0 && c.fraction <= 1)) return InvalidArgument(std::string(name) + ".fraction must be in [0, 1]");
     if (!(c.aim_m >= 0 && c.aim_m <= 1)) return InvalidArgument(std::string(name) + ".aim_m must be in [0, 1] m");
   }
@@ -1060,6 +1061,13 @@ struct Navigator::Impl {
   // z_aN only where the edge is usable (MiEdgeZoomUsable) and MI with I_N is kMinZoomMi or more.
   static constexpr double kMinZoomMi = 0.5;  // below it the zoom is noise (a walker, low light)
   static double MiEdgeFraction(double z_an, double z_pn) { return 1 - (z_an - 1) / (z_pn - 1); }
+  // Near I_N the view's zoom towards it is about 1, and the fraction's noise is the zoom's over
+  // the edge's zoom - 1 (0.03-0.1): past I_N the measure runs far ahead. In the CI room (MI from
+  // 30 %, seed 4, localized by points) the robot stood at I_N's place and the zoom said 1.3-2.1
+  // edges; three agreeing set the place 0.16 m ahead, the turns came early and the run was 17.7 cm
+  // wide (4.9 with the cap). Capped at 1.1 edges instead, the place lagged where edges are short
+  // (teach frames: 0.28 m along an edge of 0.24 m, then 0.06 m to the route's end, not reached).
+  static constexpr double kMiPastNextM = 0.1;
   // The zoom of the edge (I_P, I_N) where it can tell the place: an edge that hardly expands
   // tells nothing, and in a turn the rotation's image motion is no zoom and biases the view's (the
   // shift registered before the zoom takes out most of it). Straight edges (turning by
@@ -1120,6 +1128,9 @@ struct Navigator::Impl {
     if (nn < n_keys()) tnn = term(nn, &m.mi_nn);
     m.law = MiLaw(tn, tnn, o.weights);
     if (z_an) m.edge_fraction = MiEdgeFraction(*z_an, *z_pn);
+    // A place far past I_N is capped (kMiPastNextM).
+    const double len = route.edges[size_t(prev)].length_m;
+    if (m.edge_fraction && len > 0) m.edge_fraction = std::min(*m.edge_fraction, 1 + kMiPastNextM / len);
     return m;
   }
 
@@ -1498,13 +1509,17 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   }
 
   double omega = m.law ? m.law->omega : 0.0;
-  // Not for MI: with its place known, taking half of the look-ahead out failed a room_corridor
-  // CI case (18 cm) and a full-size room run (1.1 m wide in the first turn, where MI's rotation
-  // lags the turn): MI's law needs its look-ahead.
-  const LeadCompensation& lc = s.route.family == KeyFamily::kLinesPoints ? s.o.lead_lines_points : s.o.lead_lines;
+  // MI (NavigatorOptions::lead_mi) only where the view registers with I_N (normalized MI of
+  // kMinZoomMi or more): where MI is low its law gives little of its look-ahead, and taking the
+  // look-ahead out anyway turned the robot out of the turns: two room_corridor CI cases 26 and 32
+  // cm wide, the full-size room from the start 0.9-1.8 m wide and failed (seeds 1-2); with the
+  // gate 1.3 and 3.4 cm, and 3.2 and 5.5 cm (under light 0.7).
+  const LeadCompensation& lc = s.route.family == KeyFamily::kLinesPoints ? s.o.lead_lines_points
+                               : s.family_is_mi()                         ? s.o.lead_mi
+                                                                          : s.o.lead_lines;
   const bool lines_place_only =
       s.route.family == KeyFamily::kLinesPoints && s.o.law == CombineLaw::kLeastSquares && s.o.least_squares_lead_on_lines_place;
-  if (lc.fraction > 0 && m.law && !s.family_is_mi() && odometry && s.Anchored() &&
+  if (lc.fraction > 0 && m.law && odometry && s.Anchored() && (!s.family_is_mi() || m.mi_n >= Impl::kMinZoomMi) &&
       (!lines_place_only || s.since_lines_anchor <= s.o.localization.expansion_trust_m)) {
     const auto lead = s.LawLead();
     const auto ahead = s.HeadingChangeAhead(lc.aim_m);

@@ -46,18 +46,17 @@ struct LocalizationOptions {
   // room (MI part-way, seed 34) the shortlist's best was right at 0.33 and the whole route found
   // a wrong key image at 0.39 (the run failed, 26 cm). The right places score 0.33-1.3.
   double shortlist_min_mi = 0.0;
-  // MI routes (vmap, off by default): initial localization and relocalization score the key
-  // images by their verified ORB points (matched, then the essential matrix's RANSAC inliers,
-  // weighted by scale_sigma), as lines + points does, and by MI only where the points' best shares
-  // fewer than min_initial_matches (a view with no texture). Needs the key images' ORB points
+  // MI routes (vmap): initial localization and relocalization score the key images by their
+  // verified ORB points (matched, then the essential matrix's RANSAC inliers, weighted by
+  // scale_sigma), as lines + points does, and by MI only where the points' best shares fewer than
+  // min_initial_matches (a view with no texture). Needs the key images' ORB points
   // (NavRouteOptions::mi_points). Full size (22 December 08:00, MI, walker seeds 1-4, 48 runs) it
   // found the right place on the 6 room starts where a walker misled MI's scores (55-105 cm wide
-  // or failed; with it 5.2-22 cm), and 5 runs were over 10 cm instead of 9, none failed. But the
-  // CI room's MI part-way cases (seeds 34 and 4) then ran 10.3 and 17.7 cm wide: MI's scores had
-  // put them a key image ahead of the robot (pairs (5, 6) and (6, 7) where it stood between key
-  // images 4 and 5), which hid a lag of MI's law in the room's curve (the place known within
-  // 3 cm, the robot came out 14 cm wide). So it stays off until that lag is understood.
-  bool mi_initial_points = false;
+  // or failed; with it 5.2-22 cm). Alone it failed two CI room cases (10.3, 17.7 cm): MI's scores
+  // had put them a key image ahead, which hid MI's law turning early by its look-ahead. With that
+  // look-ahead taken out (NavigatorOptions::lead_mi) and the zoom's place capped past I_N, the 48
+  // runs: 3 over 10 cm and none failed (9 over, 5 failed, with MI's scores and the thesis's law).
+  bool mi_initial_points = true;
   // The best key image must share at least this many features (lines, lines+points: matched
   // lines plus verified ORB points) or reach this normalized MI (MI: MI / MI(I_a, I_a)).
   int min_initial_matches = 12;
@@ -287,14 +286,18 @@ struct NavigatorOptions {
   // 2 cm or less is measured on to the next key images. Without odometry in the map it has no
   // effect.
   bool curvature_feedforward = true;
-  // vmap extension (lines, lines+points; not MI, whose law needs its look-ahead: with it a
-  // room_corridor CI case went 4.5 -> 18 cm and a full-size room run 1.1 m wide in the first
-  // turn), where the place along the edge is known (see LocalizationOptions::expansion_gain).
+  // vmap extension, where the place along the edge is known (see
+  // LocalizationOptions::expansion_gain).
   // The law steers for I_N and I_NN, ahead of the robot: on a turn it turns early by the
   // distance to them, which depends on the key images' spacing. See LeadCompensation; one per
   // family, as measured (the route's family picks it).
   LeadCompensation lead_lines{0.5, 0.0};
   LeadCompensation lead_lines_points{0.75, 0.04};
+  // MI: where the place is known and the view registers with I_N (normalized MI 0.5 or more).
+  // Without it (the thesis's law) MI turned early by its look-ahead and came out of the room's
+  // curve 10-14 cm inside it (the CI room from 30 %, localized by points, the place known within
+  // 3 cm); see the README, "Since 22 December 09:30".
+  LeadCompensation lead_mi{0.5, 0.0};
   // Lines + points least squares (7.10) takes its look-ahead out (lead_lines_points) only where
   // the lines measured the place, not where the corners did (LocalizationOptions::corner_place):
   // there the views hold few lines, the least squares follows the corners, and taking the

@@ -87,12 +87,12 @@ TEST_P(NavigatorFamilies, LoadsTheRouteWithItsFeatures) {
   }
   if (GetParam() == KeyFamily::kMi) {
     // ORB points for initial localization (NavRouteOptions::mi_points), none without them.
-    EXPECT_EQ(route->keys[0].orb.size(), 0);
-    NavRouteOptions with_points;
-    with_points.mi_points = true;
-    const auto loaded = Load(t.map, with_points);
-    ASSERT_TRUE(loaded);
-    EXPECT_GT(loaded->keys[0].orb.size(), 50);
+    EXPECT_GT(route->keys[0].orb.size(), 50);
+    NavRouteOptions no_points;
+    no_points.mi_points = false;
+    const auto plain = Load(t.map, no_points);
+    ASSERT_TRUE(plain);
+    EXPECT_EQ(plain->keys[0].orb.size(), 0);
   }
 }
 
@@ -177,19 +177,17 @@ TEST_P(NavigatorFamilies, InitialLocalizationScoresTheWholeRouteWhenTheShortlist
   EXPECT_LT(most_misled, threshold);
 }
 
-// MI routes localize by the key images' ORB points with LocalizationOptions::mi_initial_points:
+// MI routes localize by the key images' ORB points (LocalizationOptions::mi_initial_points):
 // a walker hides part of the view. With the left 40 % of each view covered by a dark figure,
 // every frame between two key images still localizes to them (or a neighbouring pair) by points;
 // the key image's own view localizes to it; a view with nothing to match (uniform) is scored by
-// MI, and fails; with the option off (the default) MI scores every view.
+// MI, and fails; with the option off MI scores every view.
 TEST(Navigator, MiLocalizesByPointsAndByMiWhereThePointsShareTooFew) {
   const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kMi);
-  NavRouteOptions with_points;
-  with_points.mi_points = true;
-  const auto route = Load(t.map, with_points);
+  const auto route = Load(t.map);
   ASSERT_TRUE(route);
   NavigatorOptions by_points, by_mi;
-  by_points.localization.mi_initial_points = true;
+  by_mi.localization.mi_initial_points = false;
   auto points = Navigator::Create(route, by_points);
   auto mi = Navigator::Create(route, by_mi);
   ASSERT_TRUE(points.ok() && mi.ok());
@@ -816,6 +814,42 @@ TEST(Navigator, LeadCompensationTakesOutTheLawsLookAheadInTurns) {
   off.lead_lines = {0.0, 0.0};
   on.lead_lines = {1.0, 0.0};
   ExpectFurtherIntoTheTurn(on, off);
+}
+
+// MI takes its law's look-ahead out (NavigatorOptions::lead_mi) only where the view registers
+// with I_N (normalized MI 0.5 or more) and the place is known: over the short room's teach
+// frames, with the left 60 % of every other view hidden (MI falls below 0.5 there), the lead is
+// taken out on some frames and never where MI with I_N is below 0.5.
+TEST(Navigator, MiTakesItsLookAheadOutOnlyWhereTheViewRegisters) {
+  const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kMi);
+  const auto route = Load(t.map);
+  ASSERT_TRUE(route);
+  NavigatorOptions o;
+  o.lead_mi = {0.5, 0.0};
+  auto nav = Navigator::Create(route, o);
+  ASSERT_TRUE(nav.ok());
+  int with_lead = 0, low_known = 0;
+  const int64_t frames = route->keys.back().frame_index + 1;
+  for (int64_t i = 0; i < frames; ++i) {
+    cv::Mat view = TeachFrame(t, i).clone();
+    if (i % 2 == 1) cv::rectangle(view, cv::Rect(0, 0, view.cols * 6 / 10, view.rows), cv::Scalar(40), cv::FILLED);
+    auto step = (*nav)->Step(view, double(i) / 15.0, t.truth[size_t(i)].pose);
+    ASSERT_TRUE(step.ok()) << step.status().ToString();
+    if (step->state != NavState::kLocalized) break;
+    if (step->omega_lead != 0) {
+      ++with_lead;
+      EXPECT_GE(step->mi_n, 0.5) << "frame " << i;
+      EXPECT_TRUE(step->place_known) << "frame " << i;
+    }
+    if (step->place_known && step->mi_n < 0.5) {
+      ++low_known;
+      EXPECT_EQ(step->omega_lead, 0.0) << "frame " << i;
+    }
+  }
+  std::printf("MI lead taken out on %d frames; %d frames with the place known and MI with I_N below 0.5\n", with_lead,
+              low_known);
+  EXPECT_GT(with_lead, 10);
+  EXPECT_GT(low_known, 5);
 }
 
 // Aiming ahead of the place puts back the turn the path makes over that distance: the aimed law
