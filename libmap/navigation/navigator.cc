@@ -266,7 +266,8 @@ struct Navigator::Impl {
     return r;
   }
 
-  // f(I_a, I_k): matched features (lines, lines+points) or normalized MI.
+  // f(I_a, I_k): matched features (lines, lines+points) or normalized MI (MI; verified ORB points
+  // while score_by_points).
   double Score(const Current& c, int k) {
     const NavKey& key = route.keys[size_t(k)];
     if (route.family == KeyFamily::kMi && !score_by_points) {

@@ -49,8 +49,9 @@ struct LocalizationOptions {
   // MI routes (vmap): initial localization and relocalization score the key images by their
   // verified ORB points (matched, then the essential matrix's RANSAC inliers, weighted by
   // scale_sigma), as lines + points does, and by MI only where the points' best shares fewer than
-  // min_initial_matches (a view with no texture). Needs the key images' ORB points
-  // (NavRouteOptions::mi_points). Full size (22 December 08:00, MI, walker seeds 1-4, 48 runs) it
+  // min_initial_matches (a view with no texture). Needs every key image's ORB points
+  // (NavRouteOptions::mi_points): a route where one key image has none localizes by MI (the
+  // full-size corridor's 16 runs all did, likely for that: key images of plain walls). Full size (22 December 08:00, MI, walker seeds 1-4, 48 runs) it
   // found the right place on the 6 room starts where a walker misled MI's scores (55-105 cm wide
   // or failed; with it 5.2-22 cm). Alone it failed two CI room cases (10.3, 17.7 cm): MI's scores
   // had put them a key image ahead, which hid MI's law turning early by its look-ahead. With that
@@ -388,7 +389,8 @@ struct NavStep {
   // frame's switch; lines families: vertical lines, MI: the zoom); nullopt when nothing tells or
   // (MI) the measure was left out.
   std::optional<double> edge_fraction;
-  // The same measure before the gates and votes that may leave it out, and what made it:
+  // The same measure before the gates and votes that may leave it out (MI: capped 0.1 m past I_N,
+  // see kMiPastNextM in navigator.cc), and what made it:
   // "lines" (vertical lines), "corners" (lines + points), "zoom" (MI); "" where none.
   std::optional<double> edge_fraction_measured;
   const char* edge_fraction_source = "";
