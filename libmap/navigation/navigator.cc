@@ -184,7 +184,7 @@ struct Navigator::Impl {
         distorted(!r.camera.distortion.empty() &&
                   std::any_of(r.camera.distortion.begin(), r.camera.distortion.end(), [](double d) { return d != 0; })) {
     if (r.family != KeyFamily::kMi) detector = std::make_unique<LineDetector>();
-    keys_have_points = std::all_of(r.keys.begin(), r.keys.end(), [](const NavKey& k) { return k.orb.size() > 0; });
+    keys_have_points = std::any_of(r.keys.begin(), r.keys.end(), [](const NavKey& k) { return k.orb.size() > 0; });
   }
 
   int n_keys() const { return int(route.keys.size()); }
@@ -335,7 +335,7 @@ struct Navigator::Impl {
   std::optional<DescribedPoints> current_orb_;
   // MI: Score counts verified ORB points instead of MI (LocalizationOptions::mi_initial_points).
   bool score_by_points = false;
-  // Every key image has ORB points (NavRouteOptions::mi_points); set once in the constructor.
+  // Some key image has ORB points (NavRouteOptions::mi_points); set once in the constructor.
   bool keys_have_points = false;
 
   // MI with mi_initial_points: localize by the key images' ORB points, and by MI where the
@@ -1347,6 +1347,14 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   // initial localization had put the corridor's run end 0.34 m past the route's).
   constexpr int kPlaceVotes = 3;
   constexpr double kPlaceGate = 0.15, kPlaceGateM = 0.02;
+  // MI where the place is not trusted but the odometry has carried it since a switch (the image
+  // rule's, or past the trust): measures more than kPlaceJump of the edge plus kPlaceJumpM from it
+  // do not vote. MI's switches come within half an edge of I_P's place, and the zoom's measures in
+  // a row can agree on a place far from it: full size, the room from 30 %, light 1.3, seed 2,
+  // three measures 0.94-0.99 of an edge set the place 0.26 m ahead of the robot, into
+  // the curve's sharpest part; the feed-forward turned early and the run was 18.9 cm wide (12.5
+  // with the gate; over the 48 full-size MI runs six rows changed, by -6.4 to +2.2 cm, sum -19).
+  constexpr double kPlaceJump = 0.5, kPlaceJumpM = 0.05;
   // The corners' place (PointsEdgeFraction, lines + points) is taken as MI's is: a corner place
   // is a few millimetres off at the median, but a lone one 0.75 of an edge ahead pulled the place
   // on and the full-size corridor's end turn came 0.16 m early. Where the place is known, measures
@@ -1364,6 +1372,11 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
     const double tolerance = kPlaceGate * edge_len + kPlaceGateM;
     if (s.switch_gated && s.Anchored()) {
       if (std::abs(offset) > tolerance) m.edge_fraction.reset();
+      s.place_candidate.reset();
+    } else if (s.family_is_mi() && s.switch_gated && std::abs(offset) > kPlaceJump * edge_len + kPlaceJumpM) {
+      // MI, the place carried by the odometry since a switch but no longer trusted: a measure
+      // more than half an edge from it does not vote.
+      m.edge_fraction.reset();
       s.place_candidate.reset();
     } else {
       // Counts the measure towards the candidate place: once kPlaceVotes in a row agree the

@@ -49,9 +49,9 @@ struct LocalizationOptions {
   // MI routes (vmap): initial localization and relocalization score the key images by their
   // verified ORB points (matched, then the essential matrix's RANSAC inliers, weighted by
   // scale_sigma), as lines + points does, and by MI only where the points' best shares fewer than
-  // min_initial_matches (a view with no texture). Needs every key image's ORB points
-  // (NavRouteOptions::mi_points): a route where one key image has none localizes by MI (the
-  // full-size corridor's 16 runs all did, likely for that: key images of plain walls). Full size (22 December 08:00, MI, walker seeds 1-4, 48 runs) it
+  // min_initial_matches (a view with no texture). Needs ORB points on the key images
+  // (NavRouteOptions::mi_points); a key image without any (plain walls: 24 of the full-size
+  // corridor's 107) scores 0, and a route with none at all localizes by MI. Full size (22 December 08:00, MI, walker seeds 1-4, 48 runs) it
   // found the right place on the 6 room starts where a walker misled MI's scores (55-105 cm wide
   // or failed; with it 5.2-22 cm). Alone it failed two CI room cases (10.3, 17.7 cm): MI's scores
   // had put them a key image ahead, which hid MI's law turning early by its look-ahead. With that

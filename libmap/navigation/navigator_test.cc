@@ -228,6 +228,42 @@ TEST(Navigator, MiLocalizesByPointsAndByMiWhereThePointsShareTooFew) {
   EXPECT_FALSE(blank->ok);
 }
 
+// Key images of plain walls have no ORB points (the full-size corridor: 24 of 107). Where some
+// have them the route still localizes by points (those without score 0); with none at all, by MI.
+TEST(Navigator, MiLocalizesByPointsWhereSomeKeyImagesHaveNone) {
+  const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kMi);
+  const auto loaded = Load(t.map);
+  ASSERT_TRUE(loaded);
+  const size_t n = loaded->keys.size();
+  ASSERT_GE(n, 6u);
+  auto some = std::make_shared<NavRoute>(*loaded);
+  for (size_t k = n - 2; k < n; ++k) some->keys[k].orb = DescribedPoints{};
+  auto none = std::make_shared<NavRoute>(*loaded);
+  for (auto& key : none->keys) key.orb = DescribedPoints{};
+  auto with_some = Navigator::Create(some);
+  auto with_none = Navigator::Create(none);
+  ASSERT_TRUE(with_some.ok() && with_none.ok());
+  int right = 0, tried = 0;
+  for (size_t k = 0; k + 3 < n; ++k) {
+    const int64_t mid = (loaded->keys[k].frame_index + loaded->keys[k + 1].frame_index) / 2;
+    auto loc = (*with_some)->Localize(TeachFrame(t, mid));
+    ASSERT_TRUE(loc.ok());
+    ++tried;
+    EXPECT_TRUE(loc->by_points) << "frame " << mid;
+    right += loc->ok && std::abs(loc->prev - int(k)) <= 1;
+    for (const auto& [position, score] : loc->scores) {
+      if (position >= int(n) - 2) {
+        EXPECT_EQ(score, 0.0) << "key image " << position << " has no points";
+      }
+    }
+  }
+  EXPECT_EQ(right, tried);
+  auto by_mi = (*with_none)->Localize(TeachFrame(t, loaded->keys[1].frame_index));
+  ASSERT_TRUE(by_mi.ok());
+  EXPECT_FALSE(by_mi->by_points);
+  EXPECT_TRUE(by_mi->ok);
+}
+
 TEST_P(NavigatorFamilies, LawTurnsTowardsTheTaughtHeading) {
   const auto t = testing::MakeTeachMap(ShortRoom(), GetParam());
   const auto route = Load(t.map);
