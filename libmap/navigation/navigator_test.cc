@@ -243,7 +243,7 @@ TEST(Navigator, MiLocalizesByPointsWhereSomeKeyImagesHaveNone) {
   auto with_some = Navigator::Create(some);
   auto with_none = Navigator::Create(none);
   ASSERT_TRUE(with_some.ok() && with_none.ok());
-  int right = 0, tried = 0;
+  int right = 0, tried = 0, scored_without = 0;
   for (size_t k = 0; k + 3 < n; ++k) {
     const int64_t mid = (loaded->keys[k].frame_index + loaded->keys[k + 1].frame_index) / 2;
     auto loc = (*with_some)->Localize(TeachFrame(t, mid));
@@ -254,10 +254,12 @@ TEST(Navigator, MiLocalizesByPointsWhereSomeKeyImagesHaveNone) {
     for (const auto& [position, score] : loc->scores) {
       if (position >= int(n) - 2) {
         EXPECT_EQ(score, 0.0) << "key image " << position << " has no points";
+        ++scored_without;
       }
     }
   }
   EXPECT_EQ(right, tried);
+  EXPECT_GT(scored_without, 0);  // the check above ran
   auto by_mi = (*with_none)->Localize(TeachFrame(t, loaded->keys[1].frame_index));
   ASSERT_TRUE(by_mi.ok());
   EXPECT_FALSE(by_mi->by_points);
