@@ -1349,8 +1349,9 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   constexpr double kPlaceGate = 0.15, kPlaceGateM = 0.02;
   // MI where the place is not trusted but the odometry has carried it since a switch (the image
   // rule's, or past the trust): measures more than kPlaceJump of the edge plus kPlaceJumpM from it
-  // do not vote. MI's switches come within half an edge of I_P's place, and the zoom's measures in
-  // a row can agree on a place far from it: full size, the room from 30 %, light 1.3, seed 2,
+  // do not vote. MI's image rule switches about halfway to I_NN (MiHalfway), so the odometry's
+  // place after a switch is off by up to about half an edge, while the zoom's measures in a row
+  // can agree on a place far from it: full size, the room from 30 %, light 1.3, seed 2,
   // three measures 0.94-0.99 of an edge set the place 0.26 m ahead of the robot, into
   // the curve's sharpest part; the feed-forward turned early and the run was 18.9 cm wide (12.5
   // with the gate; over the 48 full-size MI runs six rows changed, by -6.4 to +2.2 cm, sum -19).
@@ -1374,8 +1375,8 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
       if (std::abs(offset) > tolerance) m.edge_fraction.reset();
       s.place_candidate.reset();
     } else if (s.family_is_mi() && s.switch_gated && std::abs(offset) > kPlaceJump * edge_len + kPlaceJumpM) {
-      // MI, the place carried by the odometry since a switch but no longer trusted: a measure
-      // more than half an edge from it does not vote.
+      // MI, the place carried by the odometry since a switch but not trusted: a measure more
+      // than half an edge (plus kPlaceJumpM) from it does not vote.
       m.edge_fraction.reset();
       s.place_candidate.reset();
     } else {
