@@ -184,7 +184,7 @@ struct Navigator::Impl {
         distorted(!r.camera.distortion.empty() &&
                   std::any_of(r.camera.distortion.begin(), r.camera.distortion.end(), [](double d) { return d != 0; })) {
     if (r.family != KeyFamily::kMi) detector = std::make_unique<LineDetector>();
-    keys_have_points = std::any_of(r.keys.begin(), r.keys.end(), [](const NavKey& k) { return k.orb.size() > 0; });
+    any_key_has_points = std::any_of(r.keys.begin(), r.keys.end(), [](const NavKey& k) { return k.orb.size() > 0; });
   }
 
   int n_keys() const { return int(route.keys.size()); }
@@ -336,13 +336,13 @@ struct Navigator::Impl {
   // MI: Score counts verified ORB points instead of MI (LocalizationOptions::mi_initial_points).
   bool score_by_points = false;
   // Some key image has ORB points (NavRouteOptions::mi_points); set once in the constructor.
-  bool keys_have_points = false;
+  bool any_key_has_points = false;
 
   // MI with mi_initial_points: localize by the key images' ORB points, and by MI where the
   // points' best shares fewer than min_initial_matches.
   InitialLocalization Localize(const Current& c, std::optional<int> near = std::nullopt) {
     const auto t0 = Clock::now();
-    if (family_is_mi() && o.localization.mi_initial_points && keys_have_points) {
+    if (family_is_mi() && o.localization.mi_initial_points && any_key_has_points) {
       score_by_points = true;
       InitialLocalization r = LocalizeBy(c, near);
       score_by_points = false;
