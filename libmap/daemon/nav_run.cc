@@ -286,7 +286,7 @@ StatusOr<std::shared_ptr<const NavRoute>> PrepareRoute(const NavdConfig& config,
   }
   NavRouteOptions ro;
   ro.family = config.features;
-  ro.mi_points = config.navigator.localization.mi_initial_points;
+  ro = RouteOptionsFor(ro, config.navigator);
   const auto t0 = Clock::now();
   VMAP_ASSIGN_OR_RETURN(std::shared_ptr<const NavRoute> route, LoadNavRoute(store, name, ro));
   Log(log, LogLevel::kInfo,

@@ -74,8 +74,8 @@ struct NavRouteOptions {
   int max_corners = 300;            // FAST corners per key image tracked at navigation time
   int max_orb = 1000;               // ORB points per key image for initial localization
   // MI: each key image's ORB points as well (the stored ones, else detected here), for initial
-  // localization by points (LocalizationOptions::mi_initial_points; navd run, navd replay and
-  // RunNavSim leave them out where that option is off).
+  // localization by points (LocalizationOptions::mi_initial_points; RouteOptionsFor in
+  // navigator.h leaves them out where that option is off).
   bool mi_points = true;
   Status Validate() const;
 };

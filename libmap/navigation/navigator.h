@@ -340,6 +340,15 @@ struct NavigatorOptions {
   Status Validate() const;
 };
 
+// The route options a navigator with options `o` runs on: `ro`, with the MI key images' ORB
+// points left out where initial localization does not use them
+// (LocalizationOptions::mi_initial_points). navd run, navd replay and RunNavSim load their routes
+// with it.
+inline NavRouteOptions RouteOptionsFor(NavRouteOptions ro, const NavigatorOptions& o) {
+  ro.mi_points = ro.mi_points && o.localization.mi_initial_points;
+  return ro;
+}
+
 struct InitialLocalization {
   bool ok = false;
   int best = -1;            // route position of the best key image

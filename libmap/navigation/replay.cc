@@ -77,8 +77,7 @@ StatusOr<ReplayResult> RunReplay(const ReplayOptions& o, const ReplayProgressFn&
   OpenOptions open;
   open.read_only = true;
   VMAP_ASSIGN_OR_RETURN(auto store, MapStore::Open(o.map_path, open));
-  NavRouteOptions ro = o.route_options;
-  ro.mi_points = ro.mi_points && o.navigator.localization.mi_initial_points;  // only where they are used
+  const NavRouteOptions ro = RouteOptionsFor(o.route_options, o.navigator);
   VMAP_ASSIGN_OR_RETURN(std::shared_ptr<const NavRoute> route, LoadNavRoute(*store, o.route, ro));
   store.reset();
   VMAP_ASSIGN_OR_RETURN(auto navigator, Navigator::Create(route, o.navigator));

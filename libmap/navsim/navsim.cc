@@ -379,8 +379,7 @@ StatusOr<SimRunSummary> RunNavSim(const SimRunOptions& o, const SimRunProgressFn
   OpenOptions open;
   open.read_only = true;
   VMAP_ASSIGN_OR_RETURN(auto store, MapStore::Open(o.map_path, open));
-  NavRouteOptions ro = o.route_options;
-  ro.mi_points = ro.mi_points && o.navigator.localization.mi_initial_points;  // only where they are used
+  const NavRouteOptions ro = RouteOptionsFor(o.route_options, o.navigator);
   VMAP_ASSIGN_OR_RETURN(std::shared_ptr<const NavRoute> route, LoadNavRoute(*store, o.route, ro));
   VMAP_ASSIGN_OR_RETURN(sim::World world, sim::LoadWorld(o.world_file));
   sim::LightSpec light;
