@@ -230,6 +230,24 @@ TEST(Navigator, MiLocalizesByPointsAndByMiWhereThePointsShareTooFew) {
 
 // Key images of plain walls have no ORB points (the full-size corridor: 24 of 107). Where some
 // have them the route still localizes by points (those without score 0); with none at all, by MI.
+// navd run, navd replay and RunNavSim load MI routes' ORB points only where initial localization
+// uses them; every other route option passes through.
+TEST(Navigator, RouteOptionsLoadMiPointsOnlyWhereLocalizationUsesThem) {
+  NavRouteOptions ro;
+  ro.family = KeyFamily::kMi;
+  ro.max_orb = 321;
+  NavigatorOptions o;
+  EXPECT_TRUE(RouteOptionsFor(ro, o).mi_points);
+  o.localization.mi_initial_points = false;
+  EXPECT_FALSE(RouteOptionsFor(ro, o).mi_points);
+  o.localization.mi_initial_points = true;
+  ro.mi_points = false;  // the caller's own choice stands
+  EXPECT_FALSE(RouteOptionsFor(ro, o).mi_points);
+  const NavRouteOptions out = RouteOptionsFor(ro, o);
+  EXPECT_EQ(out.family, KeyFamily::kMi);
+  EXPECT_EQ(out.max_orb, 321);
+}
+
 TEST(Navigator, MiLocalizesByPointsWhereSomeKeyImagesHaveNone) {
   const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kMi);
   const auto loaded = Load(t.map);
