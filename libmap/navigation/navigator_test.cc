@@ -228,8 +228,6 @@ TEST(Navigator, MiLocalizesByPointsAndByMiWhereThePointsShareTooFew) {
   EXPECT_FALSE(blank->ok);
 }
 
-// Key images of plain walls have no ORB points (the full-size corridor: 24 of 107). Where some
-// have them the route still localizes by points (those without score 0); with none at all, by MI.
 // navd run, navd replay and RunNavSim load MI routes' ORB points only where initial localization
 // uses them; every other route option passes through.
 TEST(Navigator, RouteOptionsLoadMiPointsOnlyWhereLocalizationUsesThem) {
@@ -248,6 +246,8 @@ TEST(Navigator, RouteOptionsLoadMiPointsOnlyWhereLocalizationUsesThem) {
   EXPECT_EQ(out.max_orb, 321);
 }
 
+// Key images of plain walls have no ORB points (the full-size corridor: 24 of 107). Where some
+// have them the route still localizes by points (those without score 0); with none at all, by MI.
 TEST(Navigator, MiLocalizesByPointsWhereSomeKeyImagesHaveNone) {
   const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kMi);
   const auto loaded = Load(t.map);
