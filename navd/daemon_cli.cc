@@ -91,7 +91,8 @@ const char* const kNavigationKeys[] = {"db",
                                        "servo-gain",
                                        "servo-max-omega",
                                        "lost-seconds",
-                                       "relocalize-seconds"};
+                                       "relocalize-seconds",
+                                       "view-ahead-window"};
 
 // The keys only `navd run` uses: the navigation keys and the robot run's own.
 std::set<std::string> RunOnlyKeys() {

@@ -49,6 +49,7 @@ turn-speed: 0.1
 servo-gain: 0.8
 servo-max-omega: 0.5
 lost-seconds: 2
+view-ahead-window: 5
 relocalize_seconds: 4
 camera-lost-ms: 2500
 serve: yes
@@ -123,6 +124,7 @@ TEST(ConfigTest, EveryKeyIsParsed) {
   EXPECT_DOUBLE_EQ(c.navigator.weights.lambda, 0.8);
   EXPECT_DOUBLE_EQ(c.navigator.velocity.max_omega, 0.5);
   EXPECT_DOUBLE_EQ(c.navigator.localization.lost_seconds, 2.0);
+  EXPECT_EQ(c.navigator.localization.view_ahead_window, 5);
   EXPECT_DOUBLE_EQ(c.navigator.localization.relocalize_seconds, 4.0);
   EXPECT_DOUBLE_EQ(c.camera_lost_s, 2.5);
   EXPECT_TRUE(c.serve);

@@ -17,7 +17,8 @@ vmap_add_test(vmap_navigation_test
   SOURCES control_test.cc navigator_test.cc
   LIBS vmap_navigation vmap_teach_fixture vmap_sim)
 
-# Open-loop replay (navd replay) on a teach run of the simulator (the fixture is libmap/navsim's).
+# Open-loop replay (navd replay) on a teach run of the simulator (the fixture is libmap/navsim's)
+# and on the real office sequence of ../shared/data (skipped where it is absent).
 vmap_add_test(vmap_replay_test
   SOURCES replay_test.cc
-  LIBS vmap_navigation vmap_navsim_testing opencv_imgcodecs opencv_imgproc)
+  LIBS vmap_navigation vmap_ops vmap_navsim_testing opencv_imgcodecs opencv_imgproc)

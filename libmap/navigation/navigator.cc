@@ -42,6 +42,9 @@ Status LocalizationOptions::Validate() const {
   if (!(lost_seconds > 0)) return InvalidArgument("lost_seconds must be > 0");
   if (!(relocalize_seconds >= 0)) return InvalidArgument("relocalize_seconds must be >= 0");
   if (relocalize_window < 0) return InvalidArgument("relocalize_window must be >= 0");
+  if (view_ahead_window < 0) return InvalidArgument("view_ahead_window must be >= 0");
+  if (!(view_ahead_fraction >= 0 && view_ahead_fraction <= 1)) return InvalidArgument("view_ahead_fraction must be in [0, 1]");
+  if (!(view_ahead_ratio >= 1)) return InvalidArgument("view_ahead_ratio must be >= 1");
   if (!(min_switch_fraction >= 0 && min_switch_fraction <= 1)) return InvalidArgument("min_switch_fraction must be in [0, 1]");
   if (!(max_switch_wait_m >= 0)) return InvalidArgument("max_switch_wait_m must be >= 0");
   if (min_two_view < 0) return InvalidArgument("min_two_view must be >= 0");
@@ -133,6 +136,7 @@ struct Navigator::Impl {
   bool started = false;
   int prev = -1;  // route position of I_P; I_N = prev + 1
   int switch_votes = 0;
+  int view_ahead_votes = 0;  // consecutive frames sharing little with I_N and I_NN (ViewAhead)
   double last_v = 0;  // the forward speed last commanded
   bool last_switch_by_low_mi = false;  // MI: the last switch was by the "both below epsilon" rule
   std::optional<double> last_t;
@@ -1215,6 +1219,44 @@ struct Navigator::Impl {
     return three ? "three-view" : two ? "two-view" : "";
   }
 
+  // LocalizationOptions::view_ahead_window: the first key image of the segment the view has run
+  // ahead into, or nullopt (checked at most once per switch_frames frames while the view shares
+  // little with I_N and I_NN).
+  std::optional<int> ViewAhead(const Current& c, const Measure& m, bool with_odometry) {
+    const auto& lo = o.localization;
+    if (lo.view_ahead_window <= 0 || with_odometry || family_is_mi() || prev + 2 >= n_keys() ||
+        std::max(m.two_n, m.two_nn) >= lo.view_ahead_fraction * KeyFeatures(prev + 1)) {
+      view_ahead_votes = 0;
+      return std::nullopt;
+    }
+    if (++view_ahead_votes < std::max(1, lo.switch_frames)) return std::nullopt;
+    view_ahead_votes = 0;
+    current_orb_.reset();
+    std::map<int, double> scores;
+    auto score = [&](int k) {
+      auto it = scores.find(k);
+      return it != scores.end() ? it->second : scores.emplace(k, Score(c, k)).first->second;
+    };
+    // One key image on is the image rules' to make: only a best past I_NN counts, and the new I_P
+    // is past I_N. (Tried on frames with odometry too: in the simulator's room, lines + points, a
+    // walker in view, the rule moved on one key image where the two-view rule would have waited,
+    // the place was lost with it and the run went 14.5 cm wide against 3.5.)
+    const int last = std::min(n_keys() - 1, prev + 2 + lo.view_ahead_window);
+    int best = prev + 2;
+    for (int k = prev + 3; k <= last; ++k) {
+      if (score(k) > score(best)) best = k;
+    }
+    // And it must score view_ahead_ratio times I_N and I_NN: the scores count descriptor matches,
+    // which a repeated pattern shares with other key images too (with odometry, the simulator's
+    // room, lines, the view at I_N: a key image 0.5 m on scored 35 against I_N's 31, and the
+    // place was 0.53 m ahead after the move; in the office sequence the views that had run ahead
+    // scored 3-18 times I_N and I_NN).
+    const double bar = lo.view_ahead_ratio * std::max(score(prev + 1), score(prev + 2));
+    if (best < prev + 3 || score(best) < lo.min_two_view || score(best) < bar) return std::nullopt;
+    const int j = best + 1 < n_keys() && score(best + 1) > score(best - 1) ? best + 1 : best - 1;
+    return std::min(best, j);
+  }
+
   bool Collapsed(const Measure& m) const {
     // The last metre faces the route's end wall, whose views share little (a plain wall, the
     // edge of a notice board): where the place is known the robot finishes it by odometry.
@@ -1325,8 +1367,17 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   }
 
   Impl::Measure m = s.family_is_mi() ? s.MeasureMi(c) : s.MeasureLines(c);
+  // The view ran ahead of (I_N, I_NN) (LocalizationOptions::view_ahead_window): the navigator
+  // moves on to where it is, and measures again there.
+  const auto view_ahead = s.ViewAhead(c, m, odometry.has_value());
+  if (view_ahead) {
+    switches_ += *view_ahead - s.prev;
+    out.switched = true;
+    s.EnterSegment(*view_ahead, false);
+    m = s.MeasureLines(c);
+  }
   // Successive localization: switch after `switch_frames` consecutive frames meet a criterion.
-  out.switch_rule = s.SwitchCriterion(m);
+  out.switch_rule = view_ahead ? "" : s.SwitchCriterion(m);
   out.edge_fraction_measured = m.edge_fraction;
   if (m.edge_fraction) out.edge_fraction_source = s.family_is_mi() ? "zoom" : m.place_by_lines ? "lines" : "corners";
   s.since_switch += travelled;
@@ -1461,6 +1512,7 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   } else {
     s.switch_votes = 0;
   }
+  if (view_ahead) out.switch_rule = "view-ahead";
   out.prev = s.prev;
   out.next = s.prev + 1;
   out.place_m = s.since_switch;

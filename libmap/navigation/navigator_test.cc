@@ -1086,6 +1086,15 @@ TEST(Navigator, RefusesExpansionOptionsOutOfRange) {
   o = {};
   o.localization.view_rotation_min_response = 1;
   refused(o, "view_rotation_min_response");
+  o = {};
+  o.localization.view_ahead_window = -1;
+  refused(o, "view_ahead_window");
+  o = {};
+  o.localization.view_ahead_fraction = 1.5;
+  refused(o, "view_ahead_fraction");
+  o = {};
+  o.localization.view_ahead_ratio = 0.5;
+  refused(o, "view_ahead_ratio");
 }
 
 TEST(Navigator, RefusesAWrongSizedImageAndAMissingRoute) {

@@ -1,14 +1,20 @@
 // Open-loop replay: a teach run replayed against its own map localizes on every frame, passes the
-// key images in order and ends; bad folders are refused with the file named.
+// key images in order and ends; a real recording follows its key images; bad folders are refused
+// with the file named.
 #include "libmap/navigation/replay.h"
 
+#include <algorithm>
 #include <fstream>
+#include <functional>
+#include <string_view>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "libmap/core/files.h"
+#include "libmap/mapping/select_keys.h"
+#include "libmap/ops/import.h"
 #include "libmap/navsim/teach_cache.h"
 #include "libmap/store/map_store.h"
 
@@ -148,6 +154,162 @@ std::string FamilyName(const ::testing::TestParamInfo<KeyFamily>& p) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Families, ReplayTeach,
+                         ::testing::Values(KeyFamily::kLinesPoints, KeyFamily::kLines, KeyFamily::kMi), FamilyName);
+
+// How a replay followed its views along the key images. `teach_frame(i)`: where in the teach
+// sequence replayed frame i was taken (fractional between two teach frames); its segment is the
+// k with keys[k] <= teach_frame(i) < keys[k + 1], and `lag` is that k less the navigator's I_P.
+struct Follow {
+  int lost = 0;       // frames neither localized nor at the end
+  int behind = 0;     // localized frames 2 or more key images behind the view
+  int worst = 0;      // the largest lag
+  int least = 0;      // the smallest (-1: I_P one key image ahead of the view)
+  int last_prev = 0;  // I_P of the last localized frame
+  bool moved_back = false;
+  bool ended = false;
+};
+Follow FollowOf(const ReplayResult& r, const std::vector<int64_t>& keys, const std::function<double(int64_t)>& teach_frame) {
+  Follow out;
+  for (const auto& f : r.frames) {
+    if (f.step.state == NavState::kEnd) {
+      out.ended = true;
+      continue;
+    }
+    if (f.step.state != NavState::kLocalized) {
+      ++out.lost;
+      continue;
+    }
+    out.moved_back = out.moved_back || f.step.prev < out.last_prev;
+    out.last_prev = f.step.prev;
+    const double at = teach_frame(f.frame);
+    const int view = int(std::upper_bound(keys.begin(), keys.end(), at, [](double x, int64_t k) { return x < double(k); }) -
+                         keys.begin()) - 1;
+    const int lag = view - f.step.prev;
+    out.worst = std::max(out.worst, lag);
+    out.least = std::min(out.least, lag);
+    out.behind += lag >= 2;
+  }
+  return out;
+}
+
+// Frames far apart and no odometry (a recording replayed at a quarter of its teach rate; the
+// lines map's key images are 4-11 frames apart, 6 at the median): the image rules switch one key
+// image per switch_frames frames, slower than the views pass the key images, and only the
+// view-ahead rule (LocalizationOptions::view_ahead_window) keeps up. (The lines + points map of
+// these 80 frames has 8 key images, 12 frames apart: replayed at every 4th frame the image rules
+// keep up, at every 10th there are 8 frames to replay. The office test below replays it.)
+TEST(ReplayTeachLines, FramesFarApartWithoutOdometryFollowTheKeyImages) {
+  const auto maps = Teach();
+  ASSERT_FALSE(maps.maps.empty());
+  const auto* map = maps.Find(KeyFamily::kLines);
+  ASSERT_NE(map, nullptr);
+  const std::vector<int64_t> keys = KeyFrames(map->map);
+  ASSERT_GE(keys.size(), 12u);
+  const fs::path dir = TestDir();
+  constexpr int every = 4;
+  for (int64_t i = 0; i < kMapFrames; i += every) {
+    char name[32];
+    std::snprintf(name, sizeof name, "%06lld.png", static_cast<long long>(i));
+    fs::create_symlink(maps.recording / "frames" / name, dir / name);
+  }
+  auto replay = [&](int window) {
+    ReplayOptions o;
+    o.map_path = map->map;
+    o.route = "teach";
+    o.images_dir = dir;
+    o.fps = 7.5 / every;
+    o.navigator.localization.view_ahead_window = window;
+    auto r = RunReplay(o);
+    EXPECT_TRUE(r.ok()) << r.status().ToString();
+    return r.ok() ? *r : ReplayResult{};
+  };
+  auto teach_frame = [&](int64_t i) { return double(i * every); };
+  const ReplayResult on = replay(LocalizationOptions{}.view_ahead_window);
+  const ReplayResult off = replay(0);
+  ASSERT_EQ(on.frames.size(), size_t((kMapFrames + every - 1) / every));
+  const Follow a = FollowOf(on, keys, teach_frame), b = FollowOf(off, keys, teach_frame);
+  int moved_on = 0;
+  for (const auto& f : on.frames) moved_on += std::string_view(f.step.switch_rule) == "view-ahead";
+  EXPECT_GE(moved_on, 1);
+  EXPECT_FALSE(a.moved_back);
+  EXPECT_EQ(a.lost, 0);
+  EXPECT_GE(a.least, -1) << "I_P ahead of the view";
+  EXPECT_LE(a.worst, 2);
+  EXPECT_TRUE(a.ended || a.last_prev >= int(keys.size()) - 3) << "did not follow the views to the route's end";
+  // Without the rule the navigator falls behind the views.
+  EXPECT_GT(b.worst, a.worst);
+  std::printf("[ result ] lines, every %d-th frame, no odometry: %zu key images, %d moved on by view-ahead; at most %d "
+              "key images behind (%d without the rule), %d frames 2 or more behind (%d)\n",
+              every, keys.size(), moved_on, a.worst, b.worst, a.behind, b.behind);
+}
+
+// A real recording: the 640x480 handheld office sequence (../shared/data/real/office_realsense),
+// its even frames mapped with each family and its odd frames replayed, so that every view lies
+// between two teach frames and none is a key image. The walk-through pans, tilts and blurs where
+// the line families put key images on consecutive teach frames; the navigator must follow the
+// views along the key images all the same.
+class ReplayOffice : public ::testing::TestWithParam<KeyFamily> {};
+
+TEST_P(ReplayOffice, OddFramesFollowTheKeyImagesOfTheEvenOnes) {
+  const fs::path rgb = fs::path(VMAP_SHARED_DATA_DIR) / "real" / "office_realsense" / "rgb";
+  if (!fs::exists(rgb)) GTEST_SKIP() << rgb << " is not here";
+  const fs::path dir = TestDir();
+  std::vector<fs::path> frames;
+  for (const auto& e : fs::directory_iterator(rgb)) frames.push_back(e.path());
+  std::sort(frames.begin(), frames.end());
+  ASSERT_EQ(frames.size(), 194u);
+  fs::create_directories(dir / "odd");
+  for (size_t i = 1; i < frames.size(); i += 2) fs::create_symlink(frames[i], dir / "odd" / frames[i].filename());
+  // The sequence has no calibration; its README's guess for a RealSense D435 colour stream.
+  std::ofstream(dir / "camera.yaml") << "%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\n"
+                                        "camera_matrix: !!opencv-matrix\n  rows: 3\n  cols: 3\n  dt: d\n"
+                                        "  data: [615., 0., 320., 0., 615., 240., 0., 0., 1.]\n";
+  ImportOptions io;
+  io.map_path = dir / "map.db";
+  io.name = "teach";
+  io.images_dir = rgb;
+  io.camera_file = dir / "camera.yaml";
+  io.every = 2;
+  io.reference = true;
+  ASSERT_TRUE(RunImport(io).ok());
+  SelectKeysOptions so;
+  so.map_path = io.map_path;
+  so.sequence = "teach";
+  so.family = GetParam();
+  auto sel = RunSelectKeys(so);
+  ASSERT_TRUE(sel.ok()) << sel.status().ToString();
+  const std::vector<int64_t> keys = KeyFrames(io.map_path);
+  ASSERT_EQ(keys, sel->key_frames);
+  ASSERT_GE(keys.size(), 10u);
+
+  ReplayOptions o;
+  o.map_path = io.map_path;
+  o.route = "teach";
+  o.images_dir = dir / "odd";
+  auto r = RunReplay(o);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  ASSERT_EQ(r->frames.size(), 97u);
+  EXPECT_FALSE(r->summary.failed);
+  EXPECT_EQ(r->summary.relocalizations, 0);
+  // Odd frame i (the folder's i-th) was taken between teach frames i and i + 1. The navigator's
+  // I_P is the key image before it, or one or two behind where the switch rules have not
+  // confirmed the view's passing I_N yet; without the view-ahead rule the line families stayed
+  // on one edge for 70-85 of the 97 frames, up to 37 key images behind.
+  const Follow f = FollowOf(*r, keys, [](int64_t i) { return double(i) + 0.5; });
+  EXPECT_FALSE(f.moved_back);
+  EXPECT_GE(f.least, -1) << "I_P ahead of the view";
+  EXPECT_LE(f.lost, 3);
+  EXPECT_LE(f.worst, 4) << "fell behind the view by " << f.worst << " key images";
+  EXPECT_LE(f.behind, 15) << "frames 2 or more key images behind";
+  EXPECT_TRUE(f.ended || f.last_prev >= int(keys.size()) - 5) << "did not follow the views to the route's end";
+  std::printf("[ result ] office, %s: %zu key images, %d switches, %lld localized, %d frames 2 or more key images "
+              "behind (at most %d), end %s, processing %.1f ms median\n",
+              KeyFamilyName(GetParam()), keys.size(), r->summary.key_switches,
+              static_cast<long long>(r->summary.localized_frames), f.behind, f.worst,
+              r->summary.reached_end ? "seen" : "not seen", r->summary.processing_ms_median);
+}
+
+INSTANTIATE_TEST_SUITE_P(Families, ReplayOffice,
                          ::testing::Values(KeyFamily::kLinesPoints, KeyFamily::kLines, KeyFamily::kMi), FamilyName);
 
 TEST(ReplayInput, AnImageOfAnotherSizeIsRefusedByName) {
