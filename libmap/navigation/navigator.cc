@@ -594,10 +594,17 @@ struct Navigator::Impl {
     return acc;
   }
 
-  // The taught path still ahead of the robot's place: the edges from I_P on less since_switch.
+  // The taught path still ahead of the robot's place: the edges from I_P on less since_switch;
+  // infinite where an edge ahead has no taught length (a map without odometry: taken as 0, every
+  // place was within kBlindFinishM of the end, and an MI replay sharing nothing with its key
+  // images, normalized MI 0.01 for 7 s, was never lost).
   double RemainingRoute() const {
     double left = 0;
-    for (int q = prev; q + 1 < n_keys(); ++q) left += std::max(0.0, route.edges[size_t(q)].length_m);
+    for (int q = prev; q + 1 < n_keys(); ++q) {
+      const double len = route.edges[size_t(q)].length_m;
+      if (len < 0) return std::numeric_limits<double>::infinity();
+      left += len;
+    }
     return left - since_switch;
   }
 
@@ -1224,8 +1231,10 @@ struct Navigator::Impl {
   // little with I_N and I_NN).
   std::optional<int> ViewAhead(const Current& c, const Measure& m, bool with_odometry) {
     const auto& lo = o.localization;
-    if (lo.view_ahead_window <= 0 || with_odometry || family_is_mi() || prev + 2 >= n_keys() ||
-        std::max(m.two_n, m.two_nn) >= lo.view_ahead_fraction * KeyFeatures(prev + 1)) {
+    // Little: for MI, normalized MI (by the view's own) under view_ahead_fraction with both.
+    const bool little = family_is_mi() ? std::max(m.mi_n, m.mi_nn) < lo.view_ahead_fraction
+                                       : std::max(m.two_n, m.two_nn) < lo.view_ahead_fraction * KeyFeatures(prev + 1);
+    if (lo.view_ahead_window <= 0 || with_odometry || prev + 2 >= n_keys() || !little) {
       view_ahead_votes = 0;
       return std::nullopt;
     }
@@ -1252,7 +1261,8 @@ struct Navigator::Impl {
     // place was 0.53 m ahead after the move; in the office sequence the views that had run ahead
     // scored 3-18 times I_N and I_NN).
     const double bar = lo.view_ahead_ratio * std::max(score(prev + 1), score(prev + 2));
-    if (best < prev + 3 || score(best) < lo.min_two_view || score(best) < bar) return std::nullopt;
+    const double floor = family_is_mi() ? lo.min_initial_mi_ratio : double(lo.min_two_view);
+    if (best < prev + 3 || score(best) < floor || score(best) < bar) return std::nullopt;
     const int j = best + 1 < n_keys() && score(best + 1) > score(best - 1) ? best + 1 : best - 1;
     return std::min(best, j);
   }
@@ -1374,7 +1384,7 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
     switches_ += *view_ahead - s.prev;
     out.switched = true;
     s.EnterSegment(*view_ahead, false);
-    m = s.MeasureLines(c);
+    m = s.family_is_mi() ? s.MeasureMi(c) : s.MeasureLines(c);
   }
   // Successive localization: switch after `switch_frames` consecutive frames meet a criterion.
   out.switch_rule = view_ahead ? "" : s.SwitchCriterion(m);
@@ -1547,19 +1557,23 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
 
   // End of route: I_N is the last key image (no I_NN).
   if (s.prev + 2 >= s.n_keys()) {
-    bool end = !s.end_segment_armed || !odometry;
-    if (!end) {
+    // The image says the robot is at the last key image's place when the current view is
+    // nearly that image: MI normalized by I_a's own above 0.9, or most of its features matched.
+    // (The switch onto the last edge may come late, after I_P's place: MI's rule switches about
+    // halfway to I_NN, so the odometry length alone can overshoot.)
+    const int features = s.KeyFeatures(s.prev + 1);
+    // On the frame that switched onto the last edge, the measurement against the new I_N (the
+    // last key image) is the one made against I_NN.
+    const double mi_last = out.switched ? m.mi_nn : m.mi_n;
+    const int shared_last = out.switched ? m.two_nn : m.two_n;
+    const bool at_last = s.family_is_mi() ? mi_last >= 0.9 : features > 0 && shared_last >= 0.7 * features;
+    // Without an odometry length to drive (a map or a replay without odometry) the view alone
+    // says when the end is reached. (Ending on the switch onto the last edge, a replay of the
+    // desk sequence's odd frames, lines + points, ended at frame 177 of 368: its last edge is
+    // 200 teach frames long.)
+    bool end = at_last;
+    if (s.end_segment_armed && odometry) {
       if (!out.switched) s.end_remaining -= travelled;
-      // The image says the robot is at the last key image's place when the current view is
-      // nearly that image: MI normalized by I_a's own above 0.9, or most of its features matched.
-      // (The switch onto the last edge may come late, after I_P's place: MI's rule switches about
-      // halfway to I_NN, so the odometry length alone can overshoot.)
-      const int features = s.KeyFeatures(s.prev + 1);
-      // On the frame that switched onto the last edge, the measurement against the new I_N (the
-      // last key image) is the one made against I_NN.
-      const double mi_last = out.switched ? m.mi_nn : m.mi_n;
-      const int shared_last = out.switched ? m.two_nn : m.two_n;
-      const bool at_last = s.family_is_mi() ? mi_last >= 0.9 : features > 0 && shared_last >= 0.7 * features;
       end = s.end_remaining <= 0 || at_last;
       if (s.family_is_mi() && s.Anchored()) {
         // MI normalized by I_a's own is above 1 on most frames in low light (room, light 0.7: the

@@ -243,31 +243,32 @@ struct LocalizationOptions {
   // Relocalization after lost scores only the key images within this many of the I_P where the
   // route was lost (the robot stood still since); 0 = the whole route, as the initial one.
   int relocalize_window = 4;
-  // vmap rule (lines, lines+points): the view ran ahead of (I_N, I_NN). The image rules switch
-  // one key image per switch_frames frames, and where key images lie closer than the view moves
-  // in that time (a fast turn, blurred frames: select-keys puts a key image on each) they fall
-  // behind; two or more key images behind, the view shares few features with I_N and I_NN alike
-  // and no rule moves on (a handheld office sequence, its odd frames replayed against a map of
-  // its even ones, no odometry: lines stayed on its first edge for all 97 frames, lines + points
-  // on one edge for its last 73, 21 key images behind, never lost: a few shared features stayed
-  // above the lost bar). Where the features shared with I_N and I_NN both stay under view_ahead_fraction of
-  // I_N's own for switch_frames frames, the key images up to view_ahead_window past I_NN are
-  // scored as initial localization scores them; the best, when it is past I_NN, scores at least
-  // min_two_view and view_ahead_ratio times I_N and I_NN, sets (I_P, I_N) with its better
-  // neighbour (switch rule "view-ahead"; the place along the edge is then unknown, as after a
-  // relocalization). Only on frames without odometry: with it the odometry rules catch up
-  // (odometry_switch_factor, and the catch-up after a switch), and in the simulator this rule
-  // moved on 2-3 key images where the robot was not ahead (a walker or the light took the view's
-  // features; full size, seed 1: 3 of the 36 line-family runs, two of them 2.5 -> 8.4 and 9.4
-  // cm). 0 = off.
+  // vmap rule: the view ran ahead of (I_N, I_NN). The image rules switch one key image per
+  // switch_frames frames, and where key images lie closer than the view moves in that time (a
+  // fast turn, blurred frames: select-keys puts a key image on each) they fall behind; two or
+  // more key images behind, the view shares few features with I_N and I_NN alike and no rule
+  // moves on (a handheld office sequence, its odd frames replayed against a map of its even
+  // ones, no odometry: lines stayed on its first edge for all 97 frames, lines + points on one
+  // edge for its last 73, 21 key images behind, never lost: a few shared features stayed above
+  // the lost bar). Where the features shared with I_N and I_NN (MI: normalized MI with both)
+  // stay under view_ahead_fraction of I_N's own for switch_frames frames, the key images up to
+  // view_ahead_window past I_NN are scored as initial localization scores them; the best, when
+  // it is past I_NN, scores at least min_two_view (MI: min_initial_mi_ratio) and
+  // view_ahead_ratio times I_N and I_NN, sets (I_P, I_N) with its better neighbour (switch rule
+  // "view-ahead"; the place along the edge is then unknown, as after a relocalization). Only on
+  // frames without odometry: with it the odometry rules catch up (odometry_switch_factor, and
+  // the catch-up after a switch), and in the simulator this rule moved on 2-3 key images where
+  // the robot was not ahead (a walker or the light took the view's features; full size, seed 1:
+  // 3 of the 36 line-family runs, two of them 2.5 -> 8.4 and 9.4 cm). 0 = off.
   int view_ahead_window = 3;
   double view_ahead_fraction = 0.25;
   double view_ahead_ratio = 2.0;
   // End of route: with I_N the last key image there is no I_NN to switch on; the robot drives on
   // for the odometry length of the last edge from the moment it switched onto it (half of it
-  // when the run started in that segment), or stops at once when the map has no odometry; it
-  // also stops when the view is nearly the last key image (normalized MI >= 0.9, or 70 % of its
-  // features matched).
+  // when the run started in that segment); it also stops when the view is nearly the last key
+  // image (normalized MI >= 0.9, or 70 % of its features matched), and only then where the map
+  // or the frame has no odometry (before 23 December it stopped on the switch onto the last edge
+  // there).
   Status Validate() const;
 };
 

@@ -167,11 +167,13 @@ struct Follow {
   int last_prev = 0;  // I_P of the last localized frame
   bool moved_back = false;
   bool ended = false;
+  int64_t first_end = -1;  // the first frame in state end
 };
 Follow FollowOf(const ReplayResult& r, const std::vector<int64_t>& keys, const std::function<double(int64_t)>& teach_frame) {
   Follow out;
   for (const auto& f : r.frames) {
     if (f.step.state == NavState::kEnd) {
+      if (!out.ended) out.first_end = f.frame;
       out.ended = true;
       continue;
     }
@@ -243,74 +245,121 @@ TEST(ReplayTeachLines, FramesFarApartWithoutOdometryFollowTheKeyImages) {
               every, keys.size(), moved_on, a.worst, b.worst, a.behind, b.behind);
 }
 
-// A real recording: the 640x480 handheld office sequence (../shared/data/real/office_realsense),
-// its even frames mapped with each family and its odd frames replayed, so that every view lies
-// between two teach frames and none is a key image. The walk-through pans, tilts and blurs where
-// the line families put key images on consecutive teach frames; the navigator must follow the
-// views along the key images all the same.
-class ReplayOffice : public ::testing::TestWithParam<KeyFamily> {};
-
-TEST_P(ReplayOffice, OddFramesFollowTheKeyImagesOfTheEvenOnes) {
-  const fs::path rgb = fs::path(VMAP_SHARED_DATA_DIR) / "real" / "office_realsense" / "rgb";
-  if (!fs::exists(rgb)) GTEST_SKIP() << rgb << " is not here";
-  const fs::path dir = TestDir();
+// A real recording, its even frames imported with `camera_yaml` and mapped with `family`, its odd
+// frames replayed (no odometry), so that every view lies between two teach frames and none is a
+// key image. Empty `keys` (and a GoogleTest failure) where a step failed.
+struct RealReplay {
+  std::vector<int64_t> keys;
+  ReplayResult result;
+};
+RealReplay ReplayOddFrames(const fs::path& images, const std::string& camera_yaml, KeyFamily family, const fs::path& dir) {
+  RealReplay out;
   std::vector<fs::path> frames;
-  for (const auto& e : fs::directory_iterator(rgb)) frames.push_back(e.path());
+  for (const auto& e : fs::directory_iterator(images)) frames.push_back(e.path());
   std::sort(frames.begin(), frames.end());
-  ASSERT_EQ(frames.size(), 194u);
   fs::create_directories(dir / "odd");
   for (size_t i = 1; i < frames.size(); i += 2) fs::create_symlink(frames[i], dir / "odd" / frames[i].filename());
-  // The sequence has no calibration; its README's guess for a RealSense D435 colour stream.
-  std::ofstream(dir / "camera.yaml") << "%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\n"
-                                        "camera_matrix: !!opencv-matrix\n  rows: 3\n  cols: 3\n  dt: d\n"
-                                        "  data: [615., 0., 320., 0., 615., 240., 0., 0., 1.]\n";
+  std::ofstream(dir / "camera.yaml") << camera_yaml;
   ImportOptions io;
   io.map_path = dir / "map.db";
   io.name = "teach";
-  io.images_dir = rgb;
+  io.images_dir = images;
   io.camera_file = dir / "camera.yaml";
   io.every = 2;
   io.reference = true;
-  ASSERT_TRUE(RunImport(io).ok());
+  auto imported = RunImport(io);
+  EXPECT_TRUE(imported.ok()) << imported.status().ToString();
+  if (!imported.ok()) return out;
   SelectKeysOptions so;
   so.map_path = io.map_path;
   so.sequence = "teach";
-  so.family = GetParam();
+  so.family = family;
   auto sel = RunSelectKeys(so);
-  ASSERT_TRUE(sel.ok()) << sel.status().ToString();
-  const std::vector<int64_t> keys = KeyFrames(io.map_path);
-  ASSERT_EQ(keys, sel->key_frames);
-  ASSERT_GE(keys.size(), 10u);
-
+  EXPECT_TRUE(sel.ok()) << sel.status().ToString();
+  if (!sel.ok()) return out;
   ReplayOptions o;
   o.map_path = io.map_path;
   o.route = "teach";
   o.images_dir = dir / "odd";
   auto r = RunReplay(o);
-  ASSERT_TRUE(r.ok()) << r.status().ToString();
-  ASSERT_EQ(r->frames.size(), 97u);
-  EXPECT_FALSE(r->summary.failed);
-  EXPECT_EQ(r->summary.relocalizations, 0);
-  // Odd frame i (the folder's i-th) was taken between teach frames i and i + 1. The navigator's
-  // I_P is the key image before it, or one or two behind where the switch rules have not
-  // confirmed the view's passing I_N yet; without the view-ahead rule the line families stayed
-  // on one edge for 70-85 of the 97 frames, up to 37 key images behind.
-  const Follow f = FollowOf(*r, keys, [](int64_t i) { return double(i) + 0.5; });
+  EXPECT_TRUE(r.ok()) << r.status().ToString();
+  if (!r.ok()) return out;
+  out.keys = KeyFrames(io.map_path);
+  EXPECT_EQ(out.keys, sel->key_frames);
+  out.result = *r;
+  return out;
+}
+
+// Odd frame i (the folder's i-th) was taken between teach frames i and i + 1. The navigator's I_P
+// is the key image before it, or one or two behind where the switch rules have not confirmed the
+// view's passing I_N yet.
+void ExpectFollowed(const RealReplay& r, const char* what, int max_behind_frames) {
+  ASSERT_GE(r.keys.size(), 9u);
+  EXPECT_FALSE(r.result.summary.failed);
+  EXPECT_EQ(r.result.summary.relocalizations, 0);
+  const Follow f = FollowOf(r.result, r.keys, [](int64_t i) { return double(i) + 0.5; });
   EXPECT_FALSE(f.moved_back);
   EXPECT_GE(f.least, -1) << "I_P ahead of the view";
   EXPECT_LE(f.lost, 3);
   EXPECT_LE(f.worst, 4) << "fell behind the view by " << f.worst << " key images";
-  EXPECT_LE(f.behind, 15) << "frames 2 or more key images behind";
-  EXPECT_TRUE(f.ended || f.last_prev >= int(keys.size()) - 5) << "did not follow the views to the route's end";
-  std::printf("[ result ] office, %s: %zu key images, %d switches, %lld localized, %d frames 2 or more key images "
+  EXPECT_LE(f.behind, max_behind_frames) << "frames 2 or more key images behind";
+  EXPECT_TRUE(f.ended || f.last_prev >= int(r.keys.size()) - 5) << "did not follow the views to the route's end";
+  // Without odometry the end is the view's to see: at the last key image's place, not on the
+  // switch onto the last edge (the desk's lines + points map: its last edge is 200 frames long).
+  if (f.ended) {
+    EXPECT_GE(f.first_end, r.keys.back() - 4) << "ended before the last key image's place";
+  }
+  std::printf("[ result ] %s: %zu key images, %d switches, %lld of %zu localized, %d frames 2 or more key images "
               "behind (at most %d), end %s, processing %.1f ms median\n",
-              KeyFamilyName(GetParam()), keys.size(), r->summary.key_switches,
-              static_cast<long long>(r->summary.localized_frames), f.behind, f.worst,
-              r->summary.reached_end ? "seen" : "not seen", r->summary.processing_ms_median);
+              what, r.keys.size(), r.result.summary.key_switches, static_cast<long long>(r.result.summary.localized_frames),
+              r.result.frames.size(), f.behind, f.worst, r.result.summary.reached_end ? "seen" : "not seen",
+              r.result.summary.processing_ms_median);
+}
+
+// The 640x480 handheld office sequence (../shared/data/real/office_realsense, 194 frames). The
+// walk-through pans, tilts and blurs where the line families put key images on consecutive teach
+// frames; without the view-ahead rule they stayed on one edge for 73-97 of the 97 frames, up to
+// 37 key images behind.
+class ReplayOffice : public ::testing::TestWithParam<KeyFamily> {};
+
+TEST_P(ReplayOffice, OddFramesFollowTheKeyImagesOfTheEvenOnes) {
+  const fs::path rgb = fs::path(VMAP_SHARED_DATA_DIR) / "real" / "office_realsense" / "rgb";
+  if (!fs::exists(rgb)) GTEST_SKIP() << rgb << " is not here";
+  // The sequence has no calibration; its README's guess for a RealSense D435 colour stream.
+  const RealReplay r = ReplayOddFrames(rgb,
+                                       "%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\n"
+                                       "camera_matrix: !!opencv-matrix\n  rows: 3\n  cols: 3\n  dt: d\n"
+                                       "  data: [615., 0., 320., 0., 615., 240., 0., 0., 1.]\n",
+                                       GetParam(), TestDir());
+  ASSERT_EQ(r.result.frames.size(), 97u);
+  ExpectFollowed(r, (std::string("office, ") + KeyFamilyName(GetParam())).c_str(), 15);
 }
 
 INSTANTIATE_TEST_SUITE_P(Families, ReplayOffice,
                          ::testing::Values(KeyFamily::kLinesPoints, KeyFamily::kLines, KeyFamily::kMi), FamilyName);
+
+// The 752x480 desk sequence (../shared/data/real/desk_checkerboard, 736 frames, handheld over a
+// checkerboard, a barrel-distorted lens: k1 -0.297, k2 0.081), with its calibration. The line
+// families only: MI, its key images 2 frames apart where the camera nears the board, falls behind
+// and is lost there (see the README, "Since 23 December 15:00").
+class ReplayDesk : public ::testing::TestWithParam<KeyFamily> {};
+
+TEST_P(ReplayDesk, OddFramesFollowTheKeyImagesOfTheEvenOnes) {
+  const fs::path images = fs::path(VMAP_SHARED_DATA_DIR) / "real" / "desk_checkerboard" / "images";
+  if (!fs::exists(images)) GTEST_SKIP() << images << " is not here";
+  const RealReplay r = ReplayOddFrames(images,
+                                       "%YAML:1.0\n---\nimage_width: 752\nimage_height: 480\n"
+                                       "camera_matrix: !!opencv-matrix\n  rows: 3\n  cols: 3\n  dt: d\n"
+                                       "  data: [420.506712, 0., 355.208298, 0., 420.610940, 250.336787, 0., 0., 1.]\n"
+                                       "distortion_coefficients: !!opencv-matrix\n  rows: 1\n  cols: 5\n  dt: d\n"
+                                       "  data: [-0.296609, 0.080818, 0., 0., 0.]\n",
+                                       GetParam(), TestDir());
+  ASSERT_EQ(r.result.frames.size(), 368u);
+  ExpectFollowed(r, (std::string("desk, ") + KeyFamilyName(GetParam())).c_str(), 20);
+}
+
+INSTANTIATE_TEST_SUITE_P(Families, ReplayDesk, ::testing::Values(KeyFamily::kLinesPoints, KeyFamily::kLines),
+                         FamilyName);
 
 TEST(ReplayInput, AnImageOfAnotherSizeIsRefusedByName) {
   const auto maps = Teach();
