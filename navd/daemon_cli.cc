@@ -11,6 +11,7 @@
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <string_view>
 
 #include "libmap/daemon/config.h"
 #include "libmap/daemon/nav_run.h"
@@ -540,11 +541,13 @@ int Replay(DaemonCli& cli) {
       return id.value < 0 ? std::string("-")
                           : std::to_string(id.value) + " (" + std::to_string(frame) + ")";
     };
+    // A switch names its rule where it was not the usual one-key-image step (view-ahead).
+    const std::string_view rule = f.step.switch_rule;
+    const std::string mark = !f.step.switched ? "" : rule == "view-ahead" ? "  switch (view-ahead)" : "  switch";
     std::printf("%6lld  %-16s  %-9s  %-14s  %-14s  %7.3f  %8.4f%s\n", (long long)f.frame,
                 f.name.c_str(), vmap::NavStateName(f.step.state),
                 key(f.prev_key, f.prev_key_frame).c_str(),
-                key(f.next_key, f.next_key_frame).c_str(), f.step.v, f.step.omega,
-                f.step.switched ? "  switch" : "");
+                key(f.next_key, f.next_key_frame).c_str(), f.step.v, f.step.omega, mark.c_str());
   }
   const auto& m = result->summary;
   std::printf(
