@@ -82,7 +82,7 @@ servo-max-omega: 0.6
 # for relocalize-seconds before the run fails (robot stopped).
 lost-seconds: 1.5
 relocalize-seconds: 3
-# Frames without odometry (a replayed recording): where the view shares little
+# Runs without odometry (a replayed recording): where the view shares little
 # with I_N and I_NN (a fast turn, blurred frames), the key images up to this many past I_NN are
 # scored and the navigator moves on to the one the view has run ahead to (0 = off).
 view-ahead-window: 3

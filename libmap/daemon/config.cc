@@ -259,7 +259,7 @@ std::vector<ConfigKey> MakeKeys() {
       "relocalize-seconds", "navd run: after a loss, try to relocalize this long before failing, s",
       [](NavdConfig& c) -> double& { return c.navigator.localization.relocalize_seconds; }));
   k.push_back(Count("view-ahead-window",
-                    "navd run, frames without odometry: where the view shares little with I_N and I_NN, the key "
+                    "navd run, runs without odometry: where the view shares little with I_N and I_NN, the key "
                     "images up to this many past I_NN are scored and the navigator moves on to the one the view has "
                     "run ahead to (3; 0 = off)",
                     [](NavdConfig& c) -> int& { return c.navigator.localization.view_ahead_window; }));

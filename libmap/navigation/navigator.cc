@@ -475,6 +475,10 @@ struct Navigator::Impl {
     since_switch = carried;
     switch_gated = by_switch;
     switch_votes = 0;
+    // The view-ahead votes hold across an image switch (the view that shared little with the old
+    // pair has run further ahead still; reset there too, the CI room's lines at every 4th frame
+    // fell 3 key images behind instead of 2), not across a relocalization or a move.
+    if (!by_switch) view_ahead_votes = 0;
     collapsed_since.reset();
     end_segment_armed = false;
     end_remaining = -1;
@@ -1228,7 +1232,9 @@ struct Navigator::Impl {
 
   // LocalizationOptions::view_ahead_window: the first key image of the segment the view has run
   // ahead into, or nullopt (checked at most once per switch_frames frames while the view shares
-  // little with I_N and I_NN).
+  // little with I_N and I_NN). `with_odometry`: the run has had odometry (a frame whose odometry
+  // read failed does not turn the rule on). A move resets the lost timer (EnterSegment), but each
+  // moves two key images or more, so it cannot hold off a loss for long.
   std::optional<int> ViewAhead(const Current& c, const Measure& m, bool with_odometry) {
     const auto& lo = o.localization;
     // Little: for MI, normalized MI (by the view's own) under view_ahead_fraction with both.
@@ -1379,7 +1385,7 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   Impl::Measure m = s.family_is_mi() ? s.MeasureMi(c) : s.MeasureLines(c);
   // The view ran ahead of (I_N, I_NN) (LocalizationOptions::view_ahead_window): the navigator
   // moves on to where it is, and measures again there.
-  const auto view_ahead = s.ViewAhead(c, m, odometry.has_value());
+  const auto view_ahead = s.ViewAhead(c, m, s.last_odometry.has_value());
   if (view_ahead) {
     switches_ += *view_ahead - s.prev;
     out.switched = true;
@@ -1563,16 +1569,21 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
     // halfway to I_NN, so the odometry length alone can overshoot.)
     const int features = s.KeyFeatures(s.prev + 1);
     // On the frame that switched onto the last edge, the measurement against the new I_N (the
-    // last key image) is the one made against I_NN.
-    const double mi_last = out.switched ? m.mi_nn : m.mi_n;
-    const int shared_last = out.switched ? m.two_nn : m.two_n;
+    // last key image) is the one made against I_NN; a view-ahead move measured again against
+    // the new pair.
+    const bool measured_before = out.switched && !view_ahead;
+    const double mi_last = measured_before ? m.mi_nn : m.mi_n;
+    const int shared_last = measured_before ? m.two_nn : m.two_n;
     const bool at_last = s.family_is_mi() ? mi_last >= 0.9 : features > 0 && shared_last >= 0.7 * features;
-    // Without an odometry length to drive (a map or a replay without odometry) the view alone
-    // says when the end is reached. (Ending on the switch onto the last edge, a replay of the
-    // desk sequence's odd frames, lines + points, ended at frame 177 of 368: its last edge is
-    // 200 teach frames long.)
+    // In a run without odometry (a replayed recording) the view alone says when the end is
+    // reached. (Ending on the switch onto the last edge, a replay of the desk sequence's odd
+    // frames, lines + points, ended at frame 177 of 368: its last edge is 200 teach frames long.)
+    // With odometry but no taught length of the last edge the run ends on that switch, as before;
+    // a frame without odometry in a run with it waits for the view or the next frame.
     bool end = at_last;
-    if (s.end_segment_armed && odometry) {
+    if (s.last_odometry && !s.end_segment_armed) {
+      end = true;
+    } else if (s.last_odometry && odometry) {
       if (!out.switched) s.end_remaining -= travelled;
       end = s.end_remaining <= 0 || at_last;
       if (s.family_is_mi() && s.Anchored()) {

@@ -255,8 +255,8 @@ struct LocalizationOptions {
   // view_ahead_window past I_NN are scored as initial localization scores them; the best, when
   // it is past I_NN, scores at least min_two_view (MI: min_initial_mi_ratio) and
   // view_ahead_ratio times I_N and I_NN, sets (I_P, I_N) with its better neighbour (switch rule
-  // "view-ahead"; the place along the edge is then unknown, as after a relocalization). Only on
-  // frames without odometry: with it the odometry rules catch up (odometry_switch_factor, and
+  // "view-ahead"; the place along the edge is then unknown, as after a relocalization). Only in
+  // runs without odometry (none seen yet): with it the odometry rules catch up (odometry_switch_factor, and
   // the catch-up after a switch), and in the simulator this rule moved on 2-3 key images where
   // the robot was not ahead (a walker or the light took the view's features; full size, seed 1:
   // 3 of the 36 line-family runs, two of them 2.5 -> 8.4 and 9.4 cm). 0 = off.
@@ -266,9 +266,10 @@ struct LocalizationOptions {
   // End of route: with I_N the last key image there is no I_NN to switch on; the robot drives on
   // for the odometry length of the last edge from the moment it switched onto it (half of it
   // when the run started in that segment); it also stops when the view is nearly the last key
-  // image (normalized MI >= 0.9, or 70 % of its features matched), and only then where the map
-  // or the frame has no odometry (before 23 December it stopped on the switch onto the last edge
-  // there).
+  // image (normalized MI >= 0.9, or 70 % of its features matched), and only then in a run
+  // without odometry, or on a frame without it (before 23 December it stopped on the switch onto
+  // the last edge there); with odometry but no taught length of the last edge it stops on that
+  // switch.
   Status Validate() const;
 };
 

@@ -1,7 +1,7 @@
 // Processing time per frame of Navigator::Step (measurement + localization + control) for each
 // feature family, at 640x480 on one core: a route taught in `room` (15 frames/s, the first 20 s)
 // and a second drive along it (another seed, light gain 0.9) rendered by the simulator and fed
-// frame by frame. Target: median < 33 ms (a 30 Hz camera; the thesis ran at 5-6 Hz).
+// frame by frame with its odometry. Target: median < 33 ms (a 30 Hz camera; the thesis ran at 5-6 Hz).
 //   ms_median, ms_p95: NavStep::ms; wall_ms_per_frame: Step's wall time; cpu_ms_per_frame: its
 //   CPU time (the same when the core is not shared); switches: key switches.
 #include <sched.h>
@@ -16,6 +16,7 @@
 
 #include "libmap/core/files.h"
 #include "libmap/core/image_io.h"
+#include "libmap/io/calibration.h"
 #include "libmap/navsim/navsim.h"
 #include "libmap/sim/record.h"
 #include "libmap/store/map_store.h"
@@ -76,6 +77,17 @@ const Fixture& Data() {
       }
       f.frames.push_back(image->pixels);
     }
+    // Its odometry, as a repeat run steps with it (without, the navigator runs the rules of a
+    // replay without odometry: view-ahead, the end seen by the view).
+    auto odometry = LoadOdometryCsv(rec.out_dir / "odometry.csv");
+    if (!odometry.ok()) {
+      f.error = odometry.status().ToString();
+      return f;
+    }
+    f.odometry.assign(f.frames.size(), std::nullopt);
+    for (const auto& row : *odometry) {
+      if (row.index && *row.index >= 0 && size_t(*row.index) < f.odometry.size()) f.odometry[size_t(*row.index)] = row.pose;
+    }
     return f;
   }();
   return fixture;
@@ -133,7 +145,7 @@ void BM_NavigatorStep(benchmark::State& state) {
     for (size_t i = 0; i < f.frames.size(); ++i) {
       const auto t0 = std::chrono::steady_clock::now();
       const double c0 = ThreadCpuMs();
-      auto step = (*navigator)->Step(f.frames[i], double(i) / 15.0);
+      auto step = (*navigator)->Step(f.frames[i], double(i) / 15.0, f.odometry[i]);
       cpu += ThreadCpuMs() - c0;
       wall += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       if (!step.ok()) {
