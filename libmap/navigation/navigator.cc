@@ -1107,6 +1107,9 @@ struct Navigator::Impl {
     return z_pn;
   }
 
+  // The view against I_N and I_NN with the route's family.
+  Measure MeasureView(const Current& c) { return family_is_mi() ? MeasureMi(c) : MeasureLines(c); }
+
   Measure MeasureMi(const Current& c) {
     Measure m;
     const int nx = prev + 1, nn = prev + 2;
@@ -1382,7 +1385,7 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
     }
   }
 
-  Impl::Measure m = s.family_is_mi() ? s.MeasureMi(c) : s.MeasureLines(c);
+  Impl::Measure m = s.MeasureView(c);
   // The view ran ahead of (I_N, I_NN) (LocalizationOptions::view_ahead_window): the navigator
   // moves on to where it is, and measures again there.
   const auto view_ahead = s.ViewAhead(c, m, s.last_odometry.has_value());
@@ -1390,7 +1393,7 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
     switches_ += *view_ahead - s.prev;
     out.switched = true;
     s.EnterSegment(*view_ahead, false);
-    m = s.family_is_mi() ? s.MeasureMi(c) : s.MeasureLines(c);
+    m = s.MeasureView(c);
   }
   // Successive localization: switch after `switch_frames` consecutive frames meet a criterion.
   out.switch_rule = view_ahead ? "" : s.SwitchCriterion(m);

@@ -24,7 +24,8 @@ double Quantile(std::vector<double> v, double q) {
   return v[lo] + (pos - double(lo)) * (v[hi] - v[lo]);
 }
 
-// Odometry per file position: rows name a file or give its index in the folder's order.
+}  // namespace
+
 StatusOr<std::vector<std::optional<Pose2>>> LoadReplayOdometry(const fs::path& file,
                                                                const std::vector<fs::path>& images) {
   VMAP_ASSIGN_OR_RETURN(auto rows, LoadOdometryCsv(file));
@@ -50,8 +51,6 @@ StatusOr<std::vector<std::optional<Pose2>>> LoadReplayOdometry(const fs::path& f
   }
   return out;
 }
-
-}  // namespace
 
 Status ReplayOptions::Validate() const {
   if (map_path.empty()) return InvalidArgument("--db: a map is required");

@@ -60,6 +60,12 @@ struct ReplayResult {
 
 using ReplayProgressFn = std::function<void(const ReplayFrame& frame, int64_t total)>;
 
+// The odometry of each image of a folder (`images` in the replay's order) from a CSV whose rows
+// name a file or give its index in that order; nullopt where no row does. Errors: the file's
+// (LoadOdometryCsv), and a row naming no image of the folder (file and line named).
+StatusOr<std::vector<std::optional<Pose2>>> LoadReplayOdometry(const std::filesystem::path& file,
+                                                               const std::vector<std::filesystem::path>& images);
+
 // Errors: bad options; a missing or empty folder; an unreadable or undecodable image, or one of
 // another size than the route's camera (naming the file); a malformed odometry file; the map or
 // route as LoadNavRoute reports them. Every frame is replayed, also after the navigator ended or

@@ -13,6 +13,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "libmap/core/files.h"
+#include "libmap/io/calibration.h"
 #include "libmap/mapping/select_keys.h"
 #include "libmap/ops/import.h"
 #include "libmap/navsim/teach_cache.h"
@@ -245,21 +246,24 @@ TEST(ReplayTeachLines, FramesFarApartWithoutOdometryFollowTheKeyImages) {
               every, keys.size(), moved_on, a.worst, b.worst, a.behind, b.behind);
 }
 
-// A real recording, its even frames imported with `camera_yaml` and mapped with `family`, its odd
+// A real recording, its even frames imported with `camera` and mapped with `family`, its odd
 // frames replayed (no odometry), so that every view lies between two teach frames and none is a
 // key image. Empty `keys` (and a GoogleTest failure) where a step failed.
 struct RealReplay {
   std::vector<int64_t> keys;
   ReplayResult result;
 };
-RealReplay ReplayOddFrames(const fs::path& images, const std::string& camera_yaml, KeyFamily family, const fs::path& dir) {
+RealReplay ReplayOddFrames(const fs::path& images, const Camera& camera, KeyFamily family, const fs::path& dir) {
   RealReplay out;
-  std::vector<fs::path> frames;
-  for (const auto& e : fs::directory_iterator(images)) frames.push_back(e.path());
-  std::sort(frames.begin(), frames.end());
+  // In the order the import and the replay take them.
+  auto frames = ListFilesNatural(images, {".png", ".jpg", ".jpeg"});
+  EXPECT_TRUE(frames.ok()) << frames.status().ToString();
+  if (!frames.ok()) return out;
   fs::create_directories(dir / "odd");
-  for (size_t i = 1; i < frames.size(); i += 2) fs::create_symlink(frames[i], dir / "odd" / frames[i].filename());
-  std::ofstream(dir / "camera.yaml") << camera_yaml;
+  for (size_t i = 1; i < frames->size(); i += 2) fs::create_symlink((*frames)[i], dir / "odd" / (*frames)[i].filename());
+  const Status saved = SaveCameraYaml(camera, dir / "camera.yaml");
+  EXPECT_TRUE(saved.ok()) << saved.ToString();
+  if (!saved.ok()) return out;
   ImportOptions io;
   io.map_path = dir / "map.db";
   io.name = "teach";
@@ -326,11 +330,13 @@ TEST_P(ReplayOffice, OddFramesFollowTheKeyImagesOfTheEvenOnes) {
   const fs::path rgb = fs::path(VMAP_SHARED_DATA_DIR) / "real" / "office_realsense" / "rgb";
   if (!fs::exists(rgb)) GTEST_SKIP() << rgb << " is not here";
   // The sequence has no calibration; its README's guess for a RealSense D435 colour stream.
-  const RealReplay r = ReplayOddFrames(rgb,
-                                       "%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\n"
-                                       "camera_matrix: !!opencv-matrix\n  rows: 3\n  cols: 3\n  dt: d\n"
-                                       "  data: [615., 0., 320., 0., 615., 240., 0., 0., 1.]\n",
-                                       GetParam(), TestDir());
+  Camera camera;
+  camera.width = 640;
+  camera.height = 480;
+  camera.fx = camera.fy = 615;
+  camera.cx = 320;
+  camera.cy = 240;
+  const RealReplay r = ReplayOddFrames(rgb, camera, GetParam(), TestDir());
   ASSERT_EQ(r.result.frames.size(), 97u);
   ExpectFollowed(r, (std::string("office, ") + KeyFamilyName(GetParam())).c_str(), 15);
 }
@@ -347,13 +353,16 @@ class ReplayDesk : public ::testing::TestWithParam<KeyFamily> {};
 TEST_P(ReplayDesk, OddFramesFollowTheKeyImagesOfTheEvenOnes) {
   const fs::path images = fs::path(VMAP_SHARED_DATA_DIR) / "real" / "desk_checkerboard" / "images";
   if (!fs::exists(images)) GTEST_SKIP() << images << " is not here";
-  const RealReplay r = ReplayOddFrames(images,
-                                       "%YAML:1.0\n---\nimage_width: 752\nimage_height: 480\n"
-                                       "camera_matrix: !!opencv-matrix\n  rows: 3\n  cols: 3\n  dt: d\n"
-                                       "  data: [420.506712, 0., 355.208298, 0., 420.610940, 250.336787, 0., 0., 1.]\n"
-                                       "distortion_coefficients: !!opencv-matrix\n  rows: 1\n  cols: 5\n  dt: d\n"
-                                       "  data: [-0.296609, 0.080818, 0., 0., 0.]\n",
-                                       GetParam(), TestDir());
+  // Its K.txt and D.txt.
+  Camera camera;
+  camera.width = 752;
+  camera.height = 480;
+  camera.fx = 420.506712;
+  camera.fy = 420.610940;
+  camera.cx = 355.208298;
+  camera.cy = 250.336787;
+  camera.distortion = {-0.296609, 0.080818, 0, 0, 0};
+  const RealReplay r = ReplayOddFrames(images, camera, GetParam(), TestDir());
   ASSERT_EQ(r.result.frames.size(), 368u);
   ExpectFollowed(r, (std::string("desk, ") + KeyFamilyName(GetParam())).c_str(), 20);
 }

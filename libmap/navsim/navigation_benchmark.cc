@@ -16,7 +16,7 @@
 
 #include "libmap/core/files.h"
 #include "libmap/core/image_io.h"
-#include "libmap/io/calibration.h"
+#include "libmap/navigation/replay.h"
 #include "libmap/navsim/navsim.h"
 #include "libmap/sim/record.h"
 #include "libmap/store/map_store.h"
@@ -79,15 +79,12 @@ const Fixture& Data() {
     }
     // Its odometry, as a repeat run steps with it (without, the navigator runs the rules of a
     // replay without odometry: view-ahead, the end seen by the view).
-    auto odometry = LoadOdometryCsv(rec.out_dir / "odometry.csv");
+    auto odometry = LoadReplayOdometry(rec.out_dir / "odometry.csv", *files);
     if (!odometry.ok()) {
       f.error = odometry.status().ToString();
       return f;
     }
-    f.odometry.assign(f.frames.size(), std::nullopt);
-    for (const auto& row : *odometry) {
-      if (row.index && *row.index >= 0 && size_t(*row.index) < f.odometry.size()) f.odometry[size_t(*row.index)] = row.pose;
-    }
+    f.odometry = *odometry;
     return f;
   }();
   return fixture;
