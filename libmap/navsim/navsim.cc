@@ -517,6 +517,7 @@ StatusOr<SimRunSummary> RunNavSim(const SimRunOptions& o, const SimRunProgressFn
       occluded = occluded || (ahead > 0.3 && d.norm() < 4.0 && std::abs(std::atan2(left, ahead)) < half_fov);
     }
     summary.occluded_frames += occluded;
+    f.occluded = occluded;
     if (progress) progress(f);
     summary.log.push_back(std::move(f));
     if (state == NavState::kEnd || state == NavState::kFailed) {
@@ -601,6 +602,7 @@ nlohmann::json ToJson(const SimRunSummary& s, bool with_frames) {
       fj["next_key"] = f.next_key.value;
       fj["lateral_error_m"] = f.lateral_error;
       fj["place_error_m"] = OptionalJson(f.place_error);
+      fj["occluded"] = f.occluded;
       frames.push_back(std::move(fj));
     }
     j["frames"] = std::move(frames);

@@ -62,6 +62,9 @@ struct SimRunFrame {
   // m, the navigator's place along (I_P, I_N) (NavStep::place_m) less the true pose's, measured
   // along the taught ground truth from I_P's frame; nullopt where not localized
   std::optional<double> place_error;
+  // a walker in the camera's view (ahead of the robot within 4 m, inside the field of view);
+  // SimRunSummary::occluded_frames counts these
+  bool occluded = false;
 };
 
 struct SimRunSummary {

@@ -4,6 +4,7 @@
 // Tables 5.3, 6.3, 7.3: 3-7 cm lateral drift). Plus the pieces of the loop.
 #include "libmap/navsim/navsim.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 
@@ -420,6 +421,8 @@ TEST_P(ClosedLoop, RepeatsTheTaughtPath) {
   EXPECT_TRUE(r->reached_end);
   // People were seen, and let the robot by (robot radius 0.25 m, a walker's half depth 0.15 m).
   EXPECT_GT(r->occluded_frames, 5);
+  EXPECT_EQ(std::count_if(r->log.begin(), r->log.end(), [](const SimRunFrame& f) { return f.occluded; }),
+            r->occluded_frames);
   EXPECT_GT(r->closest_walker_m, 0.45);
   EXPECT_LE(r->lateral_error_m.p95, limit);
   // The navigator knows where along the edge it is (its place against the true one, on the
