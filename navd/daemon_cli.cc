@@ -572,6 +572,11 @@ int BenchSim(DaemonCli& cli) {
   o.teach_max_seconds = b.max_seconds;
   o.fps = b.fps;
   o.seeds = b.seeds;
+  o.conditions.clear();
+  for (double light : {0.7, 1.3}) {
+    if (b.occluders != "off") o.conditions.push_back({light, true});
+    if (b.occluders != "on") o.conditions.push_back({light, false});
+  }
   o.reuse_teach = b.reuse_teach;
   auto config = Resolve(cli);
   if (!config.ok()) return Fail("bench-sim", config.status());
@@ -696,6 +701,12 @@ void AddNavigationCommands(CLI::App& app, DaemonCli& cli) {
                    "Seeds of the repeat runs (noise, walkers), comma-separated: every row runs once per seed")
       ->delimiter(',')
       ->expected(1, 1000)
+      ->capture_default_str();
+  bench
+      ->add_option("--occluders", b.occluders,
+                   "People walking across the route in the repeat runs: on (the goals' condition), off, or both "
+                   "(every light twice, with and without them)")
+      ->check(CLI::IsMember({"on", "off", "both"}))
       ->capture_default_str();
   bench->add_flag("--reuse-teach", b.reuse_teach,
                   "Reuse a world's teach recording and maps left in --work by an earlier bench with the same "

@@ -53,6 +53,7 @@ struct BenchCli {
   double max_seconds = 0.0;
   double fps = 15.0;
   std::vector<uint64_t> seeds = {1};
+  std::string occluders = "on";  // on, off or both
   bool reuse_teach = false;
   bool json = false;
   bool quiet = false;

@@ -277,6 +277,17 @@ TEST_F(CliTest, CtrlCRollsBackAndSaysSo) {
   EXPECT_EQ(nlohmann::json::parse(r.out)["sequences"].size(), 1u);
 }
 
+// `navd bench-sim --occluders off` runs every row without walkers (a 3 s teach of the room: one
+// run per family and law, start and light; about 20 s).
+TEST_F(CliTest, NavdBenchSimWithoutOccluders) {
+  const auto r = RunCommand(dir_, {NAVD_PATH, "bench-sim", "--work", (dir_ / "work").string(), "--max-seconds", "3",
+                                   "--world", "room", "--occluders", "off", "--json", "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["rows"].size(), 16u);  // 4 families and laws x 2 starts x 2 lights
+  for (const auto& row : j["rows"]) EXPECT_FALSE(row["occluders"].get<bool>()) << row.dump();
+}
+
 }  // namespace
 }  // namespace vmap
 
@@ -384,13 +395,16 @@ TEST_F(CliTest, NavdNavigationCommandsDescribeTheirOptions) {
     EXPECT_NE(r.out.find(s), std::string::npos) << s;
   r = RunCommand(dir_, {NAVD_PATH, "bench-sim", "--help"});
   EXPECT_EQ(r.exit_code, 0);
-  for (const char* s : {"--work", "--max-seconds", "--json", "--seeds", "--reuse-teach", "--config", "--servo-gain",
-                        "--points-law"})
+  for (const char* s : {"--work", "--max-seconds", "--json", "--seeds", "--occluders", "--reuse-teach", "--config",
+                        "--servo-gain", "--points-law"})
     EXPECT_NE(r.out.find(s), std::string::npos) << s;
   // The bench sets the map, route, family and law per row.
   for (const char* s : {"--db ", "--route ", "--features ", "--law "}) EXPECT_EQ(r.out.find(s), std::string::npos) << s;
   r = RunCommand(dir_, {NAVD_PATH, "bench-sim", "--seeds", "1,x"});
   EXPECT_NE(r.exit_code, 0);
+  r = RunCommand(dir_, {NAVD_PATH, "bench-sim", "--occluders", "sometimes"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--occluders"), std::string::npos) << r.err;
   r = RunCommand(dir_, {NAVD_PATH, "record", "--help"});
   EXPECT_EQ(r.out.find("--cruise-speed"), std::string::npos);  // a run's key, not a recording's
   r = RunCommand(dir_, {NAVD_PATH, "run", "--sim", "w.yaml", "--robot", "none"});
