@@ -277,17 +277,6 @@ TEST_F(CliTest, CtrlCRollsBackAndSaysSo) {
   EXPECT_EQ(nlohmann::json::parse(r.out)["sequences"].size(), 1u);
 }
 
-// `navd bench-sim --occluders off` runs every row without walkers (a 3 s teach of the room: one
-// run per family and law, start and light; about 20 s).
-TEST_F(CliTest, NavdBenchSimWithoutOccluders) {
-  const auto r = RunCommand(dir_, {NAVD_PATH, "bench-sim", "--work", (dir_ / "work").string(), "--max-seconds", "3",
-                                   "--world", "room", "--occluders", "off", "--json", "-q"});
-  ASSERT_EQ(r.exit_code, 0) << r.err;
-  const auto j = nlohmann::json::parse(r.out);
-  ASSERT_EQ(j["rows"].size(), 16u);  // 4 families and laws x 2 starts x 2 lights
-  for (const auto& row : j["rows"]) EXPECT_FALSE(row["occluders"].get<bool>()) << row.dump();
-}
-
 }  // namespace
 }  // namespace vmap
 
@@ -411,6 +400,17 @@ TEST_F(CliTest, NavdNavigationCommandsDescribeTheirOptions) {
   EXPECT_EQ(r.exit_code, 2);
   r = RunCommand(dir_, {NAVD_PATH, "run", "--sim", "w.yaml", "--start-at", "1", "--start-pose", "0,0,0"});
   EXPECT_EQ(r.exit_code, 2);
+}
+
+// `navd bench-sim --occluders off` runs every row without walkers (a 3 s teach of the room: one
+// run per family and law, start and light; about 20 s).
+TEST_F(CliTest, NavdBenchSimWithoutOccluders) {
+  const auto r = RunCommand(dir_, {NAVD_PATH, "bench-sim", "--work", (dir_ / "work").string(), "--max-seconds", "3",
+                                   "--world", "room", "--occluders", "off", "--json", "-q"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["rows"].size(), 16u);  // 4 families and laws x 2 starts x 2 lights
+  for (const auto& row : j["rows"]) EXPECT_FALSE(row["occluders"].get<bool>()) << row.dump();
 }
 
 }  // namespace
