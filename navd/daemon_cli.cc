@@ -572,10 +572,12 @@ int BenchSim(DaemonCli& cli) {
   o.teach_max_seconds = b.max_seconds;
   o.fps = b.fps;
   o.seeds = b.seeds;
+  // The bench's own lights (BenchSimOptions::conditions), with the walkers, without, or both.
+  const auto lights = o.conditions;
   o.conditions.clear();
-  for (double light : {0.7, 1.3}) {
-    if (b.occluders != "off") o.conditions.push_back({light, true});
-    if (b.occluders != "on") o.conditions.push_back({light, false});
+  for (const auto& c : lights) {
+    if (b.occluders != "off") o.conditions.push_back({c.light_gain, true});
+    if (b.occluders != "on") o.conditions.push_back({c.light_gain, false});
   }
   o.reuse_teach = b.reuse_teach;
   auto config = Resolve(cli);
