@@ -386,6 +386,33 @@ TEST(MiZoom, RecoversAKnownZoom) {
   EXPECT_FALSE(r->at_bound);
 }
 
+// The peak's curvature says how much of the view the zoom explains (navigation gates the view's
+// zoom by it): with a quarter of the view's width covered by something the key image does not hold
+// (a walker: another texture, which no zoom maps onto the scene), the zoom is still found, but the
+// peak is markedly flatter than the clean view's (29 against 54), and flatter still with 40 %
+// covered (21).
+TEST(MiZoom, ACoveredViewPeaksFlatter) {
+  const cv::Mat scene = Textured(4);
+  const cv::Mat other = Textured(7);
+  const Eigen::Vector2d c(78.3, 61.2), t(2.5, -1.0);
+  const cv::Mat moving = ZoomedView(scene, 1.0, c, Eigen::Vector2d::Zero());
+  const cv::Mat reference = ZoomedView(scene, 1.07, c, t);
+  auto covered = [&](int width) {
+    cv::Mat r = reference.clone();
+    other(cv::Rect(0, 0, width, 120)).copyTo(r(cv::Rect(40, 0, width, 120)));
+    return r;
+  };
+  auto clean = RegisterMiZoom(moving, reference, c, t);
+  auto quarter = RegisterMiZoom(moving, covered(40), c, t);
+  auto more = RegisterMiZoom(moving, covered(64), c, t);
+  ASSERT_TRUE(clean.ok() && quarter.ok() && more.ok());
+  std::printf("MI zoom peak curvature: clean %.1f, a quarter covered %.1f, 40 %% covered %.1f\n", clean->curvature,
+              quarter->curvature, more->curvature);
+  EXPECT_NEAR(std::log(quarter->zoom), std::log(1.07), 0.01);
+  EXPECT_LT(quarter->curvature, 0.7 * clean->curvature);
+  EXPECT_LT(more->curvature, quarter->curvature);
+}
+
 TEST(MiZoom, BadInputIsRefused) {
   const cv::Mat a = Textured(1);
   const Eigen::Vector2d c(160, 120);
