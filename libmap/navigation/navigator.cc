@@ -1062,12 +1062,14 @@ struct Navigator::Impl {
     return edge_zooms.emplace(k, z).first->second;
   }
 
-  // RegisterMiZoom of two control-level images about the principal point; nullopt without a peak.
-  std::optional<double> ControlZoom(const cv::Mat& moving, const cv::Mat& reference, const Eigen::Vector2d& shift) const {
+  // RegisterMiZoom of two control-level images about the principal point; nullopt without a peak
+  // whose curvature (MiZoom::curvature) exceeds min_curvature.
+  std::optional<double> ControlZoom(const cv::Mat& moving, const cv::Mat& reference, const Eigen::Vector2d& shift,
+                                    double min_curvature = 0) const {
     const Camera cam = MiCamera(2 * route.mi_downscale);
     MiZoomOptions zo;
     auto z = RegisterMiZoom(moving, reference, Eigen::Vector2d(cam.cx, cam.cy), shift, zo);
-    if (!z.ok() || z->at_bound || !(z->curvature > 0)) return std::nullopt;
+    if (!z.ok() || z->at_bound || !(z->curvature > min_curvature)) return std::nullopt;
     return z->zoom;
   }
 
@@ -1076,6 +1078,18 @@ struct Navigator::Impl {
   // I_N 1 + L / Z_N, so x / L = 1 - (z_aN - 1) / (z_PN - 1), whatever Z_N. MeasureMi measures
   // z_aN only where the edge is usable (MiEdgeZoomUsable) and MI with I_N is kMinZoomMi or more.
   static constexpr double kMinZoomMi = 0.5;  // below it the zoom is noise (a walker, low light)
+  // And the view's zoom needs a peak as sharp as kMinViewZoomCurvature (MiZoom::curvature, MI per
+  // (log z)^2): a flat peak is one a walker or a plain wall has drawn. Over 16 full-size MI runs of
+  // room and room_corridor from 30 % (seeds 1, 2, 4, 7, both lights) the zoom's places within
+  // 5 cm of the true place peaked at a median 85 (room) and 100 (room_corridor), those 10 cm or
+  // more off at 31 and 42; at 30 the gate keeps 92 % of the good and 53-63 % of the bad. Over the
+  // 96 full-size MI runs of seeds 1-8 (three worlds, both starts and lights) the place was 3.3 cm
+  // off on average against 4.1 (frames more than 15 cm off: 4438 -> 1349), the sum of the lateral
+  // p95 480.8 -> 452.2 cm, runs over 10 cm 7 -> 6 (the widest 18.2 -> 15.7), and room_corridor's
+  // runs that had set the place 0.2 m ahead (seeds 4 and 7, 17.3-18.2 cm wide) ran 8.9-10.7 cm
+  // wide. At 40 the room's place went unknown through its dim stretch, and its run from 30 %
+  // under light 1.3, seed 2, stopped 0.75 m short.
+  static constexpr double kMinViewZoomCurvature = 30;
   static double MiEdgeFraction(double z_an, double z_pn) { return 1 - (z_an - 1) / (z_pn - 1); }
   // Near I_N the view's zoom towards it is about 1, and the fraction's noise is the zoom's over
   // the edge's zoom - 1 (0.03-0.1): past I_N the measure runs far ahead. In the CI room (MI from
@@ -1137,7 +1151,9 @@ struct Navigator::Impl {
       // step from far away falls short by a factor of 3-5 (the MI is not quadratic there); the
       // converged rotation p* is passed to the law as the quadratic model with its maximum at p*
       // (L = p*, H = -1), so that the law's output is lambda (h1 p*_N + h2 p*_NN).
-      if (k == nx && r.ok() && z_pn && *normalized >= kMinZoomMi) z_an = ControlZoom(ca, ControlImage(k), 0.5 * r->shift);
+      if (k == nx && r.ok() && z_pn && *normalized >= kMinZoomMi) {
+        z_an = ControlZoom(ca, ControlImage(k), 0.5 * r->shift, kMinViewZoomCurvature);
+      }
       auto p = IteratedMiRotation(ca, ControlImage(k), cam_control, mask);
       if (!p) return std::nullopt;
       return MiTerm{*p, -1.0};

@@ -503,10 +503,12 @@ INSTANTIATE_TEST_SUITE_P(
 // 21 December 21:50 with corner pairs checked against the edge's epipolar geometry; 2.6, 3.1,
 // 3.1, 3.2, 2.9 before it; with the 0.75 veto 2.6, 4.1, 4.3, 3.2, 5.5), least squares on all
 // five (1.2-2.6 cm, in CI; 1.3-2.7 before). MI in
-// `room` passes on all five seeds: 31, 34 and 4 (7.1, 8.1, 9.2 cm, in CI; seed 4 was lost until
-// "MI higher" needed MI with I_NN of 0.225, 13 December 23:55), 32 and 33 (8.6, 5.6 cm).
-// room_corridor MI passes on all seven seeds (12, 21, 22, 32 in CI: 3.0, 3.6, 6.9, 3.9 cm; 31,
-// 33, 34: 4.1, 2.9, 9.0 cm). Corridor MI passes on seeds 8 and 22 (0.7, 1.8 cm, in CI).
+// `room` passes on all five seeds: 31, 34 and 4 (7.5, 5.5, 2.5 cm, in CI, on 23 December 20:20
+// with the view's zoom gated by its peak's curvature; 4.9, 8.7, 3.4 before it; seed 4 was lost
+// until "MI higher" needed MI with I_NN of 0.225, 13 December 23:55), 32 and 33 (4.9, 3.8 cm;
+// 5.0, 3.8 before). room_corridor MI passes on all seven seeds (12, 21, 22, 32 in CI: 3.0, 3.6,
+// 4.3, 3.5 cm; 31, 33, 34: 3.2, 2.9, 7.3 cm; before the gate 3.0, 3.6, 3.9, 3.4 and 3.2, 2.9,
+// 7.3). Corridor MI passes on seeds 8 and 22 (0.8, 1.8 cm, in CI; 0.7, 1.8 before).
 
 // More seeds for evaluating a change of the navigation core (not run in CI; about 6 minutes on two
 // cores with GTEST_TOTAL_SHARDS=2): the two worlds with turns, every family and law, seeds 31-34,
