@@ -1078,7 +1078,7 @@ struct Navigator::Impl {
   // I_N 1 + L / Z_N, so x / L = 1 - (z_aN - 1) / (z_PN - 1), whatever Z_N. MeasureMi measures
   // z_aN only where the edge is usable (MiEdgeZoomUsable) and MI with I_N is kMinZoomMi or more.
   static constexpr double kMinZoomMi = 0.5;  // below it the zoom is noise (a walker, low light)
-  // And the view's zoom needs a peak as sharp as kMinViewZoomCurvature (MiZoom::curvature, MI per
+  // And the view's zoom needs a peak sharper than kMinViewZoomCurvature (MiZoom::curvature, MI per
   // (log z)^2): a flat peak is one a walker or a plain wall has drawn. Over 16 full-size MI runs of
   // room and room_corridor from 30 % (seeds 1, 2, 4, 7, both lights) the zoom's places within
   // 5 cm of the true place peaked at a median 85 (room) and 100 (room_corridor), those 10 cm or

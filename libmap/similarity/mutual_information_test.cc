@@ -389,22 +389,23 @@ TEST(MiZoom, RecoversAKnownZoom) {
 // The peak's curvature says how much of the view the zoom explains (navigation gates the view's
 // zoom by it): with a quarter of the view's width covered by something the key image does not hold
 // (a walker: another texture, which no zoom maps onto the scene), the zoom is still found, but the
-// peak is markedly flatter than the clean view's (29 against 54), and flatter still with 40 %
-// covered (21).
+// peak is markedly flatter than the clean view's (26 against 54), and flatter still with 40 %
+// covered (18).
 TEST(MiZoom, ACoveredViewPeaksFlatter) {
   const cv::Mat scene = Textured(4);
   const cv::Mat other = Textured(7);
   const Eigen::Vector2d c(78.3, 61.2), t(2.5, -1.0);
-  const cv::Mat moving = ZoomedView(scene, 1.0, c, Eigen::Vector2d::Zero());
-  const cv::Mat reference = ZoomedView(scene, 1.07, c, t);
+  // The current view (moving, as navigation passes it) and the key image nearer the scene.
+  const cv::Mat view = ZoomedView(scene, 1.0, c, Eigen::Vector2d::Zero());
+  const cv::Mat key = ZoomedView(scene, 1.07, c, t);
   auto covered = [&](int width) {
-    cv::Mat r = reference.clone();
-    other(cv::Rect(0, 0, width, 120)).copyTo(r(cv::Rect(40, 0, width, 120)));
-    return r;
+    cv::Mat v = view.clone();
+    other(cv::Rect(0, 0, width, 120)).copyTo(v(cv::Rect(40, 0, width, 120)));
+    return v;
   };
-  auto clean = RegisterMiZoom(moving, reference, c, t);
-  auto quarter = RegisterMiZoom(moving, covered(40), c, t);
-  auto more = RegisterMiZoom(moving, covered(64), c, t);
+  auto clean = RegisterMiZoom(view, key, c, t);
+  auto quarter = RegisterMiZoom(covered(40), key, c, t);
+  auto more = RegisterMiZoom(covered(64), key, c, t);
   ASSERT_TRUE(clean.ok() && quarter.ok() && more.ok());
   std::printf("MI zoom peak curvature: clean %.1f, a quarter covered %.1f, 40 %% covered %.1f\n", clean->curvature,
               quarter->curvature, more->curvature);
