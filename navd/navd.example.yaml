@@ -55,6 +55,9 @@ predict-key-rotation: false
 view-key-rotation: false
 # Lines+points: the corners' place needs corner pairs of at least this many scene points (0 = off).
 corner-place-min-corners: 0
+# Lines+points: where the place along the edge is known, this many corner measures in a row that its
+# gate leaves out and that agree with each other re-set it (0 = never).
+place-recover-votes: 6
 # Lines+points least squares: the look-ahead is taken out only where the lines measured the place
 # (off: wherever the place is known).
 least-squares-lead-lines-only: false

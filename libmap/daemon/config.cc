@@ -203,6 +203,10 @@ std::vector<ConfigKey> MakeKeys() {
                     "navd run, lines+points: the corners' place needs corner pairs of at least this many scene "
                     "points (0 = off, the default)",
                     [](NavdConfig& c) -> int& { return c.navigator.localization.corner_place_min_corners; }));
+  k.push_back(Count("place-recover-votes",
+                    "navd run, lines+points: where the place along the edge is known, this many corner measures in a "
+                    "row that its gate leaves out and that agree with each other re-set it (6; 0 = never)",
+                    [](NavdConfig& c) -> int& { return c.navigator.localization.place_recover_votes; }));
   k.push_back(Bool("view-key-rotation",
                    "navd run, lines+points: a key image's corners are first looked for in the view where the "
                    "rotation the two images' shift shows puts them (phase correlation; off by default; before "

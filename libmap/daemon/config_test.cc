@@ -33,6 +33,7 @@ corner-pair-epipolar-px: 2.5
 predict-key-rotation: yes
 view-key-rotation: yes
 corner-place-min-corners: 6
+place-recover-votes: 4
 least-squares-lead-lines-only: yes
 least-squares-weights: jacobian
 carry-early-switch: no
@@ -106,6 +107,7 @@ TEST(ConfigTest, EveryKeyIsParsed) {
   EXPECT_TRUE(c.navigator.localization.predict_key_rotation);
   EXPECT_TRUE(c.navigator.localization.view_key_rotation);
   EXPECT_EQ(c.navigator.localization.corner_place_min_corners, 6);
+  EXPECT_EQ(c.navigator.localization.place_recover_votes, 4);
   EXPECT_EQ(c.navigator.weights.points_form, FeatureLawForm::kRobust);
   EXPECT_TRUE(c.navigator.least_squares_lead_on_lines_place);
   EXPECT_EQ(c.navigator.weights.least_squares, LeastSquaresWeights::kJacobian);

@@ -58,6 +58,7 @@ Status LocalizationOptions::Validate() const {
   if (!(expansion_trust_m >= 0)) return InvalidArgument("expansion_trust_m must be >= 0");
   if (!(corner_pair_epipolar_px >= 0)) return InvalidArgument("corner_pair_epipolar_px must be >= 0");
   if (corner_place_min_corners < 0) return InvalidArgument("corner_place_min_corners must be >= 0");
+  if (place_recover_votes < 0) return InvalidArgument("place_recover_votes must be >= 0");
   if (!(view_rotation_min_response >= 0 && view_rotation_min_response < 1)) {
     return InvalidArgument("view_rotation_min_response must be in [0, 1)");
   }
@@ -157,6 +158,10 @@ struct Navigator::Impl {
   // from since_switch, and the measures in a row that agree with it.
   std::optional<double> place_candidate;
   int place_candidate_votes = 0;
+  // The measures left out by the place's gate (Step): the last one's offset from since_switch,
+  // and how many in a row agree with it (LocalizationOptions::place_recover_votes).
+  std::optional<double> place_outlier;
+  int place_outlier_votes = 0;
   // MI's zoom is measured on fewer frames than the lines' expansion (straight edges that expand,
   // views that register): its place is trusted for twice the odometry. In the last kBlindFinishM
   // of the route MI's place is the odometry's after a switch (the views of the end wall share
@@ -469,6 +474,7 @@ struct Navigator::Impl {
     // The candidate's offset holds across switches only where the place is known (since_switch
     // then moves on by the edge's length, as the place does).
     if (!Anchored() || !by_switch) place_candidate.reset();
+    if (!Anchored() || !by_switch) place_outlier.reset();
     prev = p;
     if (!by_switch) last_switch_by_low_mi = false;
     if (!by_switch) since_anchor = since_lines_anchor = std::numeric_limits<double>::infinity();
@@ -1450,15 +1456,34 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   // 2.6-4.8 cm behind the true place set the place 9.5 cm back (from 4.7 cm ahead), measures
   // within the gate 7.5-9.6 cm behind kept it there through the curve, the switches came 5-9 cm
   // late and the robot ran 8.1 cm wide (weighted, from the start, light 1.3; 4.4 cm without that
-  // re-set, and the full-size table's 24 lines + points runs within 5 cm). The votes where the
+  // re-set, and the full-size table's 24 lines + points runs within 5 cm). Only
+  // place_recover_votes (6) in a row that agree re-set it (LocalizationOptions). The votes where the
   // place is not known keep one 0.4 of an edge behind, right after an initial localization, from
   // holding the room's first turn for the whole trust, as the gate alone did.
   const bool corner_place = m.edge_fraction && !s.family_is_mi() && !m.place_by_lines;
+  bool recover_place = false;
   if (m.edge_fraction && (s.family_is_mi() || corner_place) && edge_len > 0) {
     const double offset = *m.edge_fraction * edge_len - s.since_switch;
     const double tolerance = kPlaceGate * edge_len + kPlaceGateM;
     if (s.switch_gated && s.Anchored()) {
-      if (std::abs(offset) > tolerance) m.edge_fraction.reset();
+      if (std::abs(offset) > tolerance) {
+        // Left out. The corners' measures left out in a row that agree with each other re-set
+        // the place (LocalizationOptions::place_recover_votes; MI's measures do not).
+        if (s.place_outlier && std::abs(offset - *s.place_outlier) <= tolerance) {
+          ++s.place_outlier_votes;
+        } else {
+          s.place_outlier_votes = 1;
+        }
+        s.place_outlier = offset;
+        if (corner_place && lo.place_recover_votes > 0 && s.place_outlier_votes >= lo.place_recover_votes) {
+          s.place_outlier.reset();
+          recover_place = true;
+        } else {
+          m.edge_fraction.reset();
+        }
+      } else {
+        s.place_outlier.reset();
+      }
       s.place_candidate.reset();
     } else if (s.family_is_mi() && s.switch_gated && std::abs(offset) > kPlaceJump * edge_len + kPlaceJumpM) {
       // MI, the place carried by the odometry since a switch but not trusted: a measure more
@@ -1483,8 +1508,9 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   }
   if (m.edge_fraction && odometry && edge_len > 0 && lo.expansion_gain > 0) {
     const double place = *m.edge_fraction * edge_len;
-    if (!s.switch_gated || !s.Anchored()) {
-      // After an initial localization, or long without a measure: the place is known now.
+    if (!s.switch_gated || !s.Anchored() || recover_place) {
+      // After an initial localization, or long without a measure, or the measures left out
+      // agreeing: the place is known now.
       s.since_switch = place;
       s.switch_gated = true;
     } else {

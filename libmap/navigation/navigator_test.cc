@@ -619,6 +619,74 @@ TEST(Navigator, LinesPointsCornerPlaceNeedsEnoughCorners) {
   EXPECT_LT(many.size(), any.size() / 4);
 }
 
+// The place the navigator keeps against the teach frames' truth after the odometry slips: from
+// frame `slip_at` on, the odometry is `slip_m` ahead along the heading there (wheels spinning on
+// the spot). Returns |place_m - true| (m) on each localized frame from `slip_at` on: the true
+// place is the frame's distance along the edge (I_P, I_N) held, from I_P's teach place.
+std::vector<double> PlaceErrorsAfterASlip(const NavigatorOptions& o, double slip_m, int64_t& slip_at) {
+  std::vector<double> error;
+  const auto t = testing::MakeTeachMap(ShortRoomAtCiRate(), KeyFamily::kLinesPoints);
+  const auto route = Load(t.map);
+  EXPECT_TRUE(route);
+  if (!route) return error;
+  auto nav = Navigator::Create(route, o);
+  EXPECT_TRUE(nav.ok());
+  if (!nav.ok()) return error;
+  const int64_t frames = route->keys.back().frame_index + 1;
+  slip_at = frames * 2 / 5;
+  const double heading = t.truth[size_t(slip_at)].pose.theta;
+  for (int64_t i = 0; i < frames; ++i) {
+    Pose2 odometry = t.truth[size_t(i)].pose;
+    if (i >= slip_at) {
+      odometry.x += slip_m * std::cos(heading);
+      odometry.y += slip_m * std::sin(heading);
+    }
+    auto step = (*nav)->Step(TeachFrame(t, i), double(i) / 7.5, odometry);
+    EXPECT_TRUE(step.ok()) << step.status().ToString();
+    if (!step.ok() || step->state != NavState::kLocalized) break;
+    if (i == slip_at) {
+      EXPECT_TRUE(step->place_known) << "the place is known where the odometry slips";
+    }
+    if (i < slip_at) continue;
+    const Pose2& a = t.truth[size_t(route->keys[size_t(step->prev)].frame_index)].pose;
+    const Pose2& b = t.truth[size_t(route->keys[size_t(step->prev + 1)].frame_index)].pose;
+    const Pose2& x = t.truth[size_t(i)].pose;
+    const double len = std::hypot(b.x - a.x, b.y - a.y);
+    const double along = len > 0 ? ((x.x - a.x) * (b.x - a.x) + (x.y - a.y) * (b.y - a.y)) / len : 0.0;
+    error.push_back(std::abs(step->place_m - along));
+  }
+  return error;
+}
+
+// Where the place is known, the corners' measures its gate leaves out (more than 15 % of the
+// edge plus 2 cm from it) re-set it once place_recover_votes of them in a row agree: after the
+// odometry slips 0.25 m ahead mid-route, the place is back within a few centimetres of the truth
+// within 30 frames; never re-set (0), the place stays off by the slip.
+TEST(Navigator, LinesPointsPlaceRecoversFromAnOdometrySlip) {
+  auto late_errors = [](int votes) {
+    NavigatorOptions o;
+    o.localization.place_recover_votes = votes;
+    int64_t slip_at = 0;
+    std::vector<double> e = PlaceErrorsAfterASlip(o, 0.25, slip_at);
+    EXPECT_GT(e.size(), 40u);
+    // The first frame after the slip: the place is ahead by it.
+    if (!e.empty()) {
+      EXPECT_GT(e.front(), 0.15) << "frame " << slip_at;
+    }
+    if (e.size() > 30) e.erase(e.begin(), e.begin() + 30);
+    std::sort(e.begin(), e.end());
+    return e;
+  };
+  const std::vector<double> recovered = late_errors(6), never = late_errors(0);
+  ASSERT_FALSE(recovered.empty());
+  ASSERT_FALSE(never.empty());
+  std::printf("place error 30 frames and more after a 0.25 m slip: median %.3f m (%zu frames) re-set after 6, "
+              "%.3f m never re-set\n",
+              recovered[recovered.size() / 2], recovered.size(), never[never.size() / 2]);
+  EXPECT_LT(recovered[recovered.size() / 2], 0.04);
+  EXPECT_GT(never[never.size() / 2], 0.15);
+}
+
 // The points' law (7.6) on the teach frames of the room's first turn against the true rotation
 // it should turn by, w_N (theta_N - theta) + w_NN (theta_NN - theta) (lambda 1, the teach run's
 // headings): |omega_points - that| per frame where the rotation is over 0.06 rad, sorted.
@@ -1083,6 +1151,9 @@ TEST(Navigator, RefusesExpansionOptionsOutOfRange) {
   o = {};
   o.localization.corner_place_min_corners = -1;
   refused(o, "corner_place_min_corners");
+  o = {};
+  o.localization.place_recover_votes = -1;
+  refused(o, "place_recover_votes");
   o = {};
   o.localization.view_rotation_min_response = 1;
   refused(o, "view_rotation_min_response");

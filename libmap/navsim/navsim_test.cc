@@ -501,8 +501,9 @@ INSTANTIATE_TEST_SUITE_P(
 // ClosedLoop, ...). Measured on this machine, p95 of the lateral error: in `room` lines + points
 // weighted passes on all five seeds (2, 31, 32, 33, 34: 3.0, 4.0, 3.1, 3.7, 3.5 cm, in CI, on
 // 21 December 21:50 with corner pairs checked against the edge's epipolar geometry; 2.6, 3.1,
-// 3.1, 3.2, 2.9 before it; with the 0.75 veto 2.6, 4.1, 4.3, 3.2, 5.5), least squares on all
-// five (1.2-2.6 cm, in CI; 1.3-2.7 before). MI in
+// 3.1, 3.2, 2.9 before it; with the 0.75 veto 2.6, 4.1, 4.3, 3.2, 5.5; the same on 23 December
+// 23:20), least squares on all five (2.7-4.5 cm, in CI, on 23 December 23:20, the same without
+// LocalizationOptions::place_recover_votes; 1.2-2.6 on 21 December 21:50, 1.3-2.7 before). MI in
 // `room` passes on all five seeds: 31, 34 and 4 (7.5, 5.5, 2.5 cm, in CI, on 23 December 20:20
 // with the view's zoom gated by its peak's curvature; 4.9, 8.7, 3.4 before it; seed 4 was lost
 // until "MI higher" needed MI with I_NN of 0.225, 13 December 23:55), 32 and 33 (4.9, 3.8 cm;
