@@ -226,20 +226,21 @@ struct LocalizationOptions {
   // 6 moves the full-size lines + points runs both ways (README, "Since 22 December 00:00"). Off.
   int corner_place_min_corners = 0;
   // Lines + points, where the place is known: this many corner measures in a row that its gate
-  // leaves out (more than 15 % of the edge plus 2 cm from it) and that agree with each other
-  // (each within that tolerance of the one before, in offset from the place) re-set it; 0 =
-  // never, and the odometry carries a wrong place until expansion_trust_m runs out. Full size,
-  // room_corridor from 30 % under light 0.7 (least squares seed 3, weighted seed 4): right after
-  // a switch four corner places 4-8 % of an edge behind I_P, read while few corner pairs were
-  // known, took the place 12 cm back; the gate, centred there, left out the 13 that followed on
-  // that edge (re-set by six of them the place is 1.2 cm off), the place stayed 9-14 cm behind
-  // for 1-1.3 m into the turn into the corridor (10.4 and 8.2 cm wide; 2.4 and 2.5 with 6).
-  // Over the 96 lines + points rows of seeds 1-4 (both laws, starts and lights, walkers on) 6
-  // re-sets the place in those two runs only. 3 re-set the full-size room's first curve on three
-  // measures biased alike (the robot ran 8.1 cm wide there, 4.4 without). MI's zoom measures are
-  // biased alike over longer runs (a walker, one wall's texture): 6 re-set room_corridor MI from
-  // the start under 0.7, seed 2, 0.2 m ahead before the turn into the corridor (2.5 -> 16.2 cm),
-  // and MI does not re-set so.
+  // leaves out (more than 15 % of the edge plus 2 cm from it) and that agree with each other (each
+  // within that tolerance of the one before, in offset from the place) re-set it; 0 = never, and the
+  // odometry carries a wrong place until expansion_trust_m runs out. Full size, room_corridor from
+  // 30 % under light 0.7 (least squares seed 3, weighted seed 4): right after a switch four corner
+  // places 4-8 % of an edge behind I_P, read while few corner pairs were known, took the place 12 cm
+  // back; the gate, centred there, left out the measures that followed (seed 3: the 13 on that edge;
+  // re-set by six of them the place is 1.2 cm off), the place stayed 9-14 cm behind for 1-1.3 m into
+  // the turn into the corridor (10.4 and 8.2 cm wide; 2.4 and 2.5 with 6). Over the 96 lines +
+  // points rows of seeds 1-4 (both laws, starts and lights, walkers on) 6 re-sets the place in those
+  // two runs only; 4 moves six rows, by at most 2.3 cm (sum of p95 245.0 -> 243.2). With 3 (an earlier
+  // rule) the full-size room's first curve was re-set on three measures biased alike (8.1 cm wide
+  // there, 4.4 without). MI's zoom measures are biased alike over longer runs (a walker, one wall's
+  // texture): 6 re-set room_corridor MI from the start under 0.7, seed 2, 0.2 m ahead before the
+  // turn into the corridor (2.5 -> 16.2 cm); 12 moved 9 of the 48 MI rows of seeds 1-4 both ways
+  // (sum 223.2 -> 229.3 cm). MI does not re-set so.
   int place_recover_votes = 6;
   double view_rotation_min_response = 0.05;
   double expansion_veto = 0.75;
