@@ -42,6 +42,8 @@ robust-mi: false
 # families: where that place is known, this fraction of the law's look-ahead is taken out (0 =
 # off) and the law aims lead-aim m ahead of the place instead; lines+points, then lines.
 expansion-gain: 0.5
+# MI: its own pull towards the zoom's place, per frame, where expansion-gain is on.
+mi-expansion-gain: 0.3
 # Lines+points: where the lines do not measure that place, the corners' expansion does.
 corner-place: true
 # Lines+points: a pair of corners of I_P and I_N counts for that place only within this many pixels

@@ -185,6 +185,10 @@ std::vector<ConfigKey> MakeKeys() {
                      "navd run: pull of the place along the edge measured by the view's expansion (lines families: "
                      "vertical lines; MI: the zoom) (0 = off: the thesis's switching rules and the odometry rule alone)",
                      [](NavdConfig& c) -> double& { return c.navigator.localization.expansion_gain; }));
+  k.push_back(Number("mi-expansion-gain",
+                     "navd run, MI: pull of the place along the edge towards the zoom's measure, per frame, where "
+                     "expansion-gain is on (0.3; the other families take expansion-gain's)",
+                     [](NavdConfig& c) -> double& { return c.navigator.localization.mi_expansion_gain; }));
   k.push_back(Bool("corner-place",
                    "navd run, lines+points: where the lines do not measure the place along the edge, the corners' "
                    "expansion does (on by default)",

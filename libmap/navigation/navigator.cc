@@ -54,6 +54,7 @@ Status LocalizationOptions::Validate() const {
     return InvalidArgument("odometry_switch_factor and odometry_switch_margin_m must be >= 0");
   }
   if (!(expansion_gain >= 0 && expansion_gain <= 1)) return InvalidArgument("expansion_gain must be in [0, 1]");
+  if (!(mi_expansion_gain > 0 && mi_expansion_gain <= 1)) return InvalidArgument("mi_expansion_gain must be in (0, 1]");
   if (!(expansion_veto >= 0 && expansion_veto <= 1)) return InvalidArgument("expansion_veto must be in [0, 1]");
   if (!(expansion_trust_m >= 0)) return InvalidArgument("expansion_trust_m must be >= 0");
   if (!(corner_pair_epipolar_px >= 0)) return InvalidArgument("corner_pair_epipolar_px must be >= 0");
@@ -1514,7 +1515,7 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
       s.since_switch = place;
       s.switch_gated = true;
     } else {
-      s.since_switch += lo.expansion_gain * (place - s.since_switch);
+      s.since_switch += (s.family_is_mi() ? lo.mi_expansion_gain : lo.expansion_gain) * (place - s.since_switch);
     }
     s.since_anchor = 0;
     if (m.place_by_lines) s.since_lines_anchor = 0;

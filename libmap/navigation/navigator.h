@@ -164,6 +164,16 @@ struct LocalizationOptions {
   // share little: the robot finishes on odometry). In that last metre a collapse of the
   // similarity is not "lost" for any family whose place is known.
   double expansion_gain = 0.5;
+  // MI's own pull towards its zoom's place, per frame, where expansion_gain is on (not 0). The
+  // zoom's measures that pass the gate are still biased in runs (a walker, the first half of an
+  // edge): at 0.5, room_corridor from 30 % under 0.7, seed 8, four of them took the place 12 cm
+  // behind before the turn into the corridor (15.7 cm wide; 7.4 at 0.3). Over the 96 full-size MI
+  // rows of seeds 1-8 (three worlds, both starts and lights, walkers on), 0.5 -> 0.3: sum of the
+  // lateral p95 452.2 -> 428.9 cm, rows over 10 cm 6 -> 3; room_corridor 143.0 -> 100.8 cm (its
+  // three over 10 cm all within), the room 231.7 -> 241.3 and the corridor 77.5 -> 86.9 (at most
+  // 5.8); 12 rows better by more than 2 cm, 9 worse (one new over 10 cm: the room from the start
+  // under 1.3, seed 5, 7.1 -> 10.2).
+  double mi_expansion_gain = 0.3;
   // Lines + points: where the lines do not measure the place (too few near-vertical lines), the
   // corners do, by the same expansion of pairs of scene points seen in I_P, I_a and I_N (their
   // differences of azimuth and of elevation). On the CI room's teach frames (20 s at 7.5

@@ -1155,6 +1155,9 @@ TEST(Navigator, RefusesExpansionOptionsOutOfRange) {
   o.localization.place_recover_votes = -1;
   refused(o, "place_recover_votes");
   o = {};
+  o.localization.mi_expansion_gain = 0;
+  refused(o, "mi_expansion_gain");
+  o = {};
   o.localization.view_rotation_min_response = 1;
   refused(o, "view_rotation_min_response");
   o = {};
