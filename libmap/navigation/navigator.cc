@@ -1467,7 +1467,7 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
     const double offset = *m.edge_fraction * edge_len - s.since_switch;
     const double tolerance = kPlaceGate * edge_len + kPlaceGateM;
     if (s.switch_gated && s.Anchored()) {
-      if (std::abs(offset) > tolerance) {
+      if (std::abs(offset) > tolerance && corner_place && lo.place_recover_votes > 0) {
         // Left out. The corners' measures left out in a row that agree with each other re-set
         // the place (LocalizationOptions::place_recover_votes; MI's measures do not).
         if (s.place_outlier && std::abs(offset - *s.place_outlier) <= tolerance) {
@@ -1476,12 +1476,14 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
           s.place_outlier_votes = 1;
         }
         s.place_outlier = offset;
-        if (corner_place && lo.place_recover_votes > 0 && s.place_outlier_votes >= lo.place_recover_votes) {
+        if (s.place_outlier_votes >= lo.place_recover_votes) {
           s.place_outlier.reset();
           recover_place = true;
         } else {
           m.edge_fraction.reset();
         }
+      } else if (std::abs(offset) > tolerance) {
+        m.edge_fraction.reset();
       } else {
         s.place_outlier.reset();
       }

@@ -521,6 +521,21 @@ TEST(Navigator, MiSwitchesWaitForTheOdometry) {
   EXPECT_TRUE(switched);
 }
 
+// Where teach frame i truly lies along the edge from key image k to k + 1 of the route: its
+// projection on the edge's chord from I_P's teach place, as a fraction of the edge (0 at I_P,
+// 1 at I_N; 0 on an edge of no length), and the edge's length (m).
+struct TrueEdgePlace {
+  double fraction, length_m;
+};
+TrueEdgePlace TruePlaceAlongEdge(const testing::TeachMap& t, const NavRoute& route, int k, int64_t i) {
+  const Pose2& a = t.truth[size_t(route.keys[size_t(k)].frame_index)].pose;
+  const Pose2& b = t.truth[size_t(route.keys[size_t(k + 1)].frame_index)].pose;
+  const Pose2& x = t.truth[size_t(i)].pose;
+  const double len = std::hypot(b.x - a.x, b.y - a.y);
+  const double dot = (x.x - a.x) * (b.x - a.x) + (x.y - a.y) * (b.y - a.y);
+  return {len > 0 ? dot / (len * len) : 0.0, len};
+}
+
 // The error (m) of the place along (I_P, I_N) against the teach frames between the two key
 // images, on the frames that measure it: the true fraction is the frame's distance from I_P's
 // place over the edge's. Sorted. With `turning`, only on edges whose true heading changes by more
@@ -545,11 +560,9 @@ std::vector<double> EdgeFractionErrors(KeyFamily family, const testing::TeachSpe
     if (step->edge_fraction && prev >= 0 && !step->switched) {
       const Pose2& a = t.truth[size_t(route->keys[size_t(prev)].frame_index)].pose;
       const Pose2& b = t.truth[size_t(route->keys[size_t(prev + 1)].frame_index)].pose;
-      const Pose2& x = t.truth[size_t(i)].pose;
-      const double len = std::hypot(b.x - a.x, b.y - a.y);
-      const double along = ((x.x - a.x) * (b.x - a.x) + (x.y - a.y) * (b.y - a.y)) / (len * len);
+      const TrueEdgePlace truth = TruePlaceAlongEdge(t, *route, prev, i);
       if (!turning || std::abs(std::remainder(b.theta - a.theta, 2 * M_PI)) > 0.05) {
-        error.push_back(std::abs(*step->edge_fraction - along) * len);
+        error.push_back(std::abs(*step->edge_fraction - truth.fraction) * truth.length_m);
       }
     }
     prev = step->prev;
@@ -648,12 +661,8 @@ std::vector<double> PlaceErrorsAfterASlip(const NavigatorOptions& o, double slip
       EXPECT_TRUE(step->place_known) << "the place is known where the odometry slips";
     }
     if (i < slip_at) continue;
-    const Pose2& a = t.truth[size_t(route->keys[size_t(step->prev)].frame_index)].pose;
-    const Pose2& b = t.truth[size_t(route->keys[size_t(step->prev + 1)].frame_index)].pose;
-    const Pose2& x = t.truth[size_t(i)].pose;
-    const double len = std::hypot(b.x - a.x, b.y - a.y);
-    const double along = len > 0 ? ((x.x - a.x) * (b.x - a.x) + (x.y - a.y) * (b.y - a.y)) / len : 0.0;
-    error.push_back(std::abs(step->place_m - along));
+    const TrueEdgePlace truth = TruePlaceAlongEdge(t, *route, step->prev, i);
+    error.push_back(std::abs(step->place_m - truth.fraction * truth.length_m));
   }
   return error;
 }
