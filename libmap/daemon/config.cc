@@ -251,6 +251,10 @@ std::vector<ConfigKey> MakeKeys() {
                      [](NavdConfig& c) -> double& { return c.navigator.lead_mi.fraction; }));
   k.push_back(Number("lead-aim-mi", "navd run, MI: as lead-aim, m",
                      [](NavdConfig& c) -> double& { return c.navigator.lead_mi.aim_m; }));
+  k.push_back(Number("lead-compensation-mi-halfway",
+                     "navd run, MI: fraction of the law's look-ahead taken out where the place along the edge is not "
+                     "known, at half the edge plus the odometry since the switch (0 = off)",
+                     [](NavdConfig& c) -> double& { return c.navigator.lead_mi_halfway; }));
   k.push_back(Number("cruise-speed", "navd run: forward speed, m/s",
                      [](NavdConfig& c) -> double& { return c.navigator.velocity.v_cruise; }));
   k.push_back(Number("turn-speed", "navd run: forward speed while turning, m/s",

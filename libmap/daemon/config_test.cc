@@ -46,6 +46,7 @@ lead-compensation-lines: 0.25
 lead-aim-lines: 0.02
 lead-compensation-mi: 0.25
 lead-aim-mi: 0.03
+lead-compensation-mi-halfway: 0.2
 cruise-speed: 0.2
 turn-speed: 0.1
 servo-gain: 0.8
@@ -123,6 +124,7 @@ TEST(ConfigTest, EveryKeyIsParsed) {
   EXPECT_DOUBLE_EQ(c.navigator.lead_lines.aim_m, 0.02);
   EXPECT_DOUBLE_EQ(c.navigator.lead_mi.fraction, 0.25);
   EXPECT_DOUBLE_EQ(c.navigator.lead_mi.aim_m, 0.03);
+  EXPECT_DOUBLE_EQ(c.navigator.lead_mi_halfway, 0.2);
   EXPECT_DOUBLE_EQ(c.navigator.velocity.v_cruise, 0.2);
   EXPECT_DOUBLE_EQ(c.navigator.velocity.v_turn, 0.1);
   EXPECT_DOUBLE_EQ(c.navigator.weights.lambda, 0.8);

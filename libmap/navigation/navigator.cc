@@ -77,6 +77,7 @@ Status NavigatorOptions::Validate() const {
     if (!(c.fraction >= 0 && c.fraction <= 1)) return InvalidArgument(std::string(name) + ".fraction must be in [0, 1]");
     if (!(c.aim_m >= 0 && c.aim_m <= 1)) return InvalidArgument(std::string(name) + ".aim_m must be in [0, 1] m");
   }
+  if (!(lead_mi_halfway >= 0 && lead_mi_halfway <= 1)) return InvalidArgument("lead_mi_halfway must be in [0, 1]");
   return velocity.Validate();
 }
 
@@ -567,10 +568,29 @@ struct Navigator::Impl {
     return kp.odometry->theta + std::clamp(since_switch / len, 0.0, 1.0) * *dn;
   }
 
+  // The taught heading `place` m along the taught path from I_P, on past I_N over the next edges
+  // (the key images' odometry heading interpolated along each; an edge of no length turns all at
+  // once); nullopt without odometry.
+  std::optional<double> HeadingAt(double place) const {
+    if (prev < 0 || prev + 1 >= n_keys()) return std::nullopt;
+    double pos = std::max(0.0, place);
+    for (int q = prev; q + 1 < n_keys(); ++q) {
+      const auto dn = EdgeTurn(q);
+      const double len = route.edges[size_t(q)].length_m;
+      if (!dn || len < 0) return std::nullopt;
+      if (pos <= len || q + 2 >= n_keys()) {
+        return route.keys[size_t(q)].odometry->theta + (len > 0 ? std::clamp(pos / len, 0.0, 1.0) : 1.0) * *dn;
+      }
+      pos -= len;
+    }
+    return std::nullopt;
+  }
+
   // What the law gives on the taught path at the robot's place (since_switch along the edge
-  // (I_P, I_N)): see LeadCompensation. nullopt without the key images' odometry.
-  std::optional<double> LawLead() const {
-    const auto at = HeadingHere();
+  // (I_P, I_N)), or at `place` m past I_P (HeadingAt): see LeadCompensation. nullopt without the
+  // key images' odometry.
+  std::optional<double> LawLead(std::optional<double> place = std::nullopt) const {
+    const auto at = place ? HeadingAt(*place) : HeadingHere();
     if (!at) return std::nullopt;
     const double here = *at;
     const NavKey& kn = route.keys[size_t(prev + 1)];
@@ -1665,6 +1685,20 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
     const auto ahead = s.HeadingChangeAhead(lc.aim_m);
     if (lead && ahead) out.omega_lead = lc.fraction * (*lead - s.o.weights.lambda * *ahead);
     omega -= out.omega_lead;
+  } else if (s.o.lead_mi_halfway > 0 && m.law && odometry && s.MiHalfway() && m.mi_n >= Impl::kMinZoomMi) {
+    // MI where its place is not known (NavigatorOptions::lead_mi_halfway): its rule holds (I_P,
+    // I_N) from about the middle of the edge, so the robot is taken to be half the edge plus the
+    // odometry since the switch (or the initial localization) past I_P. Only in turns (the mean
+    // curvature of the edge and the next, as the feed-forward takes it, kHalfwayLeadCurvature or
+    // more): on the straights the look-ahead is the teach run's wiggle.
+    constexpr double kHalfwayLeadCurvature = 0.1;  // 1/m
+    const double len = s.route.edges[size_t(s.prev)].length_m;
+    const auto k = s.PathCurvature(s.prev), k2 = s.PathCurvature(s.prev + 1);
+    const double curvature = k ? (k2 ? 0.5 * (*k + *k2) : *k) : 0.0;
+    if (len > 0 && std::abs(curvature) >= kHalfwayLeadCurvature) {
+      if (const auto lead = s.LawLead(0.5 * len + s.since_switch)) out.omega_lead = s.o.lead_mi_halfway * *lead;
+      omega -= out.omega_lead;
+    }
   }
   out.omega_law = omega;
   // vmap extension: the taught path's curvature between I_P and I_N (the heading change of the

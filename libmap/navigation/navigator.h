@@ -348,6 +348,19 @@ struct NavigatorOptions {
   // curve 10-14 cm inside it (the CI room from 30 %, localized by points, the place known within
   // 3 cm); see the README, "Since 22 December 09:30".
   LeadCompensation lead_mi{0.5, 0.0};
+  // MI where its place along the edge is not known (MiHalfway: no zoom measure within the trust,
+  // as through the room's curve, whose edges the zoom cannot measure, and after an initial
+  // localization): this fraction of the law's look-ahead is taken out, at the place its rule
+  // implies, in turns only (the mean curvature of the edge and the next 0.1 /m or more; on the
+  // straights the look-ahead is the teach run's wiggle). The rule holds (I_P, I_N) from about the
+  // middle of that edge to the middle of the next, so the robot is taken to be half the edge plus
+  // the odometry since the switch past I_P. The same gate on MI with I_N (0.5) as lead_mi; its aim
+  // is not used. 0 = off. Without it MI turned early by its look-ahead wherever the place was not
+  // known: the full-size room from 30 %, no walkers, light 1.3, seed 1, ran 0.1-0.18 rad ahead of
+  // the taught heading into the curve and 9 cm inside it (p95 11.5 cm; 4.3 with 0.5, ungated).
+  // Full size, 96 MI rows of seeds 1-8 (walkers on), 0.3: only the room's 16 rows from 30 % change,
+  // their sum of p95 132.9 -> 102.5 cm (13 better, 3 worse); see the README, "Since 24 December 01:40".
+  double lead_mi_halfway = 0.3;
   // Lines + points least squares (7.10) takes its look-ahead out (lead_lines_points) only where
   // the lines measured the place, not where the corners did (LocalizationOptions::corner_place):
   // there the views hold few lines, the least squares follows the corners, and taking the

@@ -907,8 +907,9 @@ TEST(Navigator, MiFinishesTheLastMetreOnOdometryWhenTheViewSaysNothing) {
 // Over the short room's teach frames: the turning frames (feed-forward above 0.02 rad/s) where
 // options `b` change omega_law from options `a`, and how many of them it turns further into the
 // turn (towards the feed-forward's sign).
-std::pair<int, int> IntoTheTurn(const NavigatorOptions& a_options, const NavigatorOptions& b_options) {
-  const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kLines);
+std::pair<int, int> IntoTheTurn(const NavigatorOptions& a_options, const NavigatorOptions& b_options,
+                                KeyFamily family = KeyFamily::kLines) {
+  const auto t = testing::MakeTeachMap(ShortRoom(), family);
   const auto route = Load(t.map);
   EXPECT_TRUE(route);
   if (!route) return {0, 0};
@@ -932,8 +933,9 @@ std::pair<int, int> IntoTheTurn(const NavigatorOptions& a_options, const Navigat
 }
 
 // `b` turns further into the turn than `a` on at least 90 % of the (at least 10) turning frames.
-void ExpectFurtherIntoTheTurn(const NavigatorOptions& a, const NavigatorOptions& b) {
-  const auto [turning, into_turn] = IntoTheTurn(a, b);
+void ExpectFurtherIntoTheTurn(const NavigatorOptions& a, const NavigatorOptions& b,
+                              KeyFamily family = KeyFamily::kLines) {
+  const auto [turning, into_turn] = IntoTheTurn(a, b, family);
   ASSERT_GE(turning, 10);
   EXPECT_GE(into_turn, 0.9 * turning) << into_turn << " of " << turning << " turning frames";
 }
@@ -959,6 +961,7 @@ TEST(Navigator, MiTakesItsLookAheadOutOnlyWhereTheViewRegisters) {
   ASSERT_TRUE(route);
   NavigatorOptions o;
   o.lead_mi = {0.5, 0.0};
+  o.lead_mi_halfway = 0;  // the place not known: Navigator.MiTakesItsLookAheadOutWhereItsPlaceIsNotKnown
   auto nav = Navigator::Create(route, o);
   ASSERT_TRUE(nav.ok());
   int with_lead = 0, low_known = 0;
@@ -983,6 +986,44 @@ TEST(Navigator, MiTakesItsLookAheadOutOnlyWhereTheViewRegisters) {
               low_known);
   EXPECT_GT(with_lead, 10);
   EXPECT_GT(low_known, 5);
+}
+
+// Where MI's place is not known, NavigatorOptions::lead_mi_halfway takes its law's look-ahead out
+// at the place its rule implies (half the edge plus the odometry since the switch). Over the
+// short room's MI teach frames with the zoom's place off (expansion_gain 0: the place is never
+// known), the law with it turns less into the turn on most turning frames it changes (34 of 53:
+// where the implied place is past I_N's near a turn's end, the taught heading there is past I_N's
+// and the look-ahead is the other way), and it changes only frames where the view registers with
+// I_N (normalized MI 0.5 or more).
+TEST(Navigator, MiTakesItsLookAheadOutWhereItsPlaceIsNotKnown) {
+  NavigatorOptions off, on;
+  off.localization.expansion_gain = on.localization.expansion_gain = 0;
+  off.lead_mi_halfway = 0;
+  on.lead_mi_halfway = 0.5;
+  const auto [turning, into_turn] = IntoTheTurn(on, off, KeyFamily::kMi);
+  std::printf("the law without it turns further into the turn on %d of %d turning frames\n", into_turn, turning);
+  ASSERT_GE(turning, 10);
+  EXPECT_GT(into_turn, turning / 2) << into_turn << " of " << turning << " turning frames";
+
+  const auto t = testing::MakeTeachMap(ShortRoom(), KeyFamily::kMi);
+  const auto route = Load(t.map);
+  ASSERT_TRUE(route);
+  auto nav = Navigator::Create(route, on);
+  ASSERT_TRUE(nav.ok());
+  int unknown_lead = 0;
+  const int64_t frames = route->keys.back().frame_index + 1;
+  for (int64_t i = 0; i < frames; ++i) {
+    auto step = (*nav)->Step(TeachFrame(t, i), double(i) / 15.0, t.truth[size_t(i)].pose);
+    ASSERT_TRUE(step.ok()) << step.status().ToString();
+    if (step->state != NavState::kLocalized) break;
+    EXPECT_FALSE(step->place_known) << "frame " << i;
+    if (step->omega_lead != 0) {
+      ++unknown_lead;
+      EXPECT_GE(step->mi_n, 0.5) << "frame " << i;
+    }
+  }
+  std::printf("MI lead taken out on %d frames with the place not known\n", unknown_lead);
+  EXPECT_GT(unknown_lead, 10);
 }
 
 // Aiming ahead of the place puts back the turn the path makes over that distance: the aimed law
@@ -1166,6 +1207,9 @@ TEST(Navigator, RefusesExpansionOptionsOutOfRange) {
   o = {};
   o.localization.mi_expansion_gain = 0;
   refused(o, "mi_expansion_gain");
+  o = {};
+  o.lead_mi_halfway = -0.5;
+  refused(o, "lead_mi_halfway");
   o = {};
   o.localization.view_rotation_min_response = 1;
   refused(o, "view_rotation_min_response");
