@@ -78,8 +78,8 @@ lead-aim-lines: 0
 # MI: the same where the view registers with I_N (normalized MI 0.5 or more).
 lead-compensation-mi: 0.5
 lead-aim-mi: 0
-# MI where the place is not known: the same, at half the edge plus the odometry since the switch
-# (its rule holds I_P and I_N from about the middle of the one edge to the middle of the next).
+# MI in turns where the place is not known: the same, at half the edge plus the odometry since the
+# switch (its rule holds I_P and I_N from about the middle of the one edge to the middle of the next).
 lead-compensation-mi-halfway: 0.3
 # Forward speed, and while turning, m/s; gain and fastest turn of the servoing law (rad/s).
 cruise-speed: 0.15

@@ -252,8 +252,9 @@ std::vector<ConfigKey> MakeKeys() {
   k.push_back(Number("lead-aim-mi", "navd run, MI: as lead-aim, m",
                      [](NavdConfig& c) -> double& { return c.navigator.lead_mi.aim_m; }));
   k.push_back(Number("lead-compensation-mi-halfway",
-                     "navd run, MI: fraction of the law's look-ahead taken out where the place along the edge is not "
-                     "known, at half the edge plus the odometry since the switch (0 = off)",
+                     "navd run, MI: fraction of the law's look-ahead taken out in turns where the place along the edge "
+                     "is not known, at half the edge plus the odometry since the switch, where the view registers with "
+                     "I_N (normalized MI 0.5 or more) (0 = off)",
                      [](NavdConfig& c) -> double& { return c.navigator.lead_mi_halfway; }));
   k.push_back(Number("cruise-speed", "navd run: forward speed, m/s",
                      [](NavdConfig& c) -> double& { return c.navigator.velocity.v_cruise; }));

@@ -993,8 +993,9 @@ TEST(Navigator, MiTakesItsLookAheadOutOnlyWhereTheViewRegisters) {
 // short room's MI teach frames with the zoom's place off (expansion_gain 0: the place is never
 // known), the law with it turns less into the turn on most turning frames it changes (34 of 53:
 // where the implied place is past I_N's near a turn's end, the taught heading there is past I_N's
-// and the look-ahead is the other way), and it changes only frames where the view registers with
-// I_N (normalized MI 0.5 or more).
+// and the look-ahead is the other way). It changes only frames in turns (the curvature the
+// feed-forward takes, feed-forward over the last frame's v, 0.1 /m or more) where the view
+// registers with I_N (normalized MI 0.5 or more), and none on the straights.
 TEST(Navigator, MiTakesItsLookAheadOutWhereItsPlaceIsNotKnown) {
   NavigatorOptions off, on;
   off.localization.expansion_gain = on.localization.expansion_gain = 0;
@@ -1010,20 +1011,31 @@ TEST(Navigator, MiTakesItsLookAheadOutWhereItsPlaceIsNotKnown) {
   ASSERT_TRUE(route);
   auto nav = Navigator::Create(route, on);
   ASSERT_TRUE(nav.ok());
-  int unknown_lead = 0;
+  int unknown_lead = 0, straight = 0;
+  double last_v = 0;
   const int64_t frames = route->keys.back().frame_index + 1;
   for (int64_t i = 0; i < frames; ++i) {
     auto step = (*nav)->Step(TeachFrame(t, i), double(i) / 15.0, t.truth[size_t(i)].pose);
     ASSERT_TRUE(step.ok()) << step.status().ToString();
     if (step->state != NavState::kLocalized) break;
     EXPECT_FALSE(step->place_known) << "frame " << i;
+    const std::optional<double> curvature =
+        last_v > 0.05 ? std::optional<double>(step->omega_feedforward / last_v) : std::nullopt;
+    last_v = step->v;
     if (step->omega_lead != 0) {
       ++unknown_lead;
       EXPECT_GE(step->mi_n, 0.5) << "frame " << i;
+      if (curvature) EXPECT_GE(std::abs(*curvature), 0.1 - 1e-9) << "frame " << i;
+    }
+    if (curvature && std::abs(*curvature) < 0.09) {
+      ++straight;
+      EXPECT_EQ(step->omega_lead, 0.0) << "frame " << i;
     }
   }
-  std::printf("MI lead taken out on %d frames with the place not known\n", unknown_lead);
+  std::printf("MI lead taken out on %d frames with the place not known; %d frames on the straights\n", unknown_lead,
+              straight);
   EXPECT_GT(unknown_lead, 10);
+  EXPECT_GT(straight, 10);
 }
 
 // Aiming ahead of the place puts back the turn the path makes over that distance: the aimed law
