@@ -357,9 +357,10 @@ struct NavigatorOptions {
   // the odometry since the switch past I_P. The same gate on MI with I_N (0.5) as lead_mi; its aim
   // is not used. 0 = off. Without it MI turned early by its look-ahead wherever the place was not
   // known: the full-size room from 30 %, no walkers, light 1.3, seed 1, ran 0.1-0.18 rad ahead of
-  // the taught heading into the curve and 9 cm inside it (p95 11.5 cm; 4.3 with 0.5, ungated).
-  // Full size, 96 MI rows of seeds 1-8 (walkers on), 0.3: only the room's 16 rows from 30 % change,
-  // their sum of p95 132.9 -> 102.5 cm (13 better, 3 worse); see the README, "Since 24 December 01:40".
+  // the taught heading into the curve and 9 cm inside it (p95 11.5 cm; 7.6 with 0.3, 4.3 with 0.5
+  // ungated). Full size, 96 MI rows of seeds 1-8 (walkers on), 0.3: only the room's 16 rows from
+  // 30 % change, their sum of p95 132.9 -> 102.5 cm (13 better, 3 worse); without walkers the
+  // room's rows over 10 cm 6 -> 1. See the README, "Since 24 December 01:40".
   double lead_mi_halfway = 0.3;
   // Lines + points least squares (7.10) takes its look-ahead out (lead_lines_points) only where
   // the lines measured the place, not where the corners did (LocalizationOptions::corner_place):
