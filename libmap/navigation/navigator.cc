@@ -557,6 +557,22 @@ struct Navigator::Impl {
     return std::nullopt;
   }
 
+  // The taught path's curvature under the robot, as the feed-forward takes it: the edge (I_P,
+  // I_N)'s (PathCurvature), or where MI's rule holds the pair (MiHalfway) the mean of that edge's
+  // and the next's. MI's rule keeps (I_P, I_N) from about the middle of that edge to the middle of
+  // the next (it switches halfway to I_NN): the path under the robot is the second half of the
+  // one and the first half of the other. With the first edge's alone the turn came late by half
+  // an edge and the law, rotation-only, steered towards key images behind the robot
+  // (room_corridor MI, 3 of 7 seeds 40-95 cm wide; with the mean and MI's switch gate,
+  // min_switch_fraction: 7 of 7 reach the end, 6 within 10 cm; with the mean alone 5). On the
+  // last edge (no I_NN) the first edge's alone. nullopt without odometry.
+  std::optional<double> CurvatureUnderRobot() const {
+    const auto k = PathCurvature(prev);
+    if (!k || !MiHalfway()) return k;
+    const auto k2 = PathCurvature(prev + 1);
+    return k2 ? 0.5 * (*k + *k2) : *k;
+  }
+
   // The taught heading at the robot's place (since_switch along the edge (I_P, I_N)), the key
   // images' odometry heading interpolated along the edge; nullopt without it or an edge.
   std::optional<double> HeadingHere() const {
@@ -1677,6 +1693,7 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   const LeadCompensation& lc = s.route.family == KeyFamily::kLinesPoints ? s.o.lead_lines_points
                                : s.family_is_mi()                         ? s.o.lead_mi
                                                                           : s.o.lead_lines;
+  const std::optional<double> path_curvature = s.CurvatureUnderRobot();
   const bool lines_place_only =
       s.route.family == KeyFamily::kLinesPoints && s.o.law == CombineLaw::kLeastSquares && s.o.least_squares_lead_on_lines_place;
   if (lc.fraction > 0 && m.law && odometry && s.Anchored() && (!s.family_is_mi() || m.mi_n >= Impl::kMinZoomMi) &&
@@ -1688,14 +1705,12 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   } else if (s.o.lead_mi_halfway > 0 && m.law && odometry && s.MiHalfway() && m.mi_n >= Impl::kMinZoomMi) {
     // MI where its place is not known (NavigatorOptions::lead_mi_halfway): its rule holds (I_P,
     // I_N) from about the middle of the edge, so the robot is taken to be half the edge plus the
-    // odometry since the switch (or the initial localization) past I_P. Only in turns (the mean
-    // curvature of the edge and the next, as the feed-forward takes it, kHalfwayLeadCurvature or
-    // more): on the straights the look-ahead is the teach run's wiggle.
+    // odometry since the switch (or the initial localization) past I_P. Only in turns (the
+    // curvature the feed-forward takes, CurvatureUnderRobot, kHalfwayLeadCurvature or more): on
+    // the straights the look-ahead is the teach run's wiggle.
     constexpr double kHalfwayLeadCurvature = 0.1;  // 1/m
     const double len = s.route.edges[size_t(s.prev)].length_m;
-    const auto k = s.PathCurvature(s.prev), k2 = s.PathCurvature(s.prev + 1);
-    const double curvature = k ? (k2 ? 0.5 * (*k + *k2) : *k) : 0.0;
-    if (len > 0 && std::abs(curvature) >= kHalfwayLeadCurvature) {
+    if (len > 0 && std::abs(path_curvature.value_or(0.0)) >= kHalfwayLeadCurvature) {
       if (const auto lead = s.LawLead(0.5 * len + s.since_switch)) out.omega_lead = s.o.lead_mi_halfway * *lead;
       omega -= out.omega_lead;
     }
@@ -1708,24 +1723,9 @@ StatusOr<NavStep> Navigator::Step(const cv::Mat& image, double t, const std::opt
   // Over edges of 2 cm or less it spans on to the next key images (PathCurvature): the full-size
   // room_corridor MI runs then pass the turn into the corridor (they drove into its wall there,
   // 13-15 m along, with no feed-forward over the one-frame edges of that turn; now 19-20 m).
-  double feedforward = 0;
-  if (s.o.curvature_feedforward) {
-    // MI's rule keeps (I_P, I_N) from about the middle of that edge to the middle of the next (it
-    // switches halfway to I_NN): the path under the robot is the second half of the one and the
-    // first half of the other, and their mean curvature is fed forward. With the first edge's
-    // alone the turn came late by half an edge and the law, rotation-only, steered towards key
-    // images behind the robot (room_corridor MI, 3 of 7 seeds 40-95 cm wide; with the mean and
-    // MI's switch gate, min_switch_fraction: 7 of 7 reach the end, 6 within 10 cm; with the mean
-    // alone 5).
-    if (const auto k = s.PathCurvature(s.prev)) {
-      double curvature = *k;
-      if (s.MiHalfway()) {
-        // nullopt on the last edge (no I_NN): the first edge's curvature alone.
-        if (const auto k2 = s.PathCurvature(s.prev + 1)) curvature = 0.5 * (curvature + *k2);
-      }
-      feedforward = s.last_v * curvature;
-    }
-  }
+  // For MI where its rule holds (I_P, I_N) the mean of that edge's and the next's
+  // (CurvatureUnderRobot).
+  const double feedforward = s.o.curvature_feedforward && path_curvature ? s.last_v * *path_curvature : 0.0;
   out.omega_feedforward = feedforward;
   const auto [v, w] = s.o.velocity.feedforward_past_filter ? s.shaper.Shape(omega, dt, feedforward)
                                                            : s.shaper.Shape(omega + feedforward, dt);
