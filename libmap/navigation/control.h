@@ -171,7 +171,7 @@ struct VelocityOptions {
   // not a measurement, and filtered it comes late where the route turns sharply. Off by default:
   // it fixed the four full-size lines + points rows over 5 cm in room_corridor's sharp turn and
   // the room's curve (seeds 2-4; 10.4 -> 1.96 cm), but put two other seed-2 rows over (1.4 ->
-  // 7.35, 4.0 -> 8.8); see the README's "Since 22 December 06:50".
+  // 7.35, 4.0 -> 8.8); see docs/navigation-journal.md, "Since 22 December 06:50".
   bool feedforward_past_filter = false;
   Status Validate() const;
 };

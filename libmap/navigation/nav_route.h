@@ -67,9 +67,10 @@ struct NavRouteOptions {
   // global light gain before MI's fixed bins (5.7). Initial localization scores the images as
   // they are: on teach frames (the same light) the scaled images localized one frame of 14 two
   // key images off. Measured on the full-size MI runs (13 December, light 0.7 and 1.3 from two
-  // starts in three worlds; see the README). A stretch of both ends (an offset too), and the
-  // current image put on each key image's grey scale (the ratio of their BrightLevels), were
-  // worse in CI's closed-loop cases (room_corridor seed 22: 21 cm where this gives 4.5 cm).
+  // starts in three worlds; see docs/navigation-journal.md). A stretch of both ends (an offset
+  // too), and the current image put on each key image's grey scale (the ratio of their
+  // BrightLevels), were worse in CI's closed-loop cases (room_corridor seed 22: 21 cm where this
+  // gives 4.5 cm).
   bool mi_gain_normalize = true;
   int max_corners = 300;            // FAST corners per key image tracked at navigation time
   int max_orb = 1000;               // ORB points per key image for initial localization

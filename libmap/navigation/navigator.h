@@ -224,16 +224,18 @@ struct LocalizationOptions {
   // The law, look-ahead and veto were tuned with the points blind in turns: with this alone the
   // full-size lines + points runs go wider (least squares in the room 8.5-10.4 cm); with it, all
   // of the look-ahead taken out wherever the place is known and the robust points' law, the
-  // room's eight runs are within 4.3 cm but three others of the 24 are not (README, "Since 22
-  // December 00:00"). Off. Both predictions go through the camera's lens model (the shift's
-  // bearing by BearingOfShift, the corners turned by TurnPixelsAboutVertical).
+  // room's eight runs are within 4.3 cm but three others of the 24 are not
+  // (docs/navigation-journal.md, "Since 22 December 00:00"). Off. Both predictions go through
+  // the camera's lens model (the shift's bearing by BearingOfShift, the corners turned by
+  // TurnPixelsAboutVertical).
   bool view_key_rotation = false;
   // The corners' place needs pairs of corners from at least this many scene points (0 = any
   // that give the 8 pair places AgreedFraction needs, which 4 can). In the full-size
   // room_corridor (weighted from 30 % under light 1.3, with view_key_rotation, points-law robust
   // and all of the look-ahead taken out) 4 corners set the place 8 cm ahead before the dense-key
   // turn into the corridor, and the robot cut the turn (11.0 cm; 4.7 with 6). With the defaults
-  // 6 moves the full-size lines + points runs both ways (README, "Since 22 December 00:00"). Off.
+  // 6 moves the full-size lines + points runs both ways (docs/navigation-journal.md, "Since 22
+  // December 00:00"). Off.
   int corner_place_min_corners = 0;
   // Lines + points, where the place is known: this many corner measures in a row that its gate
   // leaves out (more than 15 % of the edge plus 2 cm from it) and that agree with each other (each
@@ -346,7 +348,7 @@ struct NavigatorOptions {
   // MI: where the place is known and the view registers with I_N (normalized MI 0.5 or more).
   // Without it (the thesis's law) MI turned early by its look-ahead and came out of the room's
   // curve 10-14 cm inside it (the CI room from 30 %, localized by points, the place known within
-  // 3 cm); see the README, "Since 22 December 09:30".
+  // 3 cm); see docs/navigation-journal.md, "Since 22 December 09:30".
   LeadCompensation lead_mi{0.5, 0.0};
   // MI where its place along the edge is not known (MiHalfway: no zoom measure within the trust,
   // as through the room's curve, whose edges the zoom cannot measure, and after an initial
@@ -360,7 +362,7 @@ struct NavigatorOptions {
   // the taught heading into the curve and 9 cm inside it (p95 11.5 cm; 7.6 with 0.3, 4.3 with 0.5
   // ungated). Full size, 96 MI rows of seeds 1-8 (walkers on), 0.3: only the room's 16 rows from
   // 30 % change, their sum of p95 132.9 -> 102.5 cm (13 better, 3 worse); without walkers the
-  // room's rows over 10 cm 6 -> 1. See the README, "Since 24 December 01:40".
+  // room's rows over 10 cm 6 -> 1. See docs/navigation-journal.md, "Since 24 December 01:40".
   double lead_mi_halfway = 0.3;
   // Lines + points least squares (7.10) takes its look-ahead out (lead_lines_points) only where
   // the lines measured the place, not where the corners did (LocalizationOptions::corner_place):

@@ -347,7 +347,7 @@ INSTANTIATE_TEST_SUITE_P(Families, ReplayOffice,
 // The 752x480 desk sequence (../shared/data/real/desk_checkerboard, 736 frames, handheld over a
 // checkerboard, a barrel-distorted lens: k1 -0.297, k2 0.081), with its calibration. The line
 // families only: MI, its key images 2 frames apart where the camera nears the board, falls behind
-// and is lost there (see the README, "Since 23 December 15:00").
+// and is lost there (see docs/navigation-journal.md, "Since 23 December 15:00").
 class ReplayDesk : public ::testing::TestWithParam<KeyFamily> {};
 
 TEST_P(ReplayDesk, OddFramesFollowTheKeyImagesOfTheEvenOnes) {

@@ -510,9 +510,9 @@ INSTANTIATE_TEST_SUITE_P(
 // peak's curvature; 4.9, 8.7, 3.4 before the gate; seed 4 was lost until "MI higher" needed MI
 // with I_NN of 0.225, 13 December 23:55), 32 and 33 (3.6, 3.7 cm; 3.6, 3.8 without
 // lead_mi_halfway). room_corridor MI passes on all seven seeds (12, 21, 22, 32 in CI: 2.8, 4.3,
-// 3.5, 3.9 cm; 31, 33, 34: 2.6, 2.9, 5.1 cm; the README's CI table gave 2.6-5.1 without
-// lead_mi_halfway). Corridor MI passes on seeds 8 and 22 (0.8, 1.8 cm, in CI; the same without
-// it).
+// 3.5, 3.9 cm; 31, 33, 34: 2.6, 2.9, 5.1 cm; the CI table of docs/navigation-journal.md gave
+// 2.6-5.1 without lead_mi_halfway). Corridor MI passes on seeds 8 and 22 (0.8, 1.8 cm, in CI;
+// the same without it).
 
 // More seeds for evaluating a change of the navigation core (not run in CI; about 6 minutes on two
 // cores with GTEST_TOTAL_SHARDS=2): the two worlds with turns, every family and law, seeds 31-34,
