@@ -1025,7 +1025,9 @@ TEST(Navigator, MiTakesItsLookAheadOutWhereItsPlaceIsNotKnown) {
     if (step->omega_lead != 0) {
       ++unknown_lead;
       EXPECT_GE(step->mi_n, 0.5) << "frame " << i;
-      if (curvature) EXPECT_GE(std::abs(*curvature), 0.1 - 1e-9) << "frame " << i;
+      if (curvature) {
+        EXPECT_GE(std::abs(*curvature), 0.1 - 1e-9) << "frame " << i;
+      }
     }
     if (curvature && std::abs(*curvature) < 0.09) {
       ++straight;
