@@ -350,12 +350,7 @@ StatusOr<NavCommandResult> RunNavCommand(const NavdConfig& config,
     }
   }
 
-  RobotFactoryOptions ro = robot_options;
-  ro.arcos.limits = config.limits;
-  ro.arcos.use_vel2 = config.use_vel2;
-  if (!ro.log) ro.log = log;
-  VMAP_ASSIGN_OR_RETURN(std::unique_ptr<Robot> robot, OpenRobot(config.robot, ro));
-  Log(log, LogLevel::kInfo, "robot " + robot->Name());
+  VMAP_ASSIGN_OR_RETURN(std::unique_ptr<Robot> robot, OpenConfiguredRobot(config, robot_options, log));
 
   DriveGuard guard(config.safety, *robot, log, &mailbox, signal);
   NavCommandResult out;

@@ -270,12 +270,7 @@ StatusOr<RecordRobotResult> RunRecordCommand(const NavdConfig& config,
   if (config.camera_fps > 0) co.fps = config.camera_fps;
   // The camera first: a wrong URL must not leave a robot connected and enabled.
   VMAP_ASSIGN_OR_RETURN(std::unique_ptr<FrameSource> camera, OpenCamera(config.camera, co));
-  RobotFactoryOptions ro = robot_options;
-  ro.arcos.limits = config.limits;
-  ro.arcos.use_vel2 = config.use_vel2;
-  if (!ro.log) ro.log = log;
-  VMAP_ASSIGN_OR_RETURN(std::unique_ptr<Robot> robot, OpenRobot(config.robot, ro));
-  Log(log, LogLevel::kInfo, "robot " + robot->Name());
+  VMAP_ASSIGN_OR_RETURN(std::unique_ptr<Robot> robot, OpenConfiguredRobot(config, robot_options, log));
   auto result = RunRecordRobot(o, *robot, *camera, teleop, signal, log, progress);
   camera->Close();
   robot.reset();  // the ARCOS driver disconnects: VEL 0, RVEL 0, ENABLE 0, CLOSE

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "libmap/daemon/config.h"
 #include "libmap/robot/arcos_url.h"
 #include "libmap/robot/kinematics.h"
 
@@ -23,6 +24,17 @@ StatusOr<std::unique_ptr<Robot>> OpenRobot(std::string_view url,
   }
   return InvalidArgument("bad robot URL \"" + std::string(url) +
                          "\" (expected arcos:/dev/ttyS0[@9600], arcos-tcp:HOST:PORT, sim or none)");
+}
+
+StatusOr<std::unique_ptr<Robot>> OpenConfiguredRobot(const NavdConfig& config, const RobotFactoryOptions& options,
+                                                     const LogFn& log) {
+  RobotFactoryOptions ro = options;
+  ro.arcos.limits = config.limits;
+  ro.arcos.use_vel2 = config.use_vel2;
+  if (!ro.log) ro.log = log;
+  VMAP_ASSIGN_OR_RETURN(std::unique_ptr<Robot> robot, OpenRobot(config.robot, ro));
+  Log(log, LogLevel::kInfo, "robot " + robot->Name());
+  return robot;
 }
 
 DryRunRobot::DryRunRobot(RobotLimits limits, LogFn log) : limits_(limits), log_(std::move(log)) {

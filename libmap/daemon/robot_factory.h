@@ -32,6 +32,14 @@ struct RobotFactoryOptions {
 StatusOr<std::unique_ptr<Robot>> OpenRobot(std::string_view url,
                                            const RobotFactoryOptions& options);
 
+struct NavdConfig;
+
+// The robot of a navd configuration (`navd record --robot`, `navd run --robot`): OpenRobot of
+// config.robot with the configuration's velocity limits and VEL2 setting, the dry-run robot
+// logging to `log` unless `options` has a log of its own. Logs the robot's name.
+StatusOr<std::unique_ptr<Robot>> OpenConfiguredRobot(const NavdConfig& config, const RobotFactoryOptions& options,
+                                                     const LogFn& log);
+
 // `--robot none`: accepts every command, logs each change of setpoint at info, and reports the
 // commanded velocities (clamped to the limits, no ramps) integrated into odometry, no obstacles,
 // motors enabled while a non-zero command is held. Time is the steady clock since creation.
