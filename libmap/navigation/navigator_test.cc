@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -63,6 +64,28 @@ cv::Mat TeachFrame(const testing::TeachMap& t, int64_t index) {
   auto img = DecodeImage(*bytes);
   EXPECT_TRUE(img.ok());
   return img->pixels;
+}
+
+// Steps `nav` over the teach frames of `t` from frame 0 to its route's last key image's (or over the
+// first `frames` of them): frame i at time i / fps, seen as view(i) (without `view`, the frame itself)
+// with odometry(i) (without `odometry`, its true pose). Calls each(i, step) on every localized step,
+// and stops at the first step that is not localized, when each returns false, or at a Step error (a
+// test failure). Returns the last step taken; nullopt after a Step error.
+std::optional<NavStep> StepTeachFrames(const testing::TeachMap& t, Navigator& nav, double fps,
+                                       const std::function<bool(int64_t, const NavStep&)>& each,
+                                       const std::function<cv::Mat(int64_t)>& view = nullptr,
+                                       const std::function<Pose2(int64_t)>& odometry = nullptr, int64_t frames = -1) {
+  if (frames < 0) frames = nav.route().keys.back().frame_index + 1;
+  std::optional<NavStep> last;
+  for (int64_t i = 0; i < frames; ++i) {
+    auto step = nav.Step(view ? view(i) : TeachFrame(t, i), double(i) / fps,
+                         odometry ? odometry(i) : t.truth[size_t(i)].pose);
+    EXPECT_TRUE(step.ok()) << step.status().ToString();
+    if (!step.ok()) return std::nullopt;
+    last = *step;
+    if (step->state != NavState::kLocalized || !each(i, *step)) break;
+  }
+  return last;
 }
 
 class NavigatorFamilies : public ::testing::TestWithParam<KeyFamily> {};
@@ -317,27 +340,25 @@ TEST_P(NavigatorFamilies, TeachFramesInOrderVisitEveryKeyImage) {
   auto nav = Navigator::Create(route);
   ASSERT_TRUE(nav.ok());
   int last_prev = 0;
-  NavState last = NavState::kLocalized;
-  const int64_t frames = route->keys.back().frame_index + 1;
-  for (int64_t i = 0; i < frames; ++i) {
-    // Odometry of the teach run so that the end-of-route rule can measure the last edge.
-    auto step = (*nav)->Step(TeachFrame(t, i), double(i) / 15.0, t.truth[size_t(i)].pose);
-    ASSERT_TRUE(step.ok()) << step.status().ToString();
-    last = step->state;
-    if (last == NavState::kEnd) {
-      last_prev = step->prev;
-      break;
-    }
-    ASSERT_EQ(step->state, NavState::kLocalized) << "frame " << i << ": " << step->reason;
-    EXPECT_GE(step->prev, last_prev) << "frame " << i;
-    EXPECT_LE(step->prev, last_prev + 1) << "frame " << i;
+  // Odometry of the teach run so that the end-of-route rule can measure the last edge.
+  const std::optional<NavStep> end = StepTeachFrames(t, **nav, 15.0, [&](int64_t i, const NavStep& step) {
+    EXPECT_GE(step.prev, last_prev) << "frame " << i;
+    EXPECT_LE(step.prev, last_prev + 1) << "frame " << i;
     // I_P is never far ahead of the current frame: a few frames plus half the distance from
     // the key image before it (the three-view rule may fire early between distant key images).
-    if (step->prev > 0) {
-      const int64_t spacing = route->keys[size_t(step->prev)].frame_index - route->keys[size_t(step->prev - 1)].frame_index;
-      EXPECT_LE(route->keys[size_t(step->prev)].frame_index, i + 5 + spacing / 2) << "frame " << i;
+    if (step.prev > 0) {
+      const int64_t spacing =
+          route->keys[size_t(step.prev)].frame_index - route->keys[size_t(step.prev - 1)].frame_index;
+      EXPECT_LE(route->keys[size_t(step.prev)].frame_index, i + 5 + spacing / 2) << "frame " << i;
     }
-    last_prev = step->prev;
+    last_prev = step.prev;
+    return true;
+  });
+  ASSERT_TRUE(end);
+  const NavState last = end->state;
+  if (last != NavState::kLocalized) {
+    ASSERT_EQ(last, NavState::kEnd) << end->reason;
+    last_prev = end->prev;
   }
   // The teach frames end at the last key image. Switching onto the last segment happens when
   // the robot passes the key image before it (lines: the three-view rule) or about halfway past
@@ -551,22 +572,19 @@ std::vector<double> EdgeFractionErrors(KeyFamily family, const testing::TeachSpe
   EXPECT_TRUE(nav.ok());
   if (!nav.ok()) return error;
   int prev = -1;
-  const int64_t frames = route->keys.back().frame_index + 1;
-  for (int64_t i = 0; i < frames; ++i) {
-    auto step = (*nav)->Step(TeachFrame(t, i), double(i) / spec.fps, t.truth[size_t(i)].pose);
-    EXPECT_TRUE(step.ok()) << step.status().ToString();
-    if (!step.ok() || step->state != NavState::kLocalized) break;
+  StepTeachFrames(t, **nav, spec.fps, [&](int64_t i, const NavStep& step) {
     // Measured against the pair held before this frame's switch.
-    if (step->edge_fraction && prev >= 0 && !step->switched) {
+    if (step.edge_fraction && prev >= 0 && !step.switched) {
       const Pose2& a = t.truth[size_t(route->keys[size_t(prev)].frame_index)].pose;
       const Pose2& b = t.truth[size_t(route->keys[size_t(prev + 1)].frame_index)].pose;
       const TrueEdgePlace truth = TruePlaceAlongEdge(t, *route, prev, i);
       if (!turning || std::abs(std::remainder(b.theta - a.theta, 2 * M_PI)) > 0.05) {
-        error.push_back(std::abs(*step->edge_fraction - truth.fraction) * truth.length_m);
+        error.push_back(std::abs(*step.edge_fraction - truth.fraction) * truth.length_m);
       }
     }
-    prev = step->prev;
-  }
+    prev = step.prev;
+    return true;
+  });
   std::sort(error.begin(), error.end());
   return error;
 }
@@ -648,22 +666,24 @@ std::vector<double> PlaceErrorsAfterASlip(const NavigatorOptions& o, double slip
   const int64_t frames = route->keys.back().frame_index + 1;
   slip_at = frames * 2 / 5;
   const double heading = t.truth[size_t(slip_at)].pose.theta;
-  for (int64_t i = 0; i < frames; ++i) {
+  const auto slipped = [&](int64_t i) {
     Pose2 odometry = t.truth[size_t(i)].pose;
     if (i >= slip_at) {
       odometry.x += slip_m * std::cos(heading);
       odometry.y += slip_m * std::sin(heading);
     }
-    auto step = (*nav)->Step(TeachFrame(t, i), double(i) / 7.5, odometry);
-    EXPECT_TRUE(step.ok()) << step.status().ToString();
-    if (!step.ok() || step->state != NavState::kLocalized) break;
+    return odometry;
+  };
+  const auto each = [&](int64_t i, const NavStep& step) {
     if (i == slip_at) {
-      EXPECT_TRUE(step->place_known) << "the place is known where the odometry slips";
+      EXPECT_TRUE(step.place_known) << "the place is known where the odometry slips";
     }
-    if (i < slip_at) continue;
-    const TrueEdgePlace truth = TruePlaceAlongEdge(t, *route, step->prev, i);
-    error.push_back(std::abs(step->place_m - truth.fraction * truth.length_m));
-  }
+    if (i < slip_at) return true;
+    const TrueEdgePlace truth = TruePlaceAlongEdge(t, *route, step.prev, i);
+    error.push_back(std::abs(step.place_m - truth.fraction * truth.length_m));
+    return true;
+  };
+  StepTeachFrames(t, **nav, 7.5, each, nullptr, slipped);
   return error;
 }
 
@@ -713,18 +733,15 @@ std::vector<double> PointsLawErrorsInTurns(bool predict_key_rotation, bool view_
   EXPECT_TRUE(nav.ok());
   if (!nav.ok()) return error;
   const auto theta = [&](int key) { return t.truth[size_t(route->keys[size_t(key)].frame_index)].pose.theta; };
-  const int64_t frames = route->keys.back().frame_index + 1;
-  for (int64_t i = 0; i < frames; ++i) {
+  StepTeachFrames(t, **nav, spec.fps, [&](int64_t i, const NavStep& step) {
+    if (!step.omega_points || step.next + 1 >= int(route->keys.size())) return true;
     const Pose2& x = t.truth[size_t(i)].pose;
-    auto step = (*nav)->Step(TeachFrame(t, i), double(i) / spec.fps, x);
-    EXPECT_TRUE(step.ok()) << step.status().ToString();
-    if (!step.ok() || step->state != NavState::kLocalized) break;
-    if (!step->omega_points || step->next + 1 >= int(route->keys.size())) continue;
-    const double to_n = std::remainder(theta(step->next) - x.theta, 2 * M_PI);
-    const double to_nn = std::remainder(theta(step->next + 1) - x.theta, 2 * M_PI);
+    const double to_n = std::remainder(theta(step.next) - x.theta, 2 * M_PI);
+    const double to_nn = std::remainder(theta(step.next + 1) - x.theta, 2 * M_PI);
     const double want = 0.7 * to_n + 0.3 * to_nn;
-    if (std::abs(want) > 0.06) error.push_back(std::abs(*step->omega_points - want));
-  }
+    if (std::abs(want) > 0.06) error.push_back(std::abs(*step.omega_points - want));
+    return true;
+  });
   std::sort(error.begin(), error.end());
   return error;
 }
@@ -788,15 +805,16 @@ std::vector<double> DimmedMiWithNext(const NavRouteOptions& ro, double gain) {
   auto nav = Navigator::Create(route);
   EXPECT_TRUE(nav.ok());
   if (!nav.ok()) return mi;
-  const int64_t frames = route->keys.back().frame_index * 4 / 10;
-  for (int64_t i = 0; i < frames; ++i) {
+  const auto dimmed = [&](int64_t i) {
     cv::Mat dim;
     TeachFrame(t, i).convertTo(dim, CV_8U, gain);
-    auto step = (*nav)->Step(dim, double(i) / 15.0, t.truth[size_t(i)].pose);
-    EXPECT_TRUE(step.ok()) << step.status().ToString();
-    if (!step.ok() || step->state != NavState::kLocalized) break;
-    mi.push_back(step->mi_n);
-  }
+    return dim;
+  };
+  const auto each = [&](int64_t, const NavStep& step) {
+    mi.push_back(step.mi_n);
+    return true;
+  };
+  StepTeachFrames(t, **nav, 15.0, each, dimmed, nullptr, route->keys.back().frame_index * 4 / 10);
   std::sort(mi.begin(), mi.end());
   return mi;
 }
@@ -965,23 +983,24 @@ TEST(Navigator, MiTakesItsLookAheadOutOnlyWhereTheViewRegisters) {
   auto nav = Navigator::Create(route, o);
   ASSERT_TRUE(nav.ok());
   int with_lead = 0, low_known = 0;
-  const int64_t frames = route->keys.back().frame_index + 1;
-  for (int64_t i = 0; i < frames; ++i) {
+  const auto half_hidden = [&](int64_t i) {
     cv::Mat view = TeachFrame(t, i).clone();
     if (i % 2 == 1) cv::rectangle(view, cv::Rect(0, 0, view.cols * 6 / 10, view.rows), cv::Scalar(40), cv::FILLED);
-    auto step = (*nav)->Step(view, double(i) / 15.0, t.truth[size_t(i)].pose);
-    ASSERT_TRUE(step.ok()) << step.status().ToString();
-    if (step->state != NavState::kLocalized) break;
-    if (step->omega_lead != 0) {
+    return view;
+  };
+  const auto each = [&](int64_t i, const NavStep& step) {
+    if (step.omega_lead != 0) {
       ++with_lead;
-      EXPECT_GE(step->mi_n, 0.5) << "frame " << i;
-      EXPECT_TRUE(step->place_known) << "frame " << i;
+      EXPECT_GE(step.mi_n, 0.5) << "frame " << i;
+      EXPECT_TRUE(step.place_known) << "frame " << i;
     }
-    if (step->place_known && step->mi_n < 0.5) {
+    if (step.place_known && step.mi_n < 0.5) {
       ++low_known;
-      EXPECT_EQ(step->omega_lead, 0.0) << "frame " << i;
+      EXPECT_EQ(step.omega_lead, 0.0) << "frame " << i;
     }
-  }
+    return true;
+  };
+  if (!StepTeachFrames(t, **nav, 15.0, each, half_hidden)) return;
   std::printf("MI lead taken out on %d frames; %d frames with the place known and MI with I_N below 0.5\n", with_lead,
               low_known);
   EXPECT_GT(with_lead, 10);
@@ -1013,27 +1032,25 @@ TEST(Navigator, MiTakesItsLookAheadOutWhereItsPlaceIsNotKnown) {
   ASSERT_TRUE(nav.ok());
   int unknown_lead = 0, straight = 0;
   double last_v = 0;
-  const int64_t frames = route->keys.back().frame_index + 1;
-  for (int64_t i = 0; i < frames; ++i) {
-    auto step = (*nav)->Step(TeachFrame(t, i), double(i) / 15.0, t.truth[size_t(i)].pose);
-    ASSERT_TRUE(step.ok()) << step.status().ToString();
-    if (step->state != NavState::kLocalized) break;
-    EXPECT_FALSE(step->place_known) << "frame " << i;
+  const auto stepped = StepTeachFrames(t, **nav, 15.0, [&](int64_t i, const NavStep& step) {
+    EXPECT_FALSE(step.place_known) << "frame " << i;
     const std::optional<double> curvature =
-        last_v > 0.05 ? std::optional<double>(step->omega_feedforward / last_v) : std::nullopt;
-    last_v = step->v;
-    if (step->omega_lead != 0) {
+        last_v > 0.05 ? std::optional<double>(step.omega_feedforward / last_v) : std::nullopt;
+    last_v = step.v;
+    if (step.omega_lead != 0) {
       ++unknown_lead;
-      EXPECT_GE(step->mi_n, 0.5) << "frame " << i;
+      EXPECT_GE(step.mi_n, 0.5) << "frame " << i;
       if (curvature) {
         EXPECT_GE(std::abs(*curvature), 0.1 - 1e-9) << "frame " << i;
       }
     }
     if (curvature && std::abs(*curvature) < 0.09) {
       ++straight;
-      EXPECT_EQ(step->omega_lead, 0.0) << "frame " << i;
+      EXPECT_EQ(step.omega_lead, 0.0) << "frame " << i;
     }
-  }
+    return true;
+  });
+  if (!stepped) return;
   std::printf("MI lead taken out on %d frames with the place not known; %d frames on the straights\n", unknown_lead,
               straight);
   EXPECT_GT(unknown_lead, 10);
@@ -1063,37 +1080,35 @@ TEST(Navigator, StepReportsTheLawsTermsAndThePlace) {
   ASSERT_TRUE(nav.ok());
   int both = 0, with_lead = 0, known = 0, moved = 0, measured = 0;
   std::optional<NavStep> last;
-  const int64_t frames = route->keys.back().frame_index + 1;
-  for (int64_t i = 0; i < frames; ++i) {
-    auto step = (*nav)->Step(TeachFrame(t, i), double(i) / 15.0, t.truth[size_t(i)].pose);
-    ASSERT_TRUE(step.ok()) << step.status().ToString();
-    if (step->state != NavState::kLocalized) break;
-    if (step->omega_lines && step->omega_points && step->lines + step->points > 0) {
+  const auto stepped = StepTeachFrames(t, **nav, 15.0, [&](int64_t i, const NavStep& step) {
+    if (step.omega_lines && step.omega_points && step.lines + step.points > 0) {
       ++both;
-      const double n = step->lines, m = step->points;
-      EXPECT_NEAR(step->omega_law + step->omega_lead, (n * *step->omega_lines + m * *step->omega_points) / (n + m), 1e-9)
+      const double n = step.lines, m = step.points;
+      EXPECT_NEAR(step.omega_law + step.omega_lead, (n * *step.omega_lines + m * *step.omega_points) / (n + m), 1e-9)
           << "frame " << i;
     }
-    if (step->omega_lead != 0) ++with_lead;
-    if (step->place_known) ++known;
-    if (step->edge_fraction_measured) {
+    if (step.omega_lead != 0) ++with_lead;
+    if (step.place_known) ++known;
+    if (step.edge_fraction_measured) {
       ++measured;
-      EXPECT_TRUE(std::string_view(step->edge_fraction_source) == "lines" ||
-                  std::string_view(step->edge_fraction_source) == "corners") << step->edge_fraction_source;
+      EXPECT_TRUE(std::string_view(step.edge_fraction_source) == "lines" ||
+                  std::string_view(step.edge_fraction_source) == "corners") << step.edge_fraction_source;
     } else {
-      EXPECT_STREQ(step->edge_fraction_source, "");
+      EXPECT_STREQ(step.edge_fraction_source, "");
     }
-    if (step->edge_fraction) {
-      EXPECT_TRUE(step->edge_fraction_measured) << "frame " << i;
+    if (step.edge_fraction) {
+      EXPECT_TRUE(step.edge_fraction_measured) << "frame " << i;
     }
-    if (last && i > 0 && !step->switched && !step->edge_fraction && last->place_known && step->place_known) {
+    if (last && i > 0 && !step.switched && !step.edge_fraction && last->place_known && step.place_known) {
       const Pose2& a = t.truth[size_t(i - 1)].pose;
       const Pose2& b = t.truth[size_t(i)].pose;
-      EXPECT_NEAR(step->place_m - last->place_m, std::hypot(b.x - a.x, b.y - a.y), 1e-9) << "frame " << i;
+      EXPECT_NEAR(step.place_m - last->place_m, std::hypot(b.x - a.x, b.y - a.y), 1e-9) << "frame " << i;
       ++moved;
     }
-    last = *step;
-  }
+    last = step;
+    return true;
+  });
+  if (!stepped) return;
   EXPECT_GT(both, 20);
   EXPECT_GT(measured, 5);
   EXPECT_GT(known, 20);
