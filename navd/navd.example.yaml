@@ -76,7 +76,7 @@ lead-aim: 0.04
 lead-compensation-lines: 0.5
 lead-aim-lines: 0
 # MI: the same where the view registers with I_N (normalized MI 0.5 or more).
-lead-compensation-mi: 0.5
+lead-compensation-mi: 0.625
 lead-aim-mi: 0
 # MI in turns where the place is not known: the same, at half the edge plus the odometry since the
 # switch (its rule holds I_P and I_N from about the middle of the one edge to the middle of the next).

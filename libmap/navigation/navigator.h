@@ -212,7 +212,9 @@ struct LocalizationOptions {
   // lines + points cases ran 3.8-15 cm wide (corridor and room_corridor 0.4-4.2, passing); with
   // it and all of the look-ahead taken out (lead_lines_points.fraction 1) the full-size room's
   // four runs under light 0.7 2.4 / 3.9 / 3.6 / 8.3 cm (weighted, least squares; start, 30 %).
-  // Off until those are measured again with it.
+  // Measured again with the defaults of 24 December (docs/navigation-journal.md, "Since 24
+  // December 06:30"): the full-size lines + points rows of seeds 1-2 go wider with it, the sum
+  // of their p95 120.6 -> 228.5 cm over 48 rows and 2 -> 12 of them over 5 cm. Off.
   bool predict_key_rotation = false;
   // The same from the rotation the view itself shows (before predict_key_rotation): the key
   // image's and the view's shift by phase correlation at a quarter of the resolution, the
@@ -349,7 +351,10 @@ struct NavigatorOptions {
   // Without it (the thesis's law) MI turned early by its look-ahead and came out of the room's
   // curve 10-14 cm inside it (the CI room from 30 %, localized by points, the place known within
   // 3 cm); see docs/navigation-journal.md, "Since 22 December 09:30".
-  LeadCompensation lead_mi{0.5, 0.0};
+  // 0.625 since 24 December 07:40 (docs/navigation-journal.md): 96 full-size MI rows of seeds 1-8
+  // 398.6 -> 370.3 cm (sum of p95), 20 better and 8 worse by over 1 cm, the room from the start
+  // median 6.9 -> 5.4 cm (widest 10.2 -> 7.7); 0.75 went wider where the place was set ahead.
+  LeadCompensation lead_mi{0.625, 0.0};
   // MI where its place along the edge is not known (MiHalfway: no zoom measure within the trust,
   // as through the room's curve, whose edges the zoom cannot measure, and after an initial
   // localization): this fraction of the law's look-ahead is taken out, at the place its rule
