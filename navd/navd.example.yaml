@@ -80,7 +80,7 @@ lead-compensation-mi: 0.625
 lead-aim-mi: 0
 # MI in turns where the place is not known: the same, at half the edge plus the odometry since the
 # switch (its rule holds I_P and I_N from about the middle of the one edge to the middle of the next).
-lead-compensation-mi-halfway: 0.3
+lead-compensation-mi-halfway: 0.4
 # Forward speed, and while turning, m/s; gain and fastest turn of the servoing law (rad/s).
 cruise-speed: 0.15
 turn-speed: 0.08

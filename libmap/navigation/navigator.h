@@ -368,7 +368,9 @@ struct NavigatorOptions {
   // ungated). Full size, 96 MI rows of seeds 1-8 (walkers on), 0.3: only the room's 16 rows from
   // 30 % change, their sum of p95 132.9 -> 102.5 cm (13 better, 3 worse); without walkers the
   // room's rows over 10 cm 6 -> 1. See docs/navigation-journal.md, "Since 24 December 01:40".
-  double lead_mi_halfway = 0.3;
+  // 0.4 since 24 December 08:30 (with lead_mi 0.625): the room's 16 rows from 30 % 102.7 -> 78.4 cm,
+  // over 10 cm 2 -> 0 (seed 8 under 1.3 15.3 -> 3.8); no other row changes (journal, that entry).
+  double lead_mi_halfway = 0.4;
   // Lines + points least squares (7.10) takes its look-ahead out (lead_lines_points) only where
   // the lines measured the place, not where the corners did (LocalizationOptions::corner_place):
   // there the views hold few lines, the least squares follows the corners, and taking the
