@@ -44,6 +44,9 @@ robust-mi: false
 expansion-gain: 0.5
 # MI: its own pull towards the zoom's place, per frame, where expansion-gain is on.
 mi-expansion-gain: 0.3
+# MI: the zoom's place from the view's zoom towards both I_P and I_N (off: towards I_N against the
+# edge's zoom between the two key images).
+mi-place-both-keys: true
 # Lines+points: where the lines do not measure that place, the corners' expansion does.
 corner-place: true
 # Lines+points: a pair of corners of I_P and I_N counts for that place only within this many pixels

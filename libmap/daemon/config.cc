@@ -189,6 +189,10 @@ std::vector<ConfigKey> MakeKeys() {
                      "navd run, MI: pull of the place along the edge towards the zoom's measure, per frame, where "
                      "expansion-gain is on (0.3; the other families take expansion-gain's)",
                      [](NavdConfig& c) -> double& { return c.navigator.localization.mi_expansion_gain; }));
+  k.push_back(Bool("mi-place-both-keys",
+                   "navd run, MI: the zoom's place along the edge from the view's zoom towards both I_P and I_N, "
+                   "not towards I_N against the edge's zoom (on by default)",
+                   [](NavdConfig& c) -> bool& { return c.navigator.localization.mi_place_both_keys; }));
   k.push_back(Bool("corner-place",
                    "navd run, lines+points: where the lines do not measure the place along the edge, the corners' "
                    "expansion does (on by default)",

@@ -29,6 +29,7 @@ robust-mi-initial: no
 mi-initial-points: no
 expansion-gain: 0.3
 mi-expansion-gain: 0.2
+mi-place-both-keys: no
 corner-place: no
 corner-pair-epipolar-px: 2.5
 predict-key-rotation: yes
@@ -105,6 +106,7 @@ TEST(ConfigTest, EveryKeyIsParsed) {
   EXPECT_FALSE(c.navigator.localization.robust_mi_initial);
   EXPECT_DOUBLE_EQ(c.navigator.localization.expansion_gain, 0.3);
   EXPECT_DOUBLE_EQ(c.navigator.localization.mi_expansion_gain, 0.2);
+  EXPECT_FALSE(c.navigator.localization.mi_place_both_keys);
   EXPECT_FALSE(c.navigator.localization.corner_place);
   EXPECT_DOUBLE_EQ(c.navigator.localization.corner_pair_epipolar_px, 2.5);
   EXPECT_TRUE(c.navigator.localization.predict_key_rotation);

@@ -1134,6 +1134,15 @@ struct Navigator::Impl {
   // under light 1.3, seed 2, stopped 0.75 m short.
   static constexpr double kMinViewZoomCurvature = 30;
   static double MiEdgeFraction(double z_an, double z_pn) { return 1 - (z_an - 1) / (z_pn - 1); }
+  // The same place from the view's zoom towards I_P (z_aP = Z_a / Z_P) and towards I_N (z_aN =
+  // Z_a / Z_N), without the edge's zoom (LocalizationOptions::mi_place_both_keys): the depths
+  // along the edge are Z_P, Z_a = Z_P - x, Z_N = Z_P - L, so x / L = (Z_P - Z_a) / (Z_P - Z_N) =
+  // (1 / z_aP - 1) / (1 / z_aP - 1 / z_aN). nullopt where the two zooms hardly differ.
+  static std::optional<double> MiEdgeFractionBothKeys(double z_ap, double z_an) {
+    const double span = 1 / z_ap - 1 / z_an;
+    if (!(std::abs(span) > 1e-6)) return std::nullopt;
+    return (1 / z_ap - 1) / span;
+  }
   // Near I_N the view's zoom towards it is about 1, and the fraction's noise is the zoom's over
   // the edge's zoom - 1 (0.03-0.1): past I_N the measure runs far ahead. In the CI room (MI from
   // 30 %, seed 4, localized by points) the robot stood at I_N's place and the zoom said 1.3-2.1
@@ -1206,6 +1215,15 @@ struct Navigator::Impl {
     if (nn < n_keys()) tnn = term(nn, &m.mi_nn);
     m.law = MiLaw(tn, tnn, o.weights);
     if (z_an) m.edge_fraction = MiEdgeFraction(*z_an, *z_pn);
+    if (z_an && o.localization.mi_place_both_keys) {
+      // The view's zoom towards I_P, registered as towards I_N (ControlImage keeps I_P).
+      auto rp = RegisterMi(c.mi_image, route.keys[size_t(prev)].mi_image, RegistrationOptions(true));
+      std::optional<double> z_ap;
+      if (rp.ok()) z_ap = ControlZoom(ca, ControlImage(prev), 0.5 * rp->shift, kMinViewZoomCurvature);
+      if (z_ap) {
+        if (auto both = MiEdgeFractionBothKeys(*z_ap, *z_an)) m.edge_fraction = both;
+      }
+    }
     // A place far past I_N is capped (kMiPastNextM).
     const double len = route.edges[size_t(prev)].length_m;
     if (m.edge_fraction && len > 0) m.edge_fraction = std::min(*m.edge_fraction, 1 + kMiPastNextM / len);

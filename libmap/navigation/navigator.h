@@ -174,6 +174,17 @@ struct LocalizationOptions {
   // 5.8); 12 rows better by more than 2 cm, 9 worse (one new over 10 cm: the room from the start
   // under 1.3, seed 5, 7.1 -> 10.2).
   double mi_expansion_gain = 0.3;
+  // MI: the zoom's place along the edge from the view's zoom towards both I_P and I_N (one more
+  // MI registration, against I_P, on the frames whose zoom towards I_N is measured), not from the
+  // view's zoom towards I_N against the edge's zoom, which is measured between the two taught key
+  // images; where the zoom towards I_P has no peak, as before. On 36 full-size MI rows (seeds 1,
+  // 3, 8; three worlds, both starts and lights, walkers on), over the 9444 frames where both
+  // zooms had a peak, the place's error: median 3.0 -> 2.5 cm, 75th percentile 8.2 -> 6.3, 90th
+  // 23.3 -> 19.7. Over the 96 rows of seeds 1-8: sum of the lateral p95 346.1 -> 338.6 cm, rows
+  // over 10 cm 1 -> 0 (room_corridor from 30 % under 0.7, seed 8, 11.3 -> 3.8), the widest 11.3
+  // -> 9.6; about 1 ms more per MI frame at the median, 4 at the p95. navd key
+  // `mi-place-both-keys`; see "Since 24 December 10:00" in docs/navigation-journal.md.
+  bool mi_place_both_keys = true;
   // Lines + points: where the lines do not measure the place (too few near-vertical lines), the
   // corners do, by the same expansion of pairs of scene points seen in I_P, I_a and I_N (their
   // differences of azimuth and of elevation). On the CI room's teach frames (20 s at 7.5

@@ -773,13 +773,25 @@ TEST(Navigator, LinesPointsKeyRotationPredictionLetsThePointsLawSeeTurns) {
   EXPECT_LT(median(view), median(off));
 }
 
-// MI maps keep no lines: the zoom of the view towards I_N (RegisterMiZoom) against the zoom of
-// the edge itself, on the edges where it is measured (straight ones) and kept (the gate).
+// MI maps keep no lines: the zoom of the view towards I_P and I_N (RegisterMiZoom; by default,
+// LocalizationOptions::mi_place_both_keys) or towards I_N against the zoom of the edge itself,
+// on the edges where it is measured (straight ones) and kept (the gate).
 TEST(Navigator, MiEdgeFractionFollowsTheTeachFrames) {
-  const std::vector<double> error = EdgeFractionErrors(KeyFamily::kMi);
-  ASSERT_GE(error.size(), 20u);
-  EXPECT_LT(error[error.size() / 2], 0.025) << "median error (m) over " << error.size() << " frames";
-  EXPECT_LT(error[error.size() * 9 / 10], 0.08) << "90th percentile (m)";
+  NavigatorOptions next_only;
+  next_only.localization.mi_place_both_keys = false;
+  const std::vector<double> both = EdgeFractionErrors(KeyFamily::kMi);
+  const std::vector<double> next = EdgeFractionErrors(KeyFamily::kMi, ShortRoom(), false, next_only);
+  const auto at = [](const std::vector<double>& e, double q) { return e.empty() ? -1.0 : e[size_t(q * double(e.size() - 1))]; };
+  std::printf("MI place: towards I_P and I_N %zu measures, median %.4f m, p90 %.4f m; towards I_N against the edge's "
+              "zoom %zu, %.4f m, %.4f m\n",
+              both.size(), at(both, 0.5), at(both, 0.9), next.size(), at(next, 0.5), at(next, 0.9));
+  for (const auto* error : {&both, &next}) {
+    ASSERT_GE(error->size(), 20u);
+    EXPECT_LT(at(*error, 0.5), 0.025) << "median error (m) over " << error->size() << " frames";
+    EXPECT_LT(at(*error, 0.9), 0.08) << "90th percentile (m)";
+  }
+  // The option measures another place, not the same one.
+  EXPECT_NE(both, next);
 }
 
 // In a turn the zoom is measured where the edge expands by 5 % or more (see MiEdgeZoomUsable):

@@ -504,15 +504,13 @@ INSTANTIATE_TEST_SUITE_P(
 // 3.1, 3.2, 2.9 before it; with the 0.75 veto 2.6, 4.1, 4.3, 3.2, 5.5; the same on 23 December
 // 23:20), least squares on all five (2.7-4.5 cm, in CI, on 23 December 23:20, the same without
 // LocalizationOptions::place_recover_votes; 1.2-2.6 on 21 December 21:50, 1.3-2.7 before). MI in
-// `room` passes on all five seeds: 31, 34 and 4 (4.9, 7.5, 1.7 cm, in CI, on 24 December 03:15
-// with NavigatorOptions::lead_mi_halfway 0.3; 4.9, 7.5, 2.5 without it, with MI's pull at 0.3,
-// LocalizationOptions::mi_expansion_gain; 7.5, 5.5, 2.5 at 0.5 with the view's zoom gated by its
-// peak's curvature; 4.9, 8.7, 3.4 before the gate; seed 4 was lost until "MI higher" needed MI
-// with I_NN of 0.225, 13 December 23:55), 32 and 33 (3.6, 3.7 cm; 3.6, 3.8 without
-// lead_mi_halfway). room_corridor MI passes on all seven seeds (12, 21, 22, 32 in CI: 2.8, 4.3,
-// 3.5, 3.9 cm; 31, 33, 34: 2.6, 2.9, 5.1 cm; the CI table of docs/navigation-journal.md gave
-// 2.6-5.1 without lead_mi_halfway). Corridor MI passes on seeds 8 and 22 (0.8, 1.8 cm, in CI;
-// the same without it).
+// `room` passes on all five seeds, 4 and 31-34 (2.4, 4.2, 4.6, 5.4, 5.1 cm, on 24 December 10:00
+// with the zoom's place taken towards both key images, LocalizationOptions::mi_place_both_keys;
+// 2.4, 3.6, 4.0, 5.4, 4.9 without it; seed 4 was lost until "MI higher" needed MI with I_NN of
+// 0.225, 13 December 23:55). room_corridor MI passes on all seven seeds (12, 21, 22, 31-34: 3.7,
+// 8.7, 5.2, 3.4, 1.4, 2.9, 6.4 cm; 3.6, 8.7, 4.9, 2.5, 1.4, 2.9, 6.1 without it). Corridor MI
+// passes on seeds 8 and 22 (0.7, 1.8 cm, the same without it). The history of these figures is
+// in docs/navigation-journal.md.
 
 // More seeds for evaluating a change of the navigation core (not run in CI; about 6 minutes on two
 // cores with GTEST_TOTAL_SHARDS=2): the two worlds with turns, every family and law, seeds 31-34,
