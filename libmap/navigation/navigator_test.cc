@@ -781,7 +781,8 @@ TEST(Navigator, MiEdgeFractionFollowsTheTeachFrames) {
   next_only.localization.mi_place_both_keys = false;
   const std::vector<double> both = EdgeFractionErrors(KeyFamily::kMi);
   const std::vector<double> next = EdgeFractionErrors(KeyFamily::kMi, ShortRoom(), false, next_only);
-  const auto at = [](const std::vector<double>& e, double q) { return e.empty() ? -1.0 : e[size_t(q * double(e.size() - 1))]; };
+  // The sorted errors' element at q of their count (the indices the test held before both estimates).
+  const auto at = [](const std::vector<double>& e, double q) { return e.empty() ? -1.0 : e[size_t(q * double(e.size()))]; };
   std::printf("MI place: towards I_P and I_N %zu measures, median %.4f m, p90 %.4f m; towards I_N against the edge's "
               "zoom %zu, %.4f m, %.4f m\n",
               both.size(), at(both, 0.5), at(both, 0.9), next.size(), at(next, 0.5), at(next, 0.9));
