@@ -58,6 +58,12 @@ predict-key-rotation: false
 # Lines+points: the same from the rotation the two images' shift shows (phase correlation); where its
 # peak is weak, as predict-key-rotation says.
 view-key-rotation: false
+# Lines+points least squares: where the two images' shift shows the view turned from a key image by
+# more than this, rad, its corners are first tracked from no motion and from where that rotation puts
+# them, each keeping the better match (0 = off).
+turned-first-track: 0
+# Lines+points weighted: the same for the weighted law.
+weighted-turned-first-track: 0.08
 # Lines+points: the corners' place needs corner pairs of at least this many scene points (0 = off).
 corner-place-min-corners: 0
 # Lines+points: where the place along the edge is known, this many corner measures in a row that its

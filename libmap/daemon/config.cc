@@ -220,6 +220,15 @@ std::vector<ConfigKey> MakeKeys() {
                    "rotation the two images' shift shows puts them (phase correlation; off by default; before "
                    "predict-key-rotation)",
                    [](NavdConfig& c) -> bool& { return c.navigator.localization.view_key_rotation; }));
+  k.push_back(Number("turned-first-track",
+                     "navd run, lines+points least squares (the weighted law has weighted-turned-first-track): "
+                     "where the two images' shift shows the view turned from a key image by more than this, rad, its "
+                     "corners are first tracked from no motion and from where that rotation puts them, each keeping "
+                     "the better match (0 = off, the default)",
+                     [](NavdConfig& c) -> double& { return c.navigator.localization.turned_first_track_rad; }));
+  k.push_back(Number("weighted-turned-first-track",
+                     "navd run, lines+points weighted: as turned-first-track, for the weighted law (0.08 rad; 0 = off)",
+                     [](NavdConfig& c) -> double& { return c.navigator.weighted_turned_first_track_rad; }));
   k.push_back(Bool("least-squares-lead-lines-only",
                    "navd run, lines+points least squares: the look-ahead is taken out only where the lines measured "
                    "the place along the edge, not where the corners did (off by default)",

@@ -34,6 +34,8 @@ corner-place: no
 corner-pair-epipolar-px: 2.5
 predict-key-rotation: yes
 view-key-rotation: yes
+turned-first-track: 0.1
+weighted-turned-first-track: 0
 corner-place-min-corners: 6
 place-recover-votes: 4
 least-squares-lead-lines-only: yes
@@ -111,6 +113,8 @@ TEST(ConfigTest, EveryKeyIsParsed) {
   EXPECT_DOUBLE_EQ(c.navigator.localization.corner_pair_epipolar_px, 2.5);
   EXPECT_TRUE(c.navigator.localization.predict_key_rotation);
   EXPECT_TRUE(c.navigator.localization.view_key_rotation);
+  EXPECT_DOUBLE_EQ(c.navigator.localization.turned_first_track_rad, 0.1);
+  EXPECT_DOUBLE_EQ(c.navigator.weighted_turned_first_track_rad, 0.0);
   EXPECT_EQ(c.navigator.localization.corner_place_min_corners, 6);
   EXPECT_EQ(c.navigator.localization.place_recover_votes, 4);
   EXPECT_EQ(c.navigator.weights.points_form, FeatureLawForm::kRobust);

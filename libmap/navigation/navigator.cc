@@ -60,6 +60,7 @@ Status LocalizationOptions::Validate() const {
   if (!(corner_pair_epipolar_px >= 0)) return InvalidArgument("corner_pair_epipolar_px must be >= 0");
   if (corner_place_min_corners < 0) return InvalidArgument("corner_place_min_corners must be >= 0");
   if (place_recover_votes < 0) return InvalidArgument("place_recover_votes must be >= 0");
+  if (!(turned_first_track_rad >= 0)) return InvalidArgument("turned_first_track_rad must be >= 0");
   if (!(view_rotation_min_response >= 0 && view_rotation_min_response < 1)) {
     return InvalidArgument("view_rotation_min_response must be in [0, 1)");
   }
@@ -69,6 +70,7 @@ Status LocalizationOptions::Validate() const {
 Status NavigatorOptions::Validate() const {
   VMAP_RETURN_IF_ERROR(localization.Validate());
   VMAP_RETURN_IF_ERROR(weights.Validate());
+  if (!(weighted_turned_first_track_rad >= 0)) return InvalidArgument("weighted_turned_first_track_rad must be >= 0");
   if (!(weighted_expansion_veto >= 0 && weighted_expansion_veto <= 1)) {
     return InvalidArgument("weighted_expansion_veto must be in [0, 1]");
   }
@@ -209,6 +211,11 @@ struct Navigator::Impl {
   bool weighted_law() const { return route.family == KeyFamily::kLinesPoints && o.law == CombineLaw::kWeighted; }
   // LocalizationOptions::expansion_veto, or the weighted law's (NavigatorOptions::weighted_expansion_veto).
   double expansion_veto() const { return weighted_law() ? o.weighted_expansion_veto : o.localization.expansion_veto; }
+  // LocalizationOptions::turned_first_track_rad, or the weighted law's
+  // (NavigatorOptions::weighted_turned_first_track_rad).
+  double turned_first_track() const {
+    return weighted_law() ? o.weighted_turned_first_track_rad : o.localization.turned_first_track_rad;
+  }
   // MI's image rule switches about halfway to I_NN: it holds (I_P, I_N) from the middle of an
   // edge to the middle of the next. Where the place along the edge is known (Anchored), MI
   // switches at I_N's place, as the other families do.
@@ -717,6 +724,38 @@ struct Navigator::Impl {
     return TurnPixelsAboutVertical(key.corners, *turn, route.camera);
   }
 
+  // A key image's first track (its corners from where FirstPrediction puts them) where the view
+  // is turned from it by more than turned_first_track() (the rotation the two images' shift
+  // shows, ShiftRotation): the corners are tracked again from where that rotation puts them, and
+  // each keeps the track whose patch matches better (the refinement's lower residual) where the
+  // two land more than kApartPx apart; a corner only the second finds is added. From no motion
+  // KLT's pyramid reaches about 25 px; beyond that it loses the corners or keeps some stuck near
+  // no motion, which the essential matrix's RANSAC cannot tell from a pure translation.
+  void AddTurnedFirstTracks(int k, const Current& c, std::vector<TrackedPoint>* tr) const {
+    constexpr double kApartPx = 2.0;
+    const double min_turn = turned_first_track();
+    // With view_key_rotation the first track already starts where the shift puts the corners.
+    if (!(min_turn > 0) || o.localization.view_key_rotation) return;
+    const std::optional<double> turn = ShiftRotation(k, c);
+    if (!turn || !(std::abs(*turn) > min_turn)) return;
+    const NavKey& key = route.keys[size_t(k)];
+    const std::vector<cv::Point2f> turned = TurnPixelsAboutVertical(key.corners, *turn, route.camera);
+    std::vector<int> at(key.corners.size(), -1);
+    for (size_t i = 0; i < tr->size(); ++i) at[size_t((*tr)[i].index)] = int(i);
+    for (const TrackedPoint& q : TrackCorners(*key.reference, *c.tracking, {}, &turned)) {
+      int& i = at[size_t(q.index)];
+      if (i < 0) {
+        tr->push_back(q);
+        i = int(tr->size()) - 1;
+        continue;
+      }
+      TrackedPoint& t = (*tr)[size_t(i)];
+      if (q.residual < t.residual && cv::norm(q.position - t.position) > kApartPx) t = q;
+    }
+    std::sort(tr->begin(), tr->end(),
+              [](const TrackedPoint& a, const TrackedPoint& b) { return a.index < b.index; });
+  }
+
   // `pose`: also estimate the relative pose (pose_known, ahead). Only I_N's is used (the switching
   // rule), and it is the costliest part of a tracking after the KLT itself.
   Tracked Track(const Current& c, int k, bool pose) {
@@ -726,8 +765,10 @@ struct Navigator::Impl {
     t.where.assign(key.corners.size(), cv::Point2f());
     if (key.corners.empty()) return t;
     auto pit = predicted.find(k);
-    if (pit == predicted.end()) pit = predicted.emplace(k, FirstPrediction(k, c)).first;
-    const std::vector<TrackedPoint> tr = TrackCorners(*key.reference, *c.tracking, {}, &pit->second);
+    const bool first = pit == predicted.end();
+    if (first) pit = predicted.emplace(k, FirstPrediction(k, c)).first;
+    std::vector<TrackedPoint> tr = TrackCorners(*key.reference, *c.tracking, {}, &pit->second);
+    if (first) AddTurnedFirstTracks(k, c, &tr);
     std::vector<cv::Point2f> a, b;
     for (const auto& p : tr) {
       a.push_back(key.corners[size_t(p.index)]);

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <functional>
 #include <memory>
+#include <numeric>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -719,7 +720,8 @@ TEST(Navigator, LinesPointsPlaceRecoversFromAnOdometrySlip) {
 // The points' law (7.6) on the teach frames of the room's first turn against the true rotation
 // it should turn by, w_N (theta_N - theta) + w_NN (theta_NN - theta) (lambda 1, the teach run's
 // headings): |omega_points - that| per frame where the rotation is over 0.06 rad, sorted.
-std::vector<double> PointsLawErrorsInTurns(bool predict_key_rotation, bool view_key_rotation = false) {
+std::vector<double> PointsLawErrorsInTurns(bool predict_key_rotation, bool view_key_rotation = false,
+                                           double turned_first_track_rad = 0) {
   const testing::TeachSpec spec = ShortRoomAtCiRate();
   std::vector<double> error;
   const auto t = testing::MakeTeachMap(spec, KeyFamily::kLinesPoints);
@@ -729,6 +731,7 @@ std::vector<double> PointsLawErrorsInTurns(bool predict_key_rotation, bool view_
   NavigatorOptions o;
   o.localization.predict_key_rotation = predict_key_rotation;
   o.localization.view_key_rotation = view_key_rotation;
+  o.weighted_turned_first_track_rad = turned_first_track_rad;  // the law is the weighted one
   auto nav = Navigator::Create(route, o);
   EXPECT_TRUE(nav.ok());
   if (!nav.ok()) return error;
@@ -751,18 +754,26 @@ std::vector<double> PointsLawErrorsInTurns(bool predict_key_rotation, bool view_
 // matrix's RANSAC cannot tell from a pure translation: in turns the points' law sees little of
 // the rotation (on the first frame after a switch it reads about 0). Started where the taught
 // rotation puts them (predict_key_rotation), or the rotation the images' shift shows
-// (view_key_rotation), more of the tracks follow the turn.
+// (view_key_rotation), more of the tracks follow the turn; so they do where the first track is
+// made from both and each corner keeps the better match (the weighted law's default,
+// NavigatorOptions::weighted_turned_first_track_rad).
 TEST(Navigator, LinesPointsKeyRotationPredictionLetsThePointsLawSeeTurns) {
   const std::vector<double> off = PointsLawErrorsInTurns(false), on = PointsLawErrorsInTurns(true);
   const std::vector<double> view = PointsLawErrorsInTurns(false, true);
+  const std::vector<double> turned =
+      PointsLawErrorsInTurns(false, false, NavigatorOptions{}.weighted_turned_first_track_rad);
   const auto within = [](const std::vector<double>& e) {
     return double(std::count_if(e.begin(), e.end(), [](double x) { return x < 0.03; })) / double(std::max<size_t>(e.size(), 1));
   };
   const auto median = [](const std::vector<double>& e) { return e.empty() ? -1.0 : e[e.size() / 2]; };
+  const auto mean = [](const std::vector<double>& e) {
+    return e.empty() ? -1.0 : std::accumulate(e.begin(), e.end(), 0.0) / double(e.size());
+  };
   std::printf("points' law in turns within 0.03 rad/s of the rotation: %.2f of %zu frames from no motion (median "
-              "off by %.4f), %.2f of %zu with the taught rotation (%.4f), %.2f of %zu with the images' shift (%.4f)\n",
+              "off by %.4f), %.2f of %zu with the taught rotation (%.4f), %.2f of %zu with the images' shift (%.4f), "
+              "%.2f of %zu from both, the better match kept (%.4f; mean %.4f, from no motion %.4f)\n",
               within(off), off.size(), median(off), within(on), on.size(), median(on), within(view), view.size(),
-              median(view));
+              median(view), within(turned), turned.size(), median(turned), mean(turned), mean(off));
   ASSERT_GE(off.size(), 10u);
   ASSERT_GE(on.size(), 10u);
   ASSERT_GE(view.size(), 10u);
@@ -771,6 +782,11 @@ TEST(Navigator, LinesPointsKeyRotationPredictionLetsThePointsLawSeeTurns) {
   EXPECT_LT(median(on), median(off));
   EXPECT_GT(within(view), 0.3);
   EXPECT_LT(median(view), median(off));
+  // From both, half of the frames are within 0.03 rad/s and the others as far off as from no
+  // motion (0.07-0.11 rad/s): the median is not lower, the mean is.
+  ASSERT_GE(turned.size(), 10u);
+  EXPECT_GT(within(turned), 0.3);
+  EXPECT_LT(mean(turned), mean(off));
 }
 
 // MI maps keep no lines: the zoom of the view towards I_P and I_N (RegisterMiZoom; by default,

@@ -495,11 +495,13 @@ INSTANTIATE_TEST_SUITE_P(
 
 // Known failures: none since 2026-12-21 17:00. The last, room lines + points weighted seed 34
 // (30 %, light 0.7), ran 5.5 cm wide until the weighted law's stricter veto
-// (NavigatorOptions::weighted_expansion_veto; 2.9 cm now, in Worlds above). A case that misses
+// (NavigatorOptions::weighted_expansion_veto; 0.8 cm now, in Worlds above). A case that misses
 // the target is kept here, not loosened, with its figures (run with
 // --gtest_also_run_disabled_tests), in an INSTANTIATE_TEST_SUITE_P(DISABLED_KnownFailures,
 // ClosedLoop, ...). Measured on this machine, p95 of the lateral error: in `room` lines + points
-// weighted passes on all five seeds (2, 31, 32, 33, 34: 3.0, 4.0, 3.1, 3.7, 3.5 cm, in CI, on
+// weighted passes on all five seeds (2, 31, 32, 33, 34: 2.6, 1.5, 1.2, 2.4, 0.8 cm, in CI, on
+// 24 December 13:00 with its corners first tracked from the view's turn as well,
+// NavigatorOptions::weighted_turned_first_track_rad; 3.0, 4.0, 3.1, 3.7, 3.5 before it, on
 // 21 December 21:50 with corner pairs checked against the edge's epipolar geometry; 2.6, 3.1,
 // 3.1, 3.2, 2.9 before it; with the 0.75 veto 2.6, 4.1, 4.3, 3.2, 5.5; the same on 23 December
 // 23:20), least squares on all five (2.7-4.5 cm, in CI, on 23 December 23:20, the same without
