@@ -70,7 +70,9 @@ Status LocalizationOptions::Validate() const {
 Status NavigatorOptions::Validate() const {
   VMAP_RETURN_IF_ERROR(localization.Validate());
   VMAP_RETURN_IF_ERROR(weights.Validate());
-  if (!(weighted_turned_first_track_rad >= 0)) return InvalidArgument("weighted_turned_first_track_rad must be >= 0");
+  if (!(weighted_turned_first_track_rad >= 0)) {
+    return InvalidArgument("weighted_turned_first_track_rad must be >= 0");
+  }
   if (!(weighted_expansion_veto >= 0 && weighted_expansion_veto <= 1)) {
     return InvalidArgument("weighted_expansion_veto must be in [0, 1]");
   }

@@ -1272,6 +1272,12 @@ TEST(Navigator, RefusesExpansionOptionsOutOfRange) {
   o.localization.view_rotation_min_response = 1;
   refused(o, "view_rotation_min_response");
   o = {};
+  o.localization.turned_first_track_rad = -0.1;
+  refused(o, "turned_first_track_rad");
+  o = {};
+  o.weighted_turned_first_track_rad = std::nan("");
+  refused(o, "weighted_turned_first_track_rad");
+  o = {};
   o.localization.view_ahead_window = -1;
   refused(o, "view_ahead_window");
   o = {};
