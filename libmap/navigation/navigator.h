@@ -435,8 +435,8 @@ struct NavigatorOptions {
   // the view is turned 0.13-0.26 rad from I_N, and of the 26-137 corners tracked into it from no
   // motion 0-4 per frame had moved by that rotation: the points' term read -0.04 to +0.04 rad/s
   // where the lines' read +0.01 to +0.17, and the law followed the corners (6.5 cm wide, from
-  // 30 % under light 1.3, seed 2; 2.5 with 0.08). Full size, the 48 weighted rows of seeds 1-4:
-  // sum of p95 136.1 -> 128.0 cm, rows over 5 cm 2 -> 1 (the room from 30 % under 1.3, seed 1,
+  // 30 % under light 1.3, seed 2; 2.5 with 0.08). Full size, the 72 weighted rows of seeds 1-6:
+  // sum of p95 210.5 -> 189.4 cm, rows over 5 cm 5 -> 1 (the room from 30 % under 1.3, seed 1,
   // 1.8 -> 5.5); over 0.02 rad the small turns, which KLT reaches from no motion, changed tracks
   // too and room_corridor went 2.8 -> 8.9 (docs/navigation-journal.md, "Since 24 December
   // 12:30"). 0 = off.
