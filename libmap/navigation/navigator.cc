@@ -733,6 +733,11 @@ struct Navigator::Impl {
   // two land more than kApartPx apart; a corner only the second finds is added. From no motion
   // KLT's pyramid reaches about 25 px; beyond that it loses the corners or keeps some stuck near
   // no motion, which the essential matrix's RANSAC cannot tell from a pure translation.
+  // The shift is one phase correlation, and on a repetitive pattern it can lock onto the
+  // pattern's period: on the desk's checkerboard it read 109 px (0.26 rad) where the poses give
+  // 0.03, and each of the 55 corners the second track moved landed about 95 px off, two squares,
+  // on a corner that matched better. So the merged set is kept only where the essential matrix's
+  // RANSAC finds no fewer inliers in it than in the first track alone (there 135 against 188).
   void AddTurnedFirstTracks(int k, const Current& c, std::vector<TrackedPoint>* tr) const {
     constexpr double kApartPx = 2.0;
     const double min_turn = turned_first_track();
@@ -742,20 +747,41 @@ struct Navigator::Impl {
     if (!turn || !(std::abs(*turn) > min_turn)) return;
     const NavKey& key = route.keys[size_t(k)];
     const std::vector<cv::Point2f> turned = TurnPixelsAboutVertical(key.corners, *turn, route.camera);
+    std::vector<TrackedPoint> merged = *tr;
     std::vector<int> at(key.corners.size(), -1);
-    for (size_t i = 0; i < tr->size(); ++i) at[size_t((*tr)[i].index)] = int(i);
+    for (size_t i = 0; i < merged.size(); ++i) at[size_t(merged[i].index)] = int(i);
+    bool changed = false;
     for (const TrackedPoint& q : TrackCorners(*key.reference, *c.tracking, {}, &turned)) {
       int& i = at[size_t(q.index)];
       if (i < 0) {
-        tr->push_back(q);
-        i = int(tr->size()) - 1;
+        merged.push_back(q);
+        i = int(merged.size()) - 1;
+        changed = true;
         continue;
       }
-      TrackedPoint& t = (*tr)[size_t(i)];
-      if (q.residual < t.residual && cv::norm(q.position - t.position) > kApartPx) t = q;
+      TrackedPoint& t = merged[size_t(i)];
+      if (q.residual < t.residual && cv::norm(q.position - t.position) > kApartPx) {
+        t = q;
+        changed = true;
+      }
     }
-    std::sort(tr->begin(), tr->end(),
+    if (!changed || EssentialInliers(key, merged) < EssentialInliers(key, *tr)) return;
+    std::sort(merged.begin(), merged.end(),
               [](const TrackedPoint& a, const TrackedPoint& b) { return a.index < b.index; });
+    *tr = std::move(merged);
+  }
+
+  // How many of key image k's corners tracked to `tr` the essential matrix's RANSAC keeps (0 where
+  // it finds no model).
+  int EssentialInliers(const NavKey& key, const std::vector<TrackedPoint>& tr) const {
+    std::vector<cv::Point2f> a, b;
+    for (const auto& p : tr) {
+      a.push_back(key.corners[size_t(p.index)]);
+      b.push_back(p.position);
+    }
+    if (a.size() < 5) return 0;
+    const auto e = EstimateEssentialRansac(a, b, route.camera);
+    return e.ok() ? e->num_inliers : 0;
   }
 
   // `pose`: also estimate the relative pose (pose_known, ahead). Only I_N's is used (the switching

@@ -245,12 +245,15 @@ struct LocalizationOptions {
   // Where the rotation the two images' shift shows (as view_key_rotation's) turns the view from a
   // key image by more than this, rad, the key image's first track is made twice: from where
   // FirstPrediction puts its corners and from where that rotation puts them; each corner keeps
-  // the track whose patch matches better (Navigator: AddTurnedFirstTracks). 0 = off, the
-  // default for least squares; the weighted law has its own
-  // (NavigatorOptions::weighted_turned_first_track_rad). From no motion KLT's pyramid (3 levels,
-  // a 13 px window) reaches about 25 px, 0.05 rad at f = 500 px. Full size, the 24 least-squares
-  // rows of seeds 1-2 with 0.08: 51.1 -> 57.5 cm (sum of p95; room_corridor from the start under
-  // light 1.3, seed 1, 2.7 -> 6.4) (docs/navigation-journal.md, "Since 24 December 12:30").
+  // the track whose patch matches better (Navigator: AddTurnedFirstTracks), unless the merged
+  // tracks have fewer essential-matrix inliers than the first alone (on the desk's checkerboard
+  // the shift locked onto the pattern's period and each moved corner landed two squares off; the
+  // replay then ran I_P two key images ahead of the view). 0 = off, the default for least
+  // squares; the weighted law has its own (NavigatorOptions::weighted_turned_first_track_rad).
+  // From no motion KLT's pyramid (3 levels, a 13 px window) reaches about 25 px, 0.05 rad at
+  // f = 500 px. Full size, the 24 least-squares rows of seeds 1-2 with 0.08: 51.1 -> 57.5 cm (sum
+  // of p95; room_corridor from the start under light 1.3, seed 1, 2.7 -> 6.4)
+  // (docs/navigation-journal.md, "Since 24 December 12:30" and "Since 24 December 14:39").
   double turned_first_track_rad = 0;
   // The corners' place needs pairs of corners from at least this many scene points (0 = any
   // that give the 8 pair places AgreedFraction needs, which 4 can). In the full-size
