@@ -64,6 +64,11 @@ view-key-rotation: false
 turned-first-track: 0
 # Lines+points weighted: the same for the weighted law.
 weighted-turned-first-track: 0.08
+# Lines and lines+points least squares: in the lines' robust law an I_NN line weighs at most this
+# many times an I_N line (0 = no bound).
+nn-line-cap: 0
+# Lines+points weighted: the same for the weighted law's lines term.
+weighted-nn-line-cap: 2
 # Lines+points: the corners' place needs corner pairs of at least this many scene points (0 = off).
 corner-place-min-corners: 0
 # Lines+points: where the place along the edge is known, this many corner measures in a row that its

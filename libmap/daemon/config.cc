@@ -229,6 +229,15 @@ std::vector<ConfigKey> MakeKeys() {
   k.push_back(Number("weighted-turned-first-track",
                      "navd run, lines+points weighted: as turned-first-track, for the weighted law (0.08 rad; 0 = off)",
                      [](NavdConfig& c) -> double& { return c.navigator.weighted_turned_first_track_rad; }));
+  k.push_back(Number("nn-line-cap",
+                     "navd run, lines and lines+points least squares (the weighted law has weighted-nn-line-cap): "
+                     "in the lines' robust law an I_NN line weighs at most this many times an I_N line (0 = no "
+                     "bound, the default)",
+                     [](NavdConfig& c) -> double& { return c.navigator.weights.nn_line_cap; }));
+  k.push_back(Number("weighted-nn-line-cap",
+                     "navd run, lines+points weighted: as nn-line-cap, for the weighted law's lines term (2; 0 = no "
+                     "bound)",
+                     [](NavdConfig& c) -> double& { return c.navigator.weighted_nn_line_cap; }));
   k.push_back(Bool("least-squares-lead-lines-only",
                    "navd run, lines+points least squares: the look-ahead is taken out only where the lines measured "
                    "the place along the edge, not where the corners did (off by default)",

@@ -36,6 +36,8 @@ predict-key-rotation: yes
 view-key-rotation: yes
 turned-first-track: 0.1
 weighted-turned-first-track: 0
+nn-line-cap: 2
+weighted-nn-line-cap: 0
 corner-place-min-corners: 6
 place-recover-votes: 4
 least-squares-lead-lines-only: yes
@@ -115,6 +117,8 @@ TEST(ConfigTest, EveryKeyIsParsed) {
   EXPECT_TRUE(c.navigator.localization.view_key_rotation);
   EXPECT_DOUBLE_EQ(c.navigator.localization.turned_first_track_rad, 0.1);
   EXPECT_DOUBLE_EQ(c.navigator.weighted_turned_first_track_rad, 0.0);
+  EXPECT_DOUBLE_EQ(c.navigator.weights.nn_line_cap, 2.0);
+  EXPECT_DOUBLE_EQ(c.navigator.weighted_nn_line_cap, 0.0);
   EXPECT_EQ(c.navigator.localization.corner_place_min_corners, 6);
   EXPECT_EQ(c.navigator.localization.place_recover_votes, 4);
   EXPECT_EQ(c.navigator.weights.points_form, FeatureLawForm::kRobust);

@@ -32,6 +32,7 @@ Status LawWeights::Validate() const {
   if (!(h1 >= 0 && h2 >= 0 && h1 + h2 > 0)) return InvalidArgument("control weights h1, h2 must be >= 0, not both 0");
   if (!(epsilon > 0)) return InvalidArgument("control epsilon must be > 0");
   if (!(robust_scale_floor > 0)) return InvalidArgument("robust_scale_floor must be > 0");
+  if (!(nn_line_cap >= 0)) return InvalidArgument("nn_line_cap must be >= 0");
   return Status::Ok();
 }
 
@@ -133,12 +134,16 @@ std::optional<LawTerm> LinesLaw(const std::vector<std::pair<PolarLine, PolarLine
                                 const std::vector<std::pair<PolarLine, PolarLine>>& to_nn, const LawWeights& w) {
   if (to_n.empty() && to_nn.empty()) return std::nullopt;
   // Each line's equation; each side's lines enter with its weight shared among them, as in the
-  // centroid form (the robust fit uses the weights; the centroid form only the residual scale).
+  // centroid form (the robust fit uses the weights; the centroid form only the residual scale),
+  // an I_NN line's bounded by LawWeights::nn_line_cap times an I_N line's.
   const auto [wn, wnn] = SideWeights(!to_n.empty(), !to_nn.empty(), w.h1, w.h2);
+  const double wn_line = to_n.empty() ? 0 : wn / double(to_n.size());
+  double wnn_line = to_nn.empty() ? 0 : wnn / double(to_nn.size());
+  if (w.nn_line_cap > 0 && !to_n.empty()) wnn_line = std::min(wnn_line, w.nn_line_cap * wn_line);
   std::vector<LineResidual> r;
   r.reserve(to_n.size() + to_nn.size());
-  for (const auto& [a, k] : to_n) r.push_back({a.X() - k.X(), a.JOmega(), wn / double(to_n.size()), 0});
-  for (const auto& [a, k] : to_nn) r.push_back({a.X() - k.X(), a.JOmega(), wnn / double(to_nn.size()), 1});
+  for (const auto& [a, k] : to_n) r.push_back({a.X() - k.X(), a.JOmega(), wn_line, 0});
+  for (const auto& [a, k] : to_nn) r.push_back({a.X() - k.X(), a.JOmega(), wnn_line, 1});
   if (w.lines_form == FeatureLawForm::kRobust) return RobustLinesLaw(r, w);
   // Centroid abscissae X_a, X_key over each matched set, J_a over the lines of I_a (6.11).
   auto centroid = [](const std::vector<std::pair<PolarLine, PolarLine>>& m, double* xa, double* xk, double* j) {

@@ -92,6 +92,13 @@ struct LawWeights {
   // kRobust: the least residual scale (normalized units; 0.003 is 1.5 px at f = 500 px), so that
   // lines that agree to the pixel are not rejected for tiny differences.
   double robust_scale_floor = 0.003;
+  // The lines' robust form: where both sides have lines, an I_NN line weighs at most this many
+  // times an I_N line (0 = no bound, the thesis's sharing). Each side's weight (h1, h2) is shared
+  // among its lines, so where I_NN has few lines each weighs more than an I_N line, and a few
+  // noisy ones swing the fit (the full-size room's key image 33: 14-23 lines to I_N, 3-5 to I_NN,
+  // each of those weighing about twice). Off here; the lines + points weighted law sets it to 2
+  // (NavigatorOptions::weighted_nn_line_cap).
+  double nn_line_cap = 0;
   // The points' law (7.6): the centroid of the corners' errors (kCentroid, the thesis's) or the
   // lines' robust form on them (kRobust: per corner, outliers rejected).
   FeatureLawForm points_form = FeatureLawForm::kCentroid;

@@ -163,6 +163,41 @@ TEST(LinesLaw, RobustFormRejectsAWrongMatch) {
   EXPECT_GT(std::abs(centroid->omega - 0.03), 0.03);
 }
 
+TEST(LinesLaw, NnLineCapBoundsAFewI_NNLines) {
+  // Twelve lines to I_N (the view turned 0.019-0.022 rad from it) and three to I_NN (0.025): each
+  // side's weight is shared among its lines, so each I_NN line weighs 0.1 against an I_N line's
+  // 0.058 and pulls the fit towards I_NN's turn. With nn_line_cap 1 each weighs as an I_N line:
+  // the law is that of the fifteen lines pooled on one side.
+  std::vector<std::pair<PolarLine, PolarLine>> to_n;
+  for (double yaw : {0.019, 0.02, 0.021, 0.022}) {
+    for (const auto& m : RotatedLines(yaw)) to_n.push_back(m);
+  }
+  const auto to_nn = RotatedLines(0.025);
+  std::vector<std::pair<PolarLine, PolarLine>> pooled = to_n;
+  pooled.insert(pooled.end(), to_nn.begin(), to_nn.end());
+  LawWeights capped;
+  capped.nn_line_cap = 1;
+  const auto shared = LinesLaw(to_n, to_nn, LawWeights{}), bounded = LinesLaw(to_n, to_nn, capped);
+  const auto one_side = LinesLaw(pooled, {}, LawWeights{}), n_only = LinesLaw(to_n, {}, LawWeights{});
+  ASSERT_TRUE(shared && bounded && one_side && n_only);
+  EXPECT_NEAR(bounded->omega, one_side->omega, 1e-12);
+  EXPECT_NEAR(bounded->jacobian, one_side->jacobian, 1e-12);
+  // Between I_N's own and the shared weights' (turning back: omega < 0).
+  EXPECT_LT(bounded->omega, n_only->omega);
+  EXPECT_GT(bounded->omega, shared->omega + 1e-4);
+  // Where I_NN has more lines than I_N its lines weigh less already: the cap changes nothing.
+  const auto few = RotatedLines(0.02);
+  std::vector<std::pair<PolarLine, PolarLine>> many;
+  for (double yaw : {0.024, 0.025, 0.026}) {
+    for (const auto& m : RotatedLines(yaw)) many.push_back(m);
+  }
+  EXPECT_DOUBLE_EQ(LinesLaw(few, many, capped)->omega, LinesLaw(few, many, LawWeights{})->omega);
+  // A negative or NaN cap is refused.
+  EXPECT_FALSE(LawWeights{.nn_line_cap = -1}.Validate().ok());
+  EXPECT_FALSE(LawWeights{.nn_line_cap = std::nan("")}.Validate().ok());
+  EXPECT_TRUE(capped.Validate().ok());
+}
+
 TEST(PointsLaw, SignAndMagnitude) {
   const LawWeights w;
   std::vector<PointFeaturePair> p;

@@ -73,6 +73,7 @@ Status NavigatorOptions::Validate() const {
   if (!(weighted_turned_first_track_rad >= 0)) {
     return InvalidArgument("weighted_turned_first_track_rad must be >= 0");
   }
+  if (!(weighted_nn_line_cap >= 0)) return InvalidArgument("weighted_nn_line_cap must be >= 0");
   if (!(weighted_expansion_veto >= 0 && weighted_expansion_veto <= 1)) {
     return InvalidArgument("weighted_expansion_veto must be in [0, 1]");
   }
@@ -213,6 +214,13 @@ struct Navigator::Impl {
   bool weighted_law() const { return route.family == KeyFamily::kLinesPoints && o.law == CombineLaw::kWeighted; }
   // LocalizationOptions::expansion_veto, or the weighted law's (NavigatorOptions::weighted_expansion_veto).
   double expansion_veto() const { return weighted_law() ? o.weighted_expansion_veto : o.localization.expansion_veto; }
+  // The lines' law weights: NavigatorOptions::weights, with the weighted law's
+  // NavigatorOptions::weighted_nn_line_cap.
+  LawWeights LinesWeights() const {
+    LawWeights w = o.weights;
+    if (weighted_law()) w.nn_line_cap = o.weighted_nn_line_cap;
+    return w;
+  }
   // LocalizationOptions::turned_first_track_rad, or the weighted law's
   // (NavigatorOptions::weighted_turned_first_track_rad).
   double turned_first_track() const {
@@ -1101,7 +1109,7 @@ struct Navigator::Impl {
     if (to_n.empty()) {
       for (const auto& x : n_a) to_n.emplace_back(Polar(c.lines.segments[size_t(x.b)]), Polar(kn.lines.segments[size_t(x.a)]));
     }
-    std::optional<LawTerm> lines_law = LinesLaw(to_n, to_nn, o.weights);
+    std::optional<LawTerm> lines_law = LinesLaw(to_n, to_nn, LinesWeights());
     m.law_lines = lines_law ? lines_law->count : 0;
     if (lines_law) m.omega_lines = lines_law->omega;
     if (route.family == KeyFamily::kLines) {

@@ -444,6 +444,16 @@ struct NavigatorOptions {
   // too and room_corridor went 2.8 -> 8.9 (docs/navigation-journal.md, "Since 24 December
   // 12:30"). 0 = off.
   double weighted_turned_first_track_rad = 0.08;
+  // Lines + points weighted (7.7): LawWeights::nn_line_cap of that law's lines term (an I_NN line
+  // weighs at most this many times an I_N line; with h1 = 0.7, h2 = 0.3 it binds where I_NN has
+  // fewer than about a fifth of I_N's lines). In the full-size room's row from 30 % under light
+  // 1.3, seed 1 (5.5 cm), no corner was tracked at key image 33 and the lines' term, over 14-23
+  // lines to I_N and 3-5 to I_NN, jumped between -0.19 and +0.63 rad/s; 4.0 cm with the bound.
+  // Full size, the 72 weighted rows of seeds 1-6: sum of p95 189.3 -> 178.5 cm, rows over 5 cm
+  // 1 -> 0; with 1 instead, room_corridor from the start under 0.7, seed 6, stalled against a
+  // wall in the turn into the corridor (docs/navigation-journal.md, "Since 24 December 15:20").
+  // 0 = no bound.
+  double weighted_nn_line_cap = 2.0;
   Status Validate() const;
 };
 

@@ -1278,6 +1278,12 @@ TEST(Navigator, RefusesExpansionOptionsOutOfRange) {
   o.weighted_turned_first_track_rad = std::nan("");
   refused(o, "weighted_turned_first_track_rad");
   o = {};
+  o.weighted_nn_line_cap = -1;
+  refused(o, "weighted_nn_line_cap");
+  o = {};
+  o.weights.nn_line_cap = std::nan("");
+  refused(o, "nn_line_cap");
+  o = {};
   o.localization.view_ahead_window = -1;
   refused(o, "view_ahead_window");
   o = {};

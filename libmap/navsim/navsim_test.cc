@@ -499,8 +499,10 @@ INSTANTIATE_TEST_SUITE_P(
 // the target is kept here, not loosened, with its figures (run with
 // --gtest_also_run_disabled_tests), in an INSTANTIATE_TEST_SUITE_P(DISABLED_KnownFailures,
 // ClosedLoop, ...). Measured on this machine, p95 of the lateral error: in `room` lines + points
-// weighted passes on all five seeds (2, 31, 32, 33, 34: 2.6, 1.5, 1.2, 2.4, 0.8 cm, in CI, on
-// 24 December 13:00 with its corners first tracked from the view's turn as well,
+// weighted passes on all five seeds (2, 31, 32, 33, 34: 2.0, 1.5, 1.2, 2.4, 0.8 cm, in CI, on
+// 24 December 16:05 with an I_NN line bounded to twice an I_N line's weight in its lines term,
+// NavigatorOptions::weighted_nn_line_cap; 2.6, 1.5, 1.2, 2.4, 0.8 before it, on 24 December
+// 13:00 with its corners first tracked from the view's turn as well,
 // NavigatorOptions::weighted_turned_first_track_rad; 3.0, 4.0, 3.1, 3.7, 3.5 before it, on
 // 21 December 21:50 with corner pairs checked against the edge's epipolar geometry; 2.6, 3.1,
 // 3.1, 3.2, 2.9 before it; with the 0.75 veto 2.6, 4.1, 4.3, 3.2, 5.5; the same on 23 December
