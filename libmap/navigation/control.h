@@ -96,8 +96,8 @@ struct LawWeights {
   // times an I_N line (0 = no bound, the thesis's sharing). Each side's weight (h1, h2) is shared
   // among its lines, so where I_NN has few lines each weighs more than an I_N line, and a few
   // noisy ones swing the fit (the full-size room's key image 33: 14-23 lines to I_N, 3-5 to I_NN,
-  // each of those weighing about twice). Off here; the lines + points weighted law sets it to 2
-  // (NavigatorOptions::weighted_nn_line_cap).
+  // each of those weighing 1.2-3.3 times an I_N line). Off here; the lines + points weighted law
+  // sets it to 2 (NavigatorOptions::weighted_nn_line_cap).
   double nn_line_cap = 0;
   // The points' law (7.6): the centroid of the corners' errors (kCentroid, the thesis's) or the
   // lines' robust form on them (kRobust: per corner, outliers rejected).
