@@ -779,17 +779,26 @@ struct Navigator::Impl {
     *tr = std::move(merged);
   }
 
-  // How many of key image k's corners tracked to `tr` the essential matrix's RANSAC keeps (0 where
-  // it finds no model).
+  // The essential matrix's RANSAC over `key`'s corners (into `a`) and where `tr` tracked them
+  // into the view (into `b`), in tr's order; nullopt below 5 pairs or where it finds no model.
+  std::optional<EssentialRansacResult> FitTracked(const NavKey& key, const std::vector<TrackedPoint>& tr,
+                                                  std::vector<cv::Point2f>* a, std::vector<cv::Point2f>* b) const {
+    for (const auto& p : tr) {
+      a->push_back(key.corners[size_t(p.index)]);
+      b->push_back(p.position);
+    }
+    if (a->size() < 5) return std::nullopt;
+    auto e = EstimateEssentialRansac(*a, *b, route.camera);
+    if (!e.ok()) return std::nullopt;
+    return std::move(*e);
+  }
+
+  // How many of `key`'s corners tracked to `tr` the essential matrix's RANSAC keeps (0 where it
+  // finds no model).
   int EssentialInliers(const NavKey& key, const std::vector<TrackedPoint>& tr) const {
     std::vector<cv::Point2f> a, b;
-    for (const auto& p : tr) {
-      a.push_back(key.corners[size_t(p.index)]);
-      b.push_back(p.position);
-    }
-    if (a.size() < 5) return 0;
-    const auto e = EstimateEssentialRansac(a, b, route.camera);
-    return e.ok() ? e->num_inliers : 0;
+    const auto e = FitTracked(key, tr, &a, &b);
+    return e ? e->num_inliers : 0;
   }
 
   // `pose`: also estimate the relative pose (pose_known, ahead). Only I_N's is used (the switching
@@ -806,13 +815,8 @@ struct Navigator::Impl {
     std::vector<TrackedPoint> tr = TrackCorners(*key.reference, *c.tracking, {}, &pit->second);
     if (first) AddTurnedFirstTracks(k, c, &tr);
     std::vector<cv::Point2f> a, b;
-    for (const auto& p : tr) {
-      a.push_back(key.corners[size_t(p.index)]);
-      b.push_back(p.position);
-    }
-    if (a.size() < 5) return t;
-    auto e = EstimateEssentialRansac(a, b, route.camera);
-    if (!e.ok()) return t;
+    const auto e = FitTracked(key, tr, &a, &b);
+    if (!e) return t;
     for (size_t i = 0; i < tr.size(); ++i) {
       if (!e->inlier_mask[i]) continue;
       const size_t idx = size_t(tr[i].index);
