@@ -22,7 +22,7 @@ endfunction()
 
 # Modules in dependency order. A module folder defines the target vmap_<folder>; later issues add
 # folders (geometry, features, similarity, matching, sim, mapping, ...) to this list.
-set(VMAP_MODULES core io store robot camera ops geometry features similarity matching mapping navigation sim navsim daemon)
+set(VMAP_MODULES core io store robot camera ops geometry features similarity matching mapping graph navigation sim navsim daemon)
 set(VMAP_SKIP_MODULES "" CACHE STRING "Modules not to build (for working on a subset; e.g. sim;features)")
 set(VMAP_PRESENT_MODULES "")
 foreach(m IN LISTS VMAP_MODULES)

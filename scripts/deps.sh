@@ -7,7 +7,7 @@ PACKAGES=(
   build-essential cmake ninja-build pkg-config
   libsqlite3-dev
   libopencv-dev libopencv-contrib-dev
-  libeigen3-dev libboost-graph-dev
+  libeigen3-dev libboost-graph-dev libgraphviz-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev libspdlog-dev libfmt-dev nlohmann-json3-dev libyaml-cpp-dev
 )

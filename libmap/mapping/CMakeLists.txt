@@ -1,7 +1,7 @@
 # Key-image selection (mapctl select-keys) and key-image export.
 vmap_add_module(mapping
-  SOURCES trackers.cc select_keys.cc contact_sheet.cc
-  HEADERS trackers.h select_keys.h contact_sheet.h
+  SOURCES trackers.cc select_keys.cc contact_sheet.cc key_features.cc
+  HEADERS trackers.h select_keys.h contact_sheet.h key_features.h
   PUBLIC_LIBS vmap_store vmap_features vmap_similarity vmap_geometry Threads::Threads
   PRIVATE_LIBS opencv_imgproc)
 

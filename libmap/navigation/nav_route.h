@@ -20,6 +20,7 @@
 #include "libmap/features/lines.h"
 #include "libmap/features/points.h"
 #include "libmap/mapping/trackers.h"
+#include "libmap/similarity/thumbnail.h"
 #include "libmap/store/map_store.h"
 
 namespace vmap {
@@ -86,10 +87,5 @@ struct NavRouteOptions {
 // stored image or feature blob does not decode.
 StatusOr<std::shared_ptr<const NavRoute>> LoadNavRoute(MapStore& store, const std::string& route,
                                                        const NavRouteOptions& options = {});
-
-// The shortlist descriptor of an image (8-bit gray): a 32 x 24 area-reduced, blurred,
-// zero-mean, unit-norm CV_32F thumbnail; the dot product of two is their normalized
-// cross-correlation, insensitive to gain and offset changes of the light.
-cv::Mat ShortlistDescriptor(const cv::Mat& gray);
 
 }  // namespace vmap

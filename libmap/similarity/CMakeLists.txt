@@ -1,6 +1,6 @@
 vmap_add_module(similarity
-  SOURCES mutual_information.cc
-  HEADERS mutual_information.h
+  SOURCES mutual_information.cc thumbnail.cc
+  HEADERS mutual_information.h thumbnail.h
   PUBLIC_LIBS vmap_core Eigen3::Eigen opencv_core
   PRIVATE_LIBS opencv_imgproc)
 

@@ -110,6 +110,47 @@ struct EdgeRecord {
   int64_t shared_features = 0;
 };
 
+// Why a junction or manual edge exists (schema v3 `link_evidence`; FORMAT.md).
+struct LinkEvidence {
+  std::string method = "manual";       // "auto" (link --auto) or "manual"
+  std::string role = "manual";         // "merge", "diverge" or "manual"
+  std::string verification = "none";   // "essential", "homography", "lines", "mi" or "none"
+  int64_t matches = 0;                 // features matched between the two key images
+  int64_t inliers = 0;                 // matches surviving the geometric verification
+  int64_t consistent_pairs = 0;        // verified pairs (i+k, j+k) of the shared stretch
+  double slope = 1.0;                  // the stretch's key indices of the other run per key of this one
+  double score = 0.0;                  // the pair's verified overlap, 0..1
+};
+
+// An edge with its evidence, as the graph tools list them.
+struct LinkRecord {
+  EdgeRecord edge;
+  std::optional<LinkEvidence> evidence;  // none for sequence edges
+};
+
+// The light index of every key image of the map: what the graph needs of a node.
+struct KeyNode {
+  KeyId id;
+  SequenceId sequence;
+  int64_t key_index = 0;
+  std::string family;
+};
+
+// A name given to a key image (`mapctl place`).
+struct PlaceRecord {
+  std::string name;
+  KeyId key;
+  std::string created_at;  // set by the store
+};
+
+// How a planned route was planned (schema v3 `planned_routes`).
+struct PlannedRouteInfo {
+  std::string from, to;          // the nodes as the user named them
+  std::vector<std::string> via;  // stops in between
+  double cost_m = 0.0;
+  int64_t graph_revision = 0;    // MapStore::GraphRevision() when it was planned
+};
+
 struct RouteRecord {
   RouteId id;  // set by the store
   std::string name;
@@ -117,6 +158,7 @@ struct RouteRecord {
   std::optional<SequenceId> sequence;  // the teach run it follows, if any
   std::string created_at;              // set by the store
   std::vector<KeyId> keys;             // in driving order
+  std::optional<PlannedRouteInfo> planned;  // set for routes planned across the graph
 };
 
 // Distance driven up to each frame, metres: the odometry path length from frame 0 (steps between
@@ -179,14 +221,39 @@ class MapStore {
   virtual Status PutFeatures(KeyId key, const FeatureSet& features) = 0;
   virtual StatusOr<std::vector<FeatureSet>> GetFeatures(KeyId key) = 0;
 
-  // The graph.
+  // Every key image of the map, lightly (no images, no features), ordered by key id.
+  virtual StatusOr<std::vector<KeyNode>> ListKeyNodes() = 0;
+
+  // The graph. AddEdge refuses (InvalidArgument) an edge whose key images are missing or equal,
+  // or that exists already with the same kind. DeleteEdge removes an edge with its evidence.
   virtual StatusOr<EdgeId> AddEdge(const EdgeRecord& edge) = 0;
   virtual StatusOr<std::vector<EdgeRecord>> ListEdges() = 0;
+  virtual Status DeleteEdge(EdgeId edge) = 0;
+  // The evidence of a junction or manual edge; replaces an earlier one.
+  virtual Status PutLinkEvidence(EdgeId edge, const LinkEvidence& evidence) = 0;
+  // Every edge with its evidence, ordered by edge id.
+  virtual StatusOr<std::vector<LinkRecord>> ListLinks() = 0;
+  // Pairs `mapctl unlink` rejected; AddRejectedLink is idempotent, RemoveRejectedLink too.
+  virtual Status AddRejectedLink(KeyId from, KeyId to) = 0;
+  virtual Status RemoveRejectedLink(KeyId from, KeyId to) = 0;
+  virtual StatusOr<std::vector<std::pair<KeyId, KeyId>>> ListRejectedLinks() = 0;
+  // Counts every change to the edges (a trigger of schema v3): a planned route keeps the value it
+  // was planned at.
+  virtual StatusOr<int64_t> GraphRevision() = 0;
 
-  // Routes. PutRoute replaces a route of the same name.
+  // Places. PutPlace names a key image (replacing the place of that name); DeletePlace returns
+  // whether there was one.
+  virtual Status PutPlace(const std::string& name, KeyId key) = 0;
+  virtual StatusOr<bool> DeletePlace(const std::string& name) = 0;
+  virtual StatusOr<std::vector<PlaceRecord>> ListPlaces() = 0;
+
+  // Routes. PutRoute replaces a route of the same name. DeleteRoute and RenameRoute return
+  // whether the route existed; renaming onto an existing name is InvalidArgument.
   virtual StatusOr<RouteId> PutRoute(const RouteRecord& route) = 0;
   virtual StatusOr<std::optional<RouteRecord>> FindRoute(const std::string& name) = 0;
   virtual StatusOr<std::vector<RouteRecord>> ListRoutes() = 0;
+  virtual StatusOr<bool> DeleteRoute(const std::string& name) = 0;
+  virtual StatusOr<bool> RenameRoute(const std::string& name, const std::string& new_name) = 0;
 
   // SQLite's integrity and foreign-key checks plus vmap's own consistency rules (frame indices
   // contiguous, sizes agree with the sequence and camera, stored and referenced images match

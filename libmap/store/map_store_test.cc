@@ -441,5 +441,117 @@ TEST_F(VisualMemoryTest, CheckFindsDamagedKeyImage) {
   EXPECT_NE((*problems)[0].find("key image 1"), std::string::npos) << (*problems)[0];
 }
 
+// Schema v3: junction evidence, rejected pairs, places, planned routes and the graph revision.
+TEST_F(VisualMemoryTest, LinksPlacesAndPlannedRoutesRoundTrip) {
+  MakeKeys();
+  auto rev0 = store_->GraphRevision();
+  ASSERT_TRUE(rev0.ok()) << rev0.status().ToString();
+  auto txn = store_->BeginWrite();
+  ASSERT_TRUE(txn.ok());
+  auto id = store_->AddEdge({{}, keys_[2], keys_[0], "manual", 0.05, 0});
+  ASSERT_TRUE(id.ok()) << id.status().ToString();
+  LinkEvidence ev;
+  ev.method = "manual";
+  ev.matches = 40;
+  ev.inliers = 31;
+  ev.score = 0.6;
+  ASSERT_TRUE(store_->PutLinkEvidence(*id, ev).ok());
+  ASSERT_TRUE(store_->AddRejectedLink(keys_[0], keys_[2]).ok());
+  ASSERT_TRUE(store_->AddRejectedLink(keys_[0], keys_[2]).ok());  // idempotent
+  ASSERT_TRUE(store_->PutPlace("door", keys_[1]).ok());
+  RouteRecord r;
+  r.name = "round";
+  r.family = "lines";
+  r.keys = {keys_[1], keys_[2], keys_[0], keys_[1]};
+  r.planned = PlannedRouteInfo{"hall:1", "door", {"hall:2", "hall:0"}, 1.05, 0};
+  ASSERT_TRUE(store_->PutRoute(r).ok());
+  ASSERT_TRUE((*txn)->Commit().ok());
+
+  EXPECT_EQ(*store_->GraphRevision(), *rev0 + 1);
+  auto links = store_->ListLinks();
+  ASSERT_TRUE(links.ok());
+  ASSERT_EQ(links->size(), 3u);
+  EXPECT_FALSE((*links)[0].evidence.has_value());
+  ASSERT_TRUE((*links)[2].evidence.has_value());
+  EXPECT_EQ((*links)[2].evidence->inliers, 31);
+  EXPECT_DOUBLE_EQ((*links)[2].evidence->score, 0.6);
+  EXPECT_EQ(store_->ListRejectedLinks()->size(), 1u);
+  auto places = store_->ListPlaces();
+  ASSERT_EQ(places->size(), 1u);
+  EXPECT_EQ((*places)[0].key, keys_[1]);
+  auto round = store_->FindRoute("round");
+  ASSERT_TRUE(round.ok() && round->has_value());
+  ASSERT_TRUE((*round)->planned.has_value());
+  EXPECT_EQ((*round)->planned->via, (std::vector<std::string>{"hall:2", "hall:0"}));
+  EXPECT_DOUBLE_EQ((*round)->planned->cost_m, 1.05);
+  EXPECT_FALSE((*round)->sequence.has_value());
+  EXPECT_TRUE(store_->Check()->empty()) << store_->Check()->front();
+
+  // Renaming onto a taken name is refused; deleting reports whether the route was there.
+  EXPECT_EQ(store_->RenameRoute("round", "hall").status().code(), StatusCode::kInvalidArgument);
+  EXPECT_TRUE(*store_->RenameRoute("round", "loop"));
+  EXPECT_FALSE(*store_->RenameRoute("round", "loop2"));
+  EXPECT_TRUE((*store_->FindRoute("loop"))->planned.has_value());
+  EXPECT_TRUE(*store_->DeleteRoute("loop"));
+  EXPECT_FALSE(*store_->DeleteRoute("loop"));
+  EXPECT_TRUE(*store_->DeletePlace("door"));
+  EXPECT_FALSE(*store_->DeletePlace("door"));
+
+  // An edge to itself is refused; deleting an edge takes its evidence.
+  EXPECT_EQ(store_->AddEdge({{}, keys_[1], keys_[1], "manual", 0.0, 0}).status().code(),
+            StatusCode::kInvalidArgument);
+  ASSERT_TRUE(store_->DeleteEdge(*id).ok());
+  EXPECT_EQ(store_->DeleteEdge(*id).code(), StatusCode::kNotFound);
+  EXPECT_EQ(store_->ListLinks()->size(), 2u);
+  EXPECT_EQ(*store_->GraphRevision(), *rev0 + 2);
+}
+
+TEST_F(VisualMemoryTest, CheckFindsBrokenGraphRules) {
+  MakeKeys();
+  RouteRecord r;
+  r.name = "jump";
+  r.family = "lines";
+  r.keys = {keys_[0], keys_[2]};  // no edge 0 -> 2
+  ASSERT_TRUE(store_->PutRoute(r).ok());
+  ASSERT_TRUE(store_->AddEdge({{}, keys_[2], keys_[0], "junction", 0.1, 0}).ok());  // no evidence
+  store_.reset();
+  ExecRaw(path_, "DELETE FROM edges WHERE kind = 'sequence' AND edge_id = (SELECT min(edge_id) FROM edges)");
+  auto s = OpenOrDie(path_, false);
+  auto problems = s->Check();
+  ASSERT_TRUE(problems.ok()) << problems.status().ToString();
+  std::string all;
+  for (const auto& p : *problems) all += p + "\n";
+  EXPECT_NE(all.find("route 'jump': key images 0 and 1 (hall:0, hall:2) are not joined"), std::string::npos) << all;
+  EXPECT_NE(all.find("has no evidence"), std::string::npos) << all;
+  EXPECT_NE(all.find("sequence 'hall': 1 sequence edges for 3 key images"), std::string::npos) << all;
+}
+
+// A map of schema version 2 (key images, edges, a route) migrates to the graph schema and keeps
+// them; its graph revision starts at 0.
+TEST_F(MapStoreTest, SchemaV2FixtureMigratesToTheGraph) {
+  const fs::path src = fs::path(VMAP_SOURCE_DIR) / "schema" / "testdata" / "v2.db";
+  ASSERT_TRUE(fs::exists(src));
+  const fs::path copy = dir_ / "v2.db";
+  fs::copy_file(src, copy, fs::copy_options::overwrite_existing);
+  auto s = OpenOrDie(copy, false);
+  ASSERT_TRUE(s);
+  EXPECT_GE(s->schema_version(), 3);
+  auto nodes = s->ListKeyNodes();
+  ASSERT_TRUE(nodes.ok());
+  ASSERT_EQ(nodes->size(), 2u);
+  EXPECT_EQ((*nodes)[1].key_index, 1);
+  EXPECT_EQ((*nodes)[1].family, "lines");
+  auto links = s->ListLinks();
+  ASSERT_EQ(links->size(), 1u);
+  EXPECT_EQ((*links)[0].edge.kind, "sequence");
+  auto route = s->FindRoute("fixture");
+  ASSERT_TRUE(route.ok() && route->has_value());
+  EXPECT_EQ((*route)->keys.size(), 2u);
+  EXPECT_FALSE((*route)->planned.has_value());
+  EXPECT_EQ(*s->GraphRevision(), 0);
+  EXPECT_TRUE(s->ListPlaces()->empty());
+  EXPECT_TRUE(s->Check()->empty());
+}
+
 }  // namespace
 }  // namespace vmap

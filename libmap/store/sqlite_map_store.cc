@@ -8,6 +8,7 @@
 #include <cstring>
 #include <ctime>
 #include <fstream>
+#include <algorithm>
 #include <map>
 #include <system_error>
 
@@ -146,11 +147,24 @@ class SqliteMapStore : public MapStore {
   StatusOr<std::string> ReadKeyImage(KeyId key) override;
   Status PutFeatures(KeyId key, const FeatureSet& features) override;
   StatusOr<std::vector<FeatureSet>> GetFeatures(KeyId key) override;
+  StatusOr<std::vector<KeyNode>> ListKeyNodes() override;
   StatusOr<EdgeId> AddEdge(const EdgeRecord& edge) override;
   StatusOr<std::vector<EdgeRecord>> ListEdges() override;
+  Status DeleteEdge(EdgeId edge) override;
+  Status PutLinkEvidence(EdgeId edge, const LinkEvidence& evidence) override;
+  StatusOr<std::vector<LinkRecord>> ListLinks() override;
+  Status AddRejectedLink(KeyId from, KeyId to) override;
+  Status RemoveRejectedLink(KeyId from, KeyId to) override;
+  StatusOr<std::vector<std::pair<KeyId, KeyId>>> ListRejectedLinks() override;
+  StatusOr<int64_t> GraphRevision() override;
+  Status PutPlace(const std::string& name, KeyId key) override;
+  StatusOr<bool> DeletePlace(const std::string& name) override;
+  StatusOr<std::vector<PlaceRecord>> ListPlaces() override;
   StatusOr<RouteId> PutRoute(const RouteRecord& route) override;
   StatusOr<std::optional<RouteRecord>> FindRoute(const std::string& name) override;
   StatusOr<std::vector<RouteRecord>> ListRoutes() override;
+  StatusOr<bool> DeleteRoute(const std::string& name) override;
+  StatusOr<bool> RenameRoute(const std::string& name, const std::string& new_name) override;
   StatusOr<std::vector<std::string>> Check(const ProgressFn& progress) override;
   int64_t SizeOnDisk() const override {
     std::error_code ec;
@@ -196,6 +210,7 @@ class SqliteMapStore : public MapStore {
   FrameRecord ReadFrameRow(sqlite3_stmt* s) const;
   StatusOr<std::vector<RouteRecord>> QueryRoutes(const std::string* name);
   Status CheckVisualMemory(std::vector<std::string>* problems);
+  Status CheckGraph(std::vector<std::string>* problems);
 
   fs::path path_;
   sqlite3* db_;
@@ -848,6 +863,12 @@ StatusOr<std::vector<FeatureSet>> SqliteMapStore::GetFeatures(KeyId key) {
 }
 
 StatusOr<EdgeId> SqliteMapStore::AddEdge(const EdgeRecord& e) {
+  if (e.from == e.to) {
+    return InvalidArgument(path_.string() + ": an edge from key image " + std::to_string(e.from.value) + " to itself");
+  }
+  if (!(e.cost >= 0.0) || !std::isfinite(e.cost)) {
+    return InvalidArgument(path_.string() + ": edge cost must be finite and >= 0");
+  }
   VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
       "INSERT INTO edges(from_key, to_key, kind, cost, shared_features, created_at) VALUES (?, ?, ?, ?, ?, ?)",
       __LINE__));
@@ -898,12 +919,28 @@ StatusOr<RouteId> SqliteMapStore::PutRoute(const RouteRecord& r) {
     VMAP_RETURN_IF_ERROR(StepDone(s, __LINE__));
     id = RouteId{sqlite3_last_insert_rowid(db_)};
   }
-  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
-      "INSERT INTO route_keys(route_id, position, key_id) VALUES (?, ?, ?)", __LINE__));
-  for (size_t i = 0; i < r.keys.size(); ++i) {
+  {
+    VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+        "INSERT INTO route_keys(route_id, position, key_id) VALUES (?, ?, ?)", __LINE__));
+    for (size_t i = 0; i < r.keys.size(); ++i) {
+      sqlite3_bind_int64(s->get(), 1, id.value);
+      sqlite3_bind_int64(s->get(), 2, int64_t(i));
+      sqlite3_bind_int64(s->get(), 3, r.keys[i].value);
+      VMAP_RETURN_IF_ERROR(StepDone(s, __LINE__));
+    }
+  }
+  if (r.planned) {
+    VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+        "INSERT INTO planned_routes(route_id, from_node, to_node, via, cost_m, graph_revision) "
+        "VALUES (?, ?, ?, ?, ?, ?)", __LINE__));
+    std::string via;
+    for (const auto& v : r.planned->via) via += (via.empty() ? "" : ",") + v;
     sqlite3_bind_int64(s->get(), 1, id.value);
-    sqlite3_bind_int64(s->get(), 2, int64_t(i));
-    sqlite3_bind_int64(s->get(), 3, r.keys[i].value);
+    sqlite3_bind_text(s->get(), 2, r.planned->from.c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_bind_text(s->get(), 3, r.planned->to.c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_bind_text(s->get(), 4, via.c_str(), -1, SQLITE_TRANSIENT);
+    sqlite3_bind_double(s->get(), 5, r.planned->cost_m);
+    sqlite3_bind_int64(s->get(), 6, r.planned->graph_revision);
     VMAP_RETURN_IF_ERROR(StepDone(s, __LINE__));
   }
   return id;
@@ -913,8 +950,12 @@ StatusOr<std::vector<RouteRecord>> SqliteMapStore::QueryRoutes(const std::string
   std::vector<RouteRecord> out;
   {
     VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
-        name ? "SELECT route_id, name, family, sequence_id, created_at FROM routes WHERE name = ?"
-             : "SELECT route_id, name, family, sequence_id, created_at FROM routes ORDER BY route_id",
+        name ? "SELECT r.route_id, r.name, r.family, r.sequence_id, r.created_at, p.route_id, p.from_node, "
+               "p.to_node, p.via, p.cost_m, p.graph_revision FROM routes r LEFT JOIN planned_routes p "
+               "USING (route_id) WHERE r.name = ?"
+             : "SELECT r.route_id, r.name, r.family, r.sequence_id, r.created_at, p.route_id, p.from_node, "
+               "p.to_node, p.via, p.cost_m, p.graph_revision FROM routes r LEFT JOIN planned_routes p "
+               "USING (route_id) ORDER BY r.route_id",
         __LINE__));
     if (name) sqlite3_bind_text(s->get(), 1, name->c_str(), -1, SQLITE_TRANSIENT);
     int rc;
@@ -926,6 +967,21 @@ StatusOr<std::vector<RouteRecord>> SqliteMapStore::QueryRoutes(const std::string
       r.family = ColumnText(q, 2);
       if (sqlite3_column_type(q, 3) != SQLITE_NULL) r.sequence = SequenceId{sqlite3_column_int64(q, 3)};
       r.created_at = ColumnText(q, 4);
+      if (sqlite3_column_type(q, 5) != SQLITE_NULL) {
+        PlannedRouteInfo p;
+        p.from = ColumnText(q, 6);
+        p.to = ColumnText(q, 7);
+        const std::string via = ColumnText(q, 8);
+        for (size_t b = 0; b < via.size();) {
+          size_t e = via.find(',', b);
+          if (e == std::string::npos) e = via.size();
+          p.via.push_back(via.substr(b, e - b));
+          b = e + 1;
+        }
+        p.cost_m = sqlite3_column_double(q, 9);
+        p.graph_revision = sqlite3_column_int64(q, 10);
+        r.planned = std::move(p);
+      }
       out.push_back(std::move(r));
     }
     s->Reset();
@@ -950,6 +1006,238 @@ StatusOr<std::optional<RouteRecord>> SqliteMapStore::FindRoute(const std::string
 }
 
 StatusOr<std::vector<RouteRecord>> SqliteMapStore::ListRoutes() { return QueryRoutes(nullptr); }
+
+
+StatusOr<std::vector<KeyNode>> SqliteMapStore::ListKeyNodes() {
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+      "SELECT key_id, sequence_id, key_index, family FROM key_images ORDER BY key_id", __LINE__));
+  std::vector<KeyNode> out;
+  int rc;
+  while ((rc = sqlite3_step(s->get())) == SQLITE_ROW) {
+    sqlite3_stmt* q = s->get();
+    out.push_back({KeyId{sqlite3_column_int64(q, 0)}, SequenceId{sqlite3_column_int64(q, 1)},
+                   sqlite3_column_int64(q, 2), ColumnText(q, 3)});
+  }
+  s->Reset();
+  if (rc != SQLITE_DONE) return Error(rc, "listing key images", __LINE__);
+  return out;
+}
+
+Status SqliteMapStore::DeleteEdge(EdgeId edge) {
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare("DELETE FROM edges WHERE edge_id = ?", __LINE__));
+  sqlite3_bind_int64(s->get(), 1, edge.value);
+  VMAP_RETURN_IF_ERROR(StepDone(s, __LINE__));
+  if (sqlite3_changes(db_) == 0) return NotFound(path_.string() + ": no edge " + std::to_string(edge.value));
+  return Status::Ok();
+}
+
+Status SqliteMapStore::PutLinkEvidence(EdgeId edge, const LinkEvidence& ev) {
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+      "INSERT OR REPLACE INTO link_evidence(edge_id, method, role, verification, matches, inliers, "
+      "consistent_pairs, slope, score, created_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", __LINE__));
+  sqlite3_stmt* q = s->get();
+  sqlite3_bind_int64(q, 1, edge.value);
+  sqlite3_bind_text(q, 2, ev.method.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(q, 3, ev.role.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(q, 4, ev.verification.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_int64(q, 5, ev.matches);
+  sqlite3_bind_int64(q, 6, ev.inliers);
+  sqlite3_bind_int64(q, 7, ev.consistent_pairs);
+  sqlite3_bind_double(q, 8, ev.slope);
+  sqlite3_bind_double(q, 9, ev.score);
+  const std::string now = NowIso8601();
+  sqlite3_bind_text(q, 10, now.c_str(), -1, SQLITE_TRANSIENT);
+  return StepDone(s, __LINE__);
+}
+
+StatusOr<std::vector<LinkRecord>> SqliteMapStore::ListLinks() {
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+      "SELECT e.edge_id, e.from_key, e.to_key, e.kind, e.cost, e.shared_features, l.edge_id, l.method, l.role, "
+      "l.verification, l.matches, l.inliers, l.consistent_pairs, l.slope, l.score FROM edges e "
+      "LEFT JOIN link_evidence l USING (edge_id) ORDER BY e.edge_id", __LINE__));
+  std::vector<LinkRecord> out;
+  int rc;
+  while ((rc = sqlite3_step(s->get())) == SQLITE_ROW) {
+    sqlite3_stmt* q = s->get();
+    LinkRecord r;
+    r.edge = {EdgeId{sqlite3_column_int64(q, 0)}, KeyId{sqlite3_column_int64(q, 1)},
+              KeyId{sqlite3_column_int64(q, 2)}, ColumnText(q, 3), sqlite3_column_double(q, 4),
+              sqlite3_column_int64(q, 5)};
+    if (sqlite3_column_type(q, 6) != SQLITE_NULL) {
+      LinkEvidence ev;
+      ev.method = ColumnText(q, 7);
+      ev.role = ColumnText(q, 8);
+      ev.verification = ColumnText(q, 9);
+      ev.matches = sqlite3_column_int64(q, 10);
+      ev.inliers = sqlite3_column_int64(q, 11);
+      ev.consistent_pairs = sqlite3_column_int64(q, 12);
+      ev.slope = sqlite3_column_double(q, 13);
+      ev.score = sqlite3_column_double(q, 14);
+      r.evidence = ev;
+    }
+    out.push_back(std::move(r));
+  }
+  s->Reset();
+  if (rc != SQLITE_DONE) return Error(rc, "listing edges", __LINE__);
+  return out;
+}
+
+Status SqliteMapStore::AddRejectedLink(KeyId from, KeyId to) {
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+      "INSERT OR IGNORE INTO rejected_links(from_key, to_key, created_at) VALUES (?, ?, ?)", __LINE__));
+  sqlite3_bind_int64(s->get(), 1, from.value);
+  sqlite3_bind_int64(s->get(), 2, to.value);
+  const std::string now = NowIso8601();
+  sqlite3_bind_text(s->get(), 3, now.c_str(), -1, SQLITE_TRANSIENT);
+  return StepDone(s, __LINE__);
+}
+
+Status SqliteMapStore::RemoveRejectedLink(KeyId from, KeyId to) {
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+      "DELETE FROM rejected_links WHERE from_key = ? AND to_key = ?", __LINE__));
+  sqlite3_bind_int64(s->get(), 1, from.value);
+  sqlite3_bind_int64(s->get(), 2, to.value);
+  return StepDone(s, __LINE__);
+}
+
+StatusOr<std::vector<std::pair<KeyId, KeyId>>> SqliteMapStore::ListRejectedLinks() {
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+      "SELECT from_key, to_key FROM rejected_links ORDER BY from_key, to_key", __LINE__));
+  std::vector<std::pair<KeyId, KeyId>> out;
+  int rc;
+  while ((rc = sqlite3_step(s->get())) == SQLITE_ROW) {
+    out.emplace_back(KeyId{sqlite3_column_int64(s->get(), 0)}, KeyId{sqlite3_column_int64(s->get(), 1)});
+  }
+  s->Reset();
+  if (rc != SQLITE_DONE) return Error(rc, "listing rejected links", __LINE__);
+  return out;
+}
+
+StatusOr<int64_t> SqliteMapStore::GraphRevision() {
+  return QueryInt("SELECT coalesce((SELECT CAST(value AS INTEGER) FROM map_info WHERE key = 'graph_revision'), 0)",
+                  __LINE__);
+}
+
+Status SqliteMapStore::PutPlace(const std::string& name, KeyId key) {
+  if (name.empty()) return InvalidArgument(path_.string() + ": a place needs a name");
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+      "INSERT OR REPLACE INTO places(name, key_id, created_at) VALUES (?, ?, ?)", __LINE__));
+  sqlite3_bind_text(s->get(), 1, name.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_int64(s->get(), 2, key.value);
+  const std::string now = NowIso8601();
+  sqlite3_bind_text(s->get(), 3, now.c_str(), -1, SQLITE_TRANSIENT);
+  return StepDone(s, __LINE__);
+}
+
+StatusOr<bool> SqliteMapStore::DeletePlace(const std::string& name) {
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare("DELETE FROM places WHERE name = ?", __LINE__));
+  sqlite3_bind_text(s->get(), 1, name.c_str(), -1, SQLITE_TRANSIENT);
+  VMAP_RETURN_IF_ERROR(StepDone(s, __LINE__));
+  return sqlite3_changes(db_) > 0;
+}
+
+StatusOr<std::vector<PlaceRecord>> SqliteMapStore::ListPlaces() {
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare(
+      "SELECT name, key_id, created_at FROM places ORDER BY name", __LINE__));
+  std::vector<PlaceRecord> out;
+  int rc;
+  while ((rc = sqlite3_step(s->get())) == SQLITE_ROW) {
+    out.push_back({ColumnText(s->get(), 0), KeyId{sqlite3_column_int64(s->get(), 1)}, ColumnText(s->get(), 2)});
+  }
+  s->Reset();
+  if (rc != SQLITE_DONE) return Error(rc, "listing places", __LINE__);
+  return out;
+}
+
+StatusOr<bool> SqliteMapStore::DeleteRoute(const std::string& name) {
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare("DELETE FROM routes WHERE name = ?", __LINE__));
+  sqlite3_bind_text(s->get(), 1, name.c_str(), -1, SQLITE_TRANSIENT);
+  VMAP_RETURN_IF_ERROR(StepDone(s, __LINE__));
+  return sqlite3_changes(db_) > 0;
+}
+
+StatusOr<bool> SqliteMapStore::RenameRoute(const std::string& name, const std::string& new_name) {
+  if (new_name.empty()) return InvalidArgument(path_.string() + ": a route needs a name");
+  VMAP_ASSIGN_OR_RETURN(auto taken, FindRoute(new_name));
+  if (taken && new_name != name) {
+    return InvalidArgument(path_.string() + ": a route named '" + new_name + "' exists already");
+  }
+  VMAP_ASSIGN_OR_RETURN(Statement * s, Prepare("UPDATE routes SET name = ? WHERE name = ?", __LINE__));
+  sqlite3_bind_text(s->get(), 1, new_name.c_str(), -1, SQLITE_TRANSIENT);
+  sqlite3_bind_text(s->get(), 2, name.c_str(), -1, SQLITE_TRANSIENT);
+  VMAP_RETURN_IF_ERROR(StepDone(s, __LINE__));
+  return sqlite3_changes(db_) > 0;
+}
+
+Status SqliteMapStore::CheckGraph(std::vector<std::string>* problems) {
+  VMAP_ASSIGN_OR_RETURN(const auto nodes, ListKeyNodes());
+  VMAP_ASSIGN_OR_RETURN(const auto sequences, ListSequences());
+  std::map<int64_t, const KeyNode*> by_id;
+  for (const auto& n : nodes) by_id[n.id.value] = &n;
+  std::map<int64_t, std::string> seq_name;
+  for (const auto& q : sequences) seq_name[q.id.value] = q.name;
+  auto name = [&](KeyId k) {
+    auto it = by_id.find(k.value);
+    if (it == by_id.end()) return "key " + std::to_string(k.value);
+    return seq_name[it->second->sequence.value] + ":" + std::to_string(it->second->key_index);
+  };
+  VMAP_ASSIGN_OR_RETURN(const auto links, ListLinks());
+  std::map<std::pair<int64_t, int64_t>, int> joined;  // (from, to) -> edges
+  std::map<int64_t, std::vector<std::pair<int64_t, int64_t>>> seq_edges;  // sequence -> (from idx, to idx)
+  for (const auto& l : links) {
+    const auto& e = l.edge;
+    auto a = by_id.find(e.from.value), b = by_id.find(e.to.value);
+    if (a == by_id.end() || b == by_id.end()) continue;  // the foreign-key check reports it
+    ++joined[{e.from.value, e.to.value}];
+    const std::string what = e.kind + " edge " + std::to_string(e.id.value) + " (" + name(e.from) + " -> " +
+                             name(e.to) + ")";
+    if (a->second->family != b->second->family) {
+      problems->push_back(what + " joins key images of two families (" + a->second->family + ", " +
+                          b->second->family + ")");
+    }
+    if (e.kind == "sequence") {
+      if (a->second->sequence != b->second->sequence || b->second->key_index != a->second->key_index + 1) {
+        problems->push_back(what + " does not join consecutive key images of one teach run");
+      } else {
+        seq_edges[a->second->sequence.value].emplace_back(a->second->key_index, b->second->key_index);
+      }
+    } else if (!l.evidence) {
+      problems->push_back(what + " has no evidence (link_evidence)");
+    }
+  }
+  // A run's sequence edges are contiguous: key i -> i + 1 for every i.
+  std::map<int64_t, int64_t> keys_per_seq;
+  for (const auto& n : nodes) ++keys_per_seq[n.sequence.value];
+  for (const auto& [seq, count] : keys_per_seq) {
+    auto& v = seq_edges[seq];
+    std::sort(v.begin(), v.end());
+    v.erase(std::unique(v.begin(), v.end()), v.end());
+    if (int64_t(v.size()) != count - 1) {
+      problems->push_back("sequence '" + seq_name[seq] + "': " + std::to_string(v.size()) + " sequence edges for " +
+                          std::to_string(count) + " key images (expected " + std::to_string(count - 1) +
+                          ", one between each consecutive pair)");
+    }
+  }
+  VMAP_ASSIGN_OR_RETURN(const auto routes, ListRoutes());
+  for (const auto& r : routes) {
+    for (size_t i = 0; i + 1 < r.keys.size(); ++i) {
+      if (!joined.count({r.keys[i].value, r.keys[i + 1].value})) {
+        problems->push_back("route '" + r.name + "': key images " + std::to_string(i) + " and " +
+                            std::to_string(i + 1) + " (" + name(r.keys[i]) + ", " + name(r.keys[i + 1]) +
+                            ") are not joined by an edge");
+      }
+    }
+    for (const auto& k : r.keys) {
+      auto it = by_id.find(k.value);
+      if (it != by_id.end() && it->second->family != r.family) {
+        problems->push_back("route '" + r.name + "' (" + r.family + ") uses key image " + name(k) + " of family " +
+                            it->second->family);
+        break;
+      }
+    }
+  }
+  return Status::Ok();
+}
 
 Status SqliteMapStore::CheckVisualMemory(std::vector<std::string>* problems) {
   VMAP_ASSIGN_OR_RETURN(const auto sequences, ListSequences());
@@ -984,7 +1272,7 @@ Status SqliteMapStore::CheckVisualMemory(std::vector<std::string>* problems) {
   for (const auto& r : routes) {
     if (r.keys.empty()) problems->push_back("route '" + r.name + "' has no key images");
   }
-  return Status::Ok();
+  return CheckGraph(problems);
 }
 
 namespace {
