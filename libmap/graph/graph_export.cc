@@ -3,6 +3,7 @@
 #include <graphviz/cgraph.h>
 #include <graphviz/gvc.h>
 
+#include <cmath>
 #include <cstdio>
 #include <map>
 #include <mutex>
@@ -30,6 +31,86 @@ std::string Quote(const std::string& s) {
   return out + "\"";
 }
 
+struct Xf {  // a planar rigid transform: world_from_run
+  double x = 0, y = 0, th = 0;
+  Pose2 Apply(const Pose2& p) const {
+    const double c = std::cos(th), sn = std::sin(th);
+    return {x + c * p.x - sn * p.y, y + sn * p.x + c * p.y, p.theta + th};
+  }
+};
+
+// Where to draw each key image: its run's odometry, each run placed by the junctions it shares
+// with a run placed already (the two key images of a junction see one place), the runs of
+// separate components side by side. Empty when a drawn run has no odometry.
+std::map<int64_t, std::pair<double, double>> GeometricLayout(
+    MapStore& store, const std::map<int64_t, std::vector<const GraphNode*>>& runs,
+    const std::vector<LinkRecord>& links, const MapGraph& graph) {
+  std::map<int64_t, std::map<int64_t, Pose2>> odom;  // run -> key -> pose
+  for (const auto& [seq, nodes] : runs) {
+    auto keys = store.ListKeyImages(SequenceId{seq});
+    if (!keys.ok()) return {};
+    for (const auto& k : *keys) {
+      if (!k.odometry) return {};
+      odom[seq][k.id.value] = *k.odometry;
+    }
+  }
+  // Junctions between runs, best evidence first.
+  std::vector<const LinkRecord*> joins;
+  for (const auto& l : links) {
+    if (l.edge.kind == "sequence") continue;
+    const GraphNode* a = graph.Find(l.edge.from);
+    const GraphNode* b = graph.Find(l.edge.to);
+    if (a && b && a->sequence != b->sequence && runs.count(a->sequence.value) && runs.count(b->sequence.value)) {
+      joins.push_back(&l);
+    }
+  }
+  std::stable_sort(joins.begin(), joins.end(), [](const LinkRecord* x, const LinkRecord* y) {
+    const double sx = x->evidence ? x->evidence->score : 0, sy = y->evidence ? y->evidence->score : 0;
+    return sx > sy;
+  });
+  std::map<int64_t, Xf> placed;
+  std::map<int64_t, std::pair<double, double>> pos;
+  double next_x = 0.0;  // where the next component starts, metres
+  for (const auto& [root, nodes] : runs) {
+    if (placed.count(root)) continue;
+    std::vector<int64_t> component{root};
+    placed[root] = Xf{};
+    for (bool grew = true; grew;) {
+      grew = false;
+      for (const LinkRecord* l : joins) {
+        const GraphNode* a = graph.Find(l->edge.from);
+        const GraphNode* b = graph.Find(l->edge.to);
+        for (const auto& [x, y] : {std::pair{a, b}, {b, a}}) {
+          if (!placed.count(x->sequence.value) || placed.count(y->sequence.value)) continue;
+          // y's key image is where x's is: world_from_y = world_from_x * x_pose * inverse(y_pose).
+          const Pose2 wx = placed[x->sequence.value].Apply(odom[x->sequence.value][x->key.value]);
+          const Pose2 py = odom[y->sequence.value][y->key.value];
+          Xf t;
+          t.th = wx.theta - py.theta;
+          const double c = std::cos(t.th), sn = std::sin(t.th);
+          t.x = wx.x - (c * py.x - sn * py.y);
+          t.y = wx.y - (sn * py.x + c * py.y);
+          placed[y->sequence.value] = t;
+          component.push_back(y->sequence.value);
+          grew = true;
+        }
+      }
+    }
+    double lo_x = 1e18, hi_x = -1e18;
+    std::map<int64_t, Pose2> world;
+    for (const int64_t q : component) {
+      for (const auto& [key, p] : odom[q]) {
+        world[key] = placed[q].Apply(p);
+        lo_x = std::min(lo_x, world[key].x);
+        hi_x = std::max(hi_x, world[key].x);
+      }
+    }
+    for (const auto& [key, p] : world) pos[key] = {p.x - lo_x + next_x, p.y};
+    next_x += (hi_x - lo_x) + 3.0;
+  }
+  return pos;
+}
+
 }  // namespace
 
 StatusOr<std::string> GraphToDot(const GraphExportOptions& o, GraphExportResult* counts) {
@@ -48,18 +129,24 @@ StatusOr<std::string> GraphToDot(const GraphExportOptions& o, GraphExportResult*
   }
   GraphExportResult c;
   std::ostringstream dot;
-  dot << "digraph vmap {\n"
-      << "  graph [rankdir=LR, fontname=\"Helvetica\", fontsize=12, labelloc=t, label="
-      << Quote(o.map_path.filename().string() + (o.route.empty() ? "" : ", route " + o.route)) << "];\n"
-      << "  node [shape=circle, width=0.3, fixedsize=true, fontsize=8, fontname=\"Helvetica\", style=filled, "
-         "fillcolor=white];\n"
-      << "  edge [arrowsize=0.5];\n";
-  // One cluster per run, in key order.
+  // One group per run, in key order.
   std::map<int64_t, std::vector<const GraphNode*>> runs;
   for (const auto& n : graph.nodes()) {
     if (!o.family.empty() && n.family != o.family) continue;
     runs[n.sequence.value].push_back(&n);
   }
+  // With odometry, key images are drawn where the runs put them (Graphviz only routes the edges);
+  // without, each run is a row laid out by `dot`.
+  const auto layout = GeometricLayout(*store, runs, links, graph);
+  const bool geometric = !layout.empty();
+  constexpr double kPointsPerMetre = 80.0;
+  dot << "digraph vmap {\n"
+      << "  graph [" << (geometric ? "layout=nop, splines=line, outputorder=edgesfirst" : "rankdir=LR")
+      << ", fontname=\"Helvetica\", fontsize=12, labelloc=t, label="
+      << Quote(o.map_path.filename().string() + (o.route.empty() ? "" : ", route " + o.route)) << "];\n"
+      << "  node [shape=circle, width=0.3, fixedsize=true, fontsize=8, fontname=\"Helvetica\", style=filled, "
+         "fillcolor=white];\n"
+      << "  edge [arrowsize=0.5];\n";
   std::map<int64_t, std::string> colour;
   size_t run_no = 0;
   for (auto& [seq, nodes] : runs) {
@@ -67,9 +154,17 @@ StatusOr<std::string> GraphToDot(const GraphExportOptions& o, GraphExportResult*
     const std::string col = kRunColours[run_no++ % (sizeof kRunColours / sizeof kRunColours[0])];
     colour[seq] = col;
     const std::string name = graph.SequenceName(SequenceId{seq});
+    const std::string title = name + " (" + nodes.front()->family + ", " + std::to_string(nodes.size()) + " key images)";
+    if (geometric) {
+      // The run's name beside its first key image.
+      const auto& p0 = layout.at(nodes.front()->key.value);
+      char at[64];
+      std::snprintf(at, sizeof at, "%.1f,%.1f!", p0.first * kPointsPerMetre, p0.second * kPointsPerMetre - 18);
+      dot << "  " << Quote("run_" + std::to_string(seq)) << " [shape=plaintext, fixedsize=false, fontsize=10, style=\"\", "
+          << "fontcolor=" << Quote(col) << ", label=" << Quote(title) << ", pos=" << Quote(at) << "];\n";
+    }
     dot << "  subgraph " << Quote("cluster_" + std::to_string(seq)) << " {\n"
-        << "    label=" << Quote(name + " (" + nodes.front()->family + ", " + std::to_string(nodes.size()) + " key images)")
-        << "; color=" << Quote(col) << "; fontcolor=" << Quote(col) << ";\n";
+        << "    label=" << Quote(title) << "; color=" << Quote(col) << "; fontcolor=" << Quote(col) << ";\n";
     for (const GraphNode* n : nodes) {
       const auto places = graph.PlacesAt(n->key);
       std::string label = std::to_string(n->key_index);
@@ -81,6 +176,12 @@ StatusOr<std::string> GraphToDot(const GraphExportOptions& o, GraphExportResult*
         attrs += ", shape=box, fixedsize=false, penwidth=2, fontsize=10";
       }
       if (route_keys.count(n->key.value)) attrs += ", fillcolor=\"#ffd54f\"";
+      if (geometric) {
+        const auto& p = layout.at(n->key.value);
+        char at[64];
+        std::snprintf(at, sizeof at, "%.1f,%.1f!", p.first * kPointsPerMetre, p.second * kPointsPerMetre);
+        attrs += std::string(", pos=") + Quote(at);
+      }
       dot << "    k" << n->key.value << " [label=" << Quote(label) << ", tooltip=" << Quote(graph.NameOf(n->key))
           << ", " << attrs << "];\n";
       ++c.nodes;
@@ -128,6 +229,7 @@ std::mutex& GvcMutex() {
   return mu;
 }
 
+// Renders with the layout the graph names ("nop": positions given) or "dot".
 StatusOr<std::string> RenderSvg(const std::string& dot, const std::string& what) {
   std::lock_guard<std::mutex> lock(GvcMutex());
   GVC_t* gvc = gvContext();
@@ -138,7 +240,8 @@ StatusOr<std::string> RenderSvg(const std::string& dot, const std::string& what)
     return Internal(what + ": Graphviz could not read the generated graph");
   }
   std::string out;
-  if (gvLayout(gvc, g, "dot") == 0) {
+  const char* engine = agget(g, const_cast<char*>("layout"));
+  if (gvLayout(gvc, g, engine && *engine ? engine : "dot") == 0) {
     char* data = nullptr;
     unsigned int length = 0;
     if (gvRenderData(gvc, g, "svg", &data, &length) == 0 && data) out.assign(data, length);

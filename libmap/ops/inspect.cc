@@ -103,7 +103,7 @@ StatusOr<MapSummary> RunInspect(const std::filesystem::path& map_path) {
   }
   VMAP_ASSIGN_OR_RETURN(const auto routes, store->ListRoutes());
   for (const auto& r : routes) {
-    RouteSummary rs{r.name, r.family, "", int64_t(r.keys.size())};
+    RouteSummary rs{r.name, r.family, "", int64_t(r.keys.size()), r.planned};
     for (const auto& q : s.sequences) {
       if (r.sequence && q.id == *r.sequence) rs.sequence = q.name;
     }
@@ -113,6 +113,20 @@ StatusOr<MapSummary> RunInspect(const std::filesystem::path& map_path) {
   std::map<std::string, int64_t> by_kind;
   for (const auto& e : edges) ++by_kind[e.kind];
   s.edges_by_kind.assign(by_kind.begin(), by_kind.end());
+  {
+    VMAP_ASSIGN_OR_RETURN(const auto nodes, store->ListKeyNodes());
+    std::map<int64_t, std::string> seq_name, node_name;
+    for (const auto& q : s.sequences) seq_name[q.id.value] = q.name;
+    for (const auto& n : nodes) node_name[n.id.value] = seq_name[n.sequence.value] + ":" + std::to_string(n.key_index);
+    VMAP_ASSIGN_OR_RETURN(const auto links, store->ListLinks());
+    for (const auto& l : links) {
+      if (l.edge.kind == "sequence") continue;
+      s.links.push_back({node_name[l.edge.from.value], node_name[l.edge.to.value], l.edge.kind, l.edge.cost, l.evidence});
+    }
+    VMAP_ASSIGN_OR_RETURN(const auto places, store->ListPlaces());
+    for (const auto& p : places) s.places.push_back({p.name, node_name[p.key.value]});
+    VMAP_ASSIGN_OR_RETURN(s.graph_revision, store->GraphRevision());
+  }
   s.size_on_disk = store->SizeOnDisk();
   // A damaged run record must not hide the map: it is reported beside the summary.
   auto runs = ListRuns(map_path);
@@ -158,9 +172,31 @@ nlohmann::json SummaryToJson(const MapSummary& s) {
   }
   nlohmann::json routes = nlohmann::json::array();
   for (const auto& r : s.routes) {
+    nlohmann::json planned = nullptr;
+    if (r.planned) {
+      planned = {{"from", r.planned->from}, {"to", r.planned->to}, {"via", r.planned->via},
+                 {"cost_m", r.planned->cost_m}, {"graph_revision", r.planned->graph_revision}};
+    }
     routes.push_back({{"name", r.name}, {"key_images", r.key_images}, {"family", r.family},
-                      {"sequence", r.sequence.empty() ? nlohmann::json(nullptr) : nlohmann::json(r.sequence)}});
+                      {"sequence", r.sequence.empty() ? nlohmann::json(nullptr) : nlohmann::json(r.sequence)},
+                      {"planned", planned}});
   }
+  nlohmann::json junctions = nlohmann::json::array();
+  for (const auto& l : s.links) {
+    nlohmann::json j{{"from", l.from}, {"to", l.to}, {"kind", l.kind}, {"cost", l.cost}};
+    if (l.evidence) {
+      j["role"] = l.evidence->role;
+      j["method"] = l.evidence->method;
+      j["verification"] = l.evidence->verification;
+      j["matches"] = l.evidence->matches;
+      j["inliers"] = l.evidence->inliers;
+      j["consistent_pairs"] = l.evidence->consistent_pairs;
+      j["score"] = l.evidence->score;
+    }
+    junctions.push_back(std::move(j));
+  }
+  nlohmann::json places = nlohmann::json::array();
+  for (const auto& p : s.places) places.push_back({{"name", p.name}, {"node", p.node}});
   nlohmann::json edges = nlohmann::json::object();
   for (const auto& [kind, n] : s.edges_by_kind) edges[kind] = n;
   nlohmann::json runs = nlohmann::json::array();
@@ -182,6 +218,9 @@ nlohmann::json SummaryToJson(const MapSummary& s) {
                       {"sequences", seqs},
                       {"routes", routes},
                       {"edges", edges},
+                      {"junctions", junctions},
+                      {"places", places},
+                      {"graph_revision", s.graph_revision},
                       {"runs", runs}};
   if (!s.runs_error.empty()) j["runs_error"] = s.runs_error;
   return j;
@@ -247,6 +286,11 @@ std::string SummaryToText(const MapSummary& s) {
     for (const auto& r : s.routes) {
       out << "  '" << r.name << "': " << r.key_images << " key images, " << r.family;
       if (!r.sequence.empty()) out << ", follows sequence '" << r.sequence << "'";
+      if (r.planned) {
+        char buf[64];
+        std::snprintf(buf, sizeof buf, "%.2f m", r.planned->cost_m);
+        out << ", planned from " << r.planned->from << " to " << r.planned->to << " (" << buf << ")";
+      }
       out << "\n";
     }
   }
@@ -254,6 +298,25 @@ std::string SummaryToText(const MapSummary& s) {
     out << "\ngraph edges";
     for (const auto& [kind, n] : s.edges_by_kind) out << "  " << kind << " " << n;
     out << "\n";
+  }
+  if (!s.links.empty()) {
+    out << "\njunctions and manual links\n";
+    for (const auto& l : s.links) {
+      char buf[200];
+      if (l.evidence) {
+        std::snprintf(buf, sizeof buf, "  %s -> %s  %s (%s, %s %lld/%lld, %lld pairs), %.2f m\n", l.from.c_str(),
+                      l.to.c_str(), l.kind.c_str(), l.evidence->role.c_str(), l.evidence->verification.c_str(),
+                      static_cast<long long>(l.evidence->inliers), static_cast<long long>(l.evidence->matches),
+                      static_cast<long long>(l.evidence->consistent_pairs), l.cost);
+      } else {
+        std::snprintf(buf, sizeof buf, "  %s -> %s  %s, %.2f m\n", l.from.c_str(), l.to.c_str(), l.kind.c_str(), l.cost);
+      }
+      out << buf;
+    }
+  }
+  if (!s.places.empty()) {
+    out << "\nplaces\n";
+    for (const auto& p : s.places) out << "  " << p.name << "  " << p.node << "\n";
   }
   if (!s.runs.empty() || !s.runs_error.empty()) {
     out << "\nnavigation runs (" << RunsDirFor(s.path).string() << ")\n";

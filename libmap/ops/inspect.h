@@ -28,6 +28,20 @@ struct RouteSummary {
   std::string family;
   std::string sequence;  // the teach run it follows; empty for planned routes
   int64_t key_images = 0;
+  std::optional<PlannedRouteInfo> planned;  // how a planned route was planned
+};
+
+// A junction or manual edge of the graph, named by SEQUENCE:INDEX.
+struct LinkSummary {
+  std::string from, to;
+  std::string kind;   // "junction" or "manual"
+  double cost = 0.0;  // metres
+  std::optional<LinkEvidence> evidence;
+};
+
+struct PlaceSummary {
+  std::string name;
+  std::string node;  // SEQUENCE:INDEX
 };
 
 // Navigation runs recorded beside a map by navd: one JSON-lines file per run in MAP.db.runs/
@@ -62,6 +76,9 @@ struct MapSummary {
   std::vector<KeySummary> keys;  // one per sequence, same order
   std::vector<RouteSummary> routes;
   std::vector<std::pair<std::string, int64_t>> edges_by_kind;  // ("sequence", n), ...
+  std::vector<LinkSummary> links;  // junction and manual edges
+  std::vector<PlaceSummary> places;
+  int64_t graph_revision = 0;
   std::vector<RunSummary> runs;  // navigation runs beside the map (ListRuns)
   std::string runs_error;        // why the runs could not be listed; empty when they could
 };
@@ -71,7 +88,10 @@ StatusOr<MapSummary> RunInspect(const std::filesystem::path& map_path);
 // The --json object: {"path", "schema_version", "size_on_disk", "sequences": [{"name", "frames",
 // "camera": {fx, fy, cx, cy, width, height, distortion} | null, "odometry_frames", "key_images",
 // "key_family", "key_features": {kind: mean}, "key_spacing_m": {mean, min, max} | null, ...}],
-// "routes": [{"name", "key_images", "family", "sequence"}], "edges": {kind: count},
+// "routes": [{"name", "key_images", "family", "sequence", "planned": {from, to, via, cost_m,
+// graph_revision} | null}], "edges": {kind: count}, "junctions": [{"from", "to", "kind", "cost",
+// "role", "method", "verification", "matches", "inliers", "consistent_pairs", "score"}], "places":
+// [{"name", "node"}], "graph_revision",
 // "runs": [{"file", "route", "robot", "start", "end" | null, "result", "reason", "frames",
 // "stops", "distance_m"}], "runs_error" (only when the runs could not be read)}.
 nlohmann::json SummaryToJson(const MapSummary& summary);
