@@ -415,3 +415,165 @@ TEST_F(CliTest, NavdBenchSimWithoutOccluders) {
 
 }  // namespace
 }  // namespace vmap
+
+namespace vmap {
+namespace {
+
+// Starts `argv`, waits `delay_ms` and sends SIGKILL. Returns the child's wait status.
+int KillAfter(const std::vector<std::string>& argv, int delay_ms) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    const int devnull = ::open("/dev/null", O_WRONLY);
+    dup2(devnull, 1);
+    dup2(devnull, 2);
+    std::vector<char*> args;
+    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
+    execv(args[0], args.data());
+    _exit(127);
+  }
+  usleep(useconds_t(delay_ms) * 1000);
+  kill(pid, SIGKILL);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return status;
+}
+
+// The graph commands through mapctl, on two short teach runs of the simulated T junction that share
+// the west corridor (west_south and west_east from its west end): link --auto, place, plan, route,
+// unlink, export --graph, check and inspect, and their errors.
+TEST_F(CliTest, GraphCommandsOnTwoRunsOfTheJunctionWorld) {
+  const std::string world = std::string(VMAP_SOURCE_DIR) + "/data/worlds/junction.yaml";
+  int seed = 1;
+  for (const std::string run : {"west_south", "west_east"}) {
+    const fs::path teach = dir_ / run;
+    auto r = RunCommand(dir_, {NAVD_PATH, "record", "--sim", world, "--path", run, "--out", teach.string(), "--fps",
+                               "7.5", "--max-seconds", "14", "--seed", std::to_string(seed++)});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    r = Mapctl({"-q", "import", map_, "--name", run, "--images", (teach / "frames").string(), "--odometry",
+                (teach / "odometry.csv").string(), "--camera", (teach / "camera.yaml").string()});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    r = Mapctl({"-q", "select-keys", map_, "--sequence", run, "--features", "lines+points"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  auto edges = [&]() {
+    auto r = Mapctl({"inspect", map_, "--json"});
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return nlohmann::json::parse(r.out)["edges"];
+  };
+  const auto before = edges();
+  EXPECT_FALSE(before.contains("junction"));
+
+  // A dry run lists junctions and writes nothing.
+  auto r = Mapctl({"-q", "link", map_, "--auto", "--dry-run", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto dry = nlohmann::json::parse(r.out);
+  ASSERT_GE(dry["junctions"].size(), 2u) << r.out;
+  EXPECT_EQ(edges(), before);
+
+  // Killed at a few moments, link --auto leaves the map as it was or, when it had committed, as a
+  // finished run leaves it.
+  int killed = 0;
+  for (int delay_ms : {150, 400, 800}) {
+    const int status = KillAfter({MAPCTL_PATH, "-q", "link", map_, "--auto"}, delay_ms);
+    if (WIFSIGNALED(status)) ++killed;
+    const auto now = edges();
+    EXPECT_TRUE(now == before || now["junction"] == dry["junctions"].size()) << now.dump();
+    EXPECT_EQ(Mapctl({"-q", "check", map_}).exit_code, 0);
+  }
+  EXPECT_GE(killed, 1) << "link --auto finished before any kill";
+
+  r = Mapctl({"-q", "link", map_, "--auto", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto linked = nlohmann::json::parse(r.out);
+  EXPECT_EQ(linked["junctions"], dry["junctions"]);  // the same set as the dry run said
+  for (const auto& j : linked["junctions"]) {
+    EXPECT_GT(j["inliers"].get<int>(), 0);
+    EXPECT_GE(j["consistent_pairs"].get<int>(), 3);
+    EXPECT_TRUE(j["role"] == "merge" || j["role"] == "diverge");
+  }
+  EXPECT_EQ(edges()["junction"], linked["junctions"].size());
+  EXPECT_EQ(Mapctl({"-q", "check", map_}).exit_code, 0);
+
+  // Places and planning across the junction.
+  ASSERT_EQ(Mapctl({"place", map_, "east_end", "west_east:-1"}).exit_code, 0);
+  EXPECT_EQ(Mapctl({"place", map_, "bad:name", "west_east:0"}).exit_code, 1);
+  r = Mapctl({"plan", map_, "--from", "west_south:0", "--to", "east_end", "--save", "to_east", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto plan = nlohmann::json::parse(r.out);
+  EXPECT_GE(plan["junctions"].size(), 1u);
+  EXPECT_GT(plan["cost_m"].get<double>(), 1.0);
+  EXPECT_EQ(plan["keys"].front()["name"], "west_south:0");
+  EXPECT_EQ(plan["keys"].back()["places"], nlohmann::json::array({"east_end"}));
+  EXPECT_EQ(plan["saved"], "to_east");
+  // No path the other way; unknown nodes; a taken route name: exit 1, nothing written.
+  const auto graph_before = edges();
+  r = Mapctl({"plan", map_, "--from", "east_end", "--to", "west_south:0", "--save", "back"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("no path from west_east:"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("reachable from"), std::string::npos) << r.err;
+  EXPECT_EQ(Mapctl({"plan", map_, "--from", "nowhere", "--to", "east_end"}).exit_code, 1);
+  EXPECT_EQ(Mapctl({"plan", map_, "--from", "west_south:0", "--to", "east_end", "--save", "to_east"}).exit_code, 1);
+  r = Mapctl({"route", "list", map_, "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto routes = nlohmann::json::parse(r.out)["routes"];
+  ASSERT_EQ(routes.size(), 3u);
+  EXPECT_EQ(routes[2]["name"], "to_east");
+  EXPECT_TRUE(routes[2]["sequence"].is_null());
+  EXPECT_EQ(routes[2]["planned"]["to"], "east_end");
+  EXPECT_TRUE(routes[2]["joined"].get<bool>());
+  r = Mapctl({"route", "show", map_, "to_east", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["keys"].size(), plan["keys"].size());
+  EXPECT_EQ(Mapctl({"route", "rename", map_, "to_east", "west_south"}).exit_code, 1);  // taken
+  EXPECT_EQ(Mapctl({"route", "rename", map_, "to_east", "east"}).exit_code, 0);
+  EXPECT_EQ(Mapctl({"-q", "check", map_}).exit_code, 0);
+  r = Mapctl({"inspect", map_, "--json"});
+  const auto summary = nlohmann::json::parse(r.out);
+  EXPECT_EQ(summary["places"][0]["name"], "east_end");
+  EXPECT_FALSE(summary["routes"][2]["planned"].is_null());
+  EXPECT_EQ(summary["junctions"].size(), linked["junctions"].size());
+  EXPECT_EQ(edges(), graph_before);
+
+  // The picture.
+  r = Mapctl({"export", map_, "--graph", (dir_ / "graph.svg").string(), "--route", "east", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string svg = Slurp(dir_ / "graph.svg");
+  EXPECT_NE(svg.find("<svg"), std::string::npos);
+  EXPECT_NE(svg.find("east_end"), std::string::npos);
+  EXPECT_EQ(Mapctl({"export", map_, "--graph", (dir_ / "graph.png").string()}).exit_code, 1);
+  EXPECT_EQ(Mapctl({"export", map_, "--graph", (dir_ / "g.svg").string(), "--route", "nope"}).exit_code, 1);
+  EXPECT_FALSE(fs::exists(dir_ / "g.svg"));
+
+  // Manual edits: a self link and an unknown node are refused; unlink keeps --auto from re-adding.
+  EXPECT_EQ(Mapctl({"link", map_, "west_south:1", "west_south:1"}).exit_code, 1);
+  EXPECT_EQ(Mapctl({"link", map_, "west_south:1", "nowhere:0"}).exit_code, 1);
+  EXPECT_EQ(Mapctl({"link", map_, "west_south:1"}).exit_code, 1);
+  const std::string from = linked["junctions"][0]["from"], to = linked["junctions"][0]["to"];
+  ASSERT_EQ(Mapctl({"unlink", map_, from, to}).exit_code, 0);
+  EXPECT_EQ(Mapctl({"unlink", map_, from, to}).exit_code, 1);  // nothing left to remove
+  r = Mapctl({"-q", "link", map_, "--auto", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto relinked = nlohmann::json::parse(r.out);
+  EXPECT_EQ(relinked["skipped_rejected"], 1);
+  EXPECT_EQ(relinked["junctions"].size() + 1, linked["junctions"].size());
+  ASSERT_EQ(Mapctl({"link", map_, from, to, "--cost", "0.2"}).exit_code, 0);  // by hand it may
+  r = Mapctl({"inspect", map_, "--json"});
+  EXPECT_EQ(nlohmann::json::parse(r.out)["edges"]["manual"], 1);
+  EXPECT_EQ(Mapctl({"link", map_, from, to}).exit_code, 1);  // exists already
+
+  // Help for every graph command.
+  for (const char* c : {"link", "unlink", "plan", "place"}) {
+    r = Mapctl({c, "--help"});
+    EXPECT_EQ(r.exit_code, 0) << c;
+    EXPECT_NE(r.out.find("--json"), std::string::npos) << c;
+  }
+  r = Mapctl({"route", "--help"});
+  EXPECT_EQ(r.exit_code, 0);
+  for (const char* s : {"list", "show", "delete", "rename"}) EXPECT_NE(r.out.find(s), std::string::npos) << s;
+  r = Mapctl({"export", "--help"});
+  EXPECT_NE(r.out.find("--graph"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace vmap

@@ -268,7 +268,8 @@ StatusOr<KeyId> MapGraph::Resolve(std::string_view name) const {
   const size_t colon = n.rfind(':');
   if (colon != std::string::npos) {
     const std::string seq = n.substr(0, colon);
-    const auto index = ParseInt(std::string_view(n).substr(colon + 1));
+    const std::string_view index_text = std::string_view(n).substr(colon + 1);
+    auto index = ParseInt(index_text);
     auto it = impl_->by_sequence_index.find(seq);
     if (it == impl_->by_sequence_index.end()) {
       bool known = false;
@@ -276,7 +277,13 @@ StatusOr<KeyId> MapGraph::Resolve(std::string_view name) const {
       if (!known) return NotFound("no teach run named '" + seq + "' (node '" + n + "')");
       return NotFound("teach run '" + seq + "' has no key images (run mapctl select-keys)");
     }
-    if (!index) return InvalidArgument("node '" + n + "': the part after ':' must be a key index");
+    // SEQUENCE:-1 is the run's last key image, -2 the one before, ...
+    if (!index && index_text.size() > 1 && index_text[0] == '-') {
+      if (const auto back = ParseInt(index_text.substr(1)); back && *back >= 1) {
+        index = int64_t(it->second.size()) - *back;
+      }
+    }
+    if (!index) return InvalidArgument("node '" + n + "': the part after ':' must be a key index (or -1 for the last)");
     auto k = it->second.find(*index);
     if (k == it->second.end()) {
       return NotFound("teach run '" + seq + "' has key images 0-" + std::to_string(it->second.size() - 1) +

@@ -85,8 +85,8 @@ class MapGraph {
   // The place names of a key image, sorted.
   std::vector<std::string> PlacesAt(KeyId key) const;
 
-  // A node given as a place name, "SEQUENCE:INDEX" (a key index of that run), or "#ID" / "ID" (a key
-  // id). A place name wins over the other forms. NotFound naming what was looked for.
+  // A node given as a place name, "SEQUENCE:INDEX" (a key index of that run; -1 is its last key
+  // image, -2 the one before), or "#ID" / "ID" (a key id). A place name wins over the other forms. NotFound naming what was looked for.
   StatusOr<KeyId> Resolve(std::string_view name) const;
 
   // The cheapest path from `from` to `to` (Dijkstra, stopping when `to` is settled) over the edges

@@ -167,6 +167,9 @@ TEST(MapGraph, NamesResolveAsPlacesRunIndicesOrIds) {
   graph->SetPlaces({{"kitchen", KeyId{11}}});
   EXPECT_EQ(*graph->Resolve("kitchen"), KeyId{11});
   EXPECT_EQ(*graph->Resolve("hall:0"), KeyId{10});
+  EXPECT_EQ(*graph->Resolve("hall:-1"), KeyId{11});
+  EXPECT_EQ(*graph->Resolve("hall:-2"), KeyId{10});
+  EXPECT_EQ(graph->Resolve("hall:-3").status().code(), StatusCode::kNotFound);
   EXPECT_EQ(*graph->Resolve("10"), KeyId{10});
   EXPECT_EQ(*graph->Resolve("#11"), KeyId{11});
   EXPECT_EQ(graph->NameOf(KeyId{11}), "hall:1");
