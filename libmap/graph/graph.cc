@@ -110,6 +110,26 @@ struct MapGraph::Impl {
     }
   };
 
+  // The graph with its chains contracted, for unmasked plans: a teach run's key images between
+  // two junctions have one way in and one way out, so Dijkstra need not settle them one by one.
+  // Branch vertices (any vertex that is not interior: one sequence edge in, one sequence edge
+  // out) are the contracted graph's vertices; each chain of interior vertices between two
+  // branches is one edge of it, whose cost is the chain's.
+  struct Chain {
+    Vertex from = 0, to = 0;               // branch vertices at its ends
+    std::vector<int32_t> edges;            // the original edges, in order (indices into `edges`)
+    double cost = 0.0;
+  };
+  std::vector<int32_t> branch_of;          // vertex -> contracted vertex, -1 for interior
+  std::vector<Vertex> branch_vertex;       // contracted vertex -> vertex
+  std::vector<Chain> chains;
+  std::vector<int32_t> chain_of;           // interior vertex -> its chain
+  std::vector<int32_t> pos_in_chain;       // interior vertex -> index in its chain's edges of the edge into it
+  std::vector<double> along_chain;         // interior vertex -> cost from its chain's start to it
+  BoostGraph contracted;                   // EdgeProps::index = chain index
+
+  void Contract();
+
   struct MaskStorage {
     std::vector<char> edges, vertices;
     bool any_edges = false, any_vertices = false;
@@ -135,6 +155,71 @@ struct MapGraph::Impl {
     return s;
   }
 };
+
+void MapGraph::Impl::Contract() {
+  const size_t n = boost::num_vertices(g);
+  std::vector<int32_t> in_deg(n, 0), out_deg(n, 0), in_seq(n, 0), out_seq(n, 0);
+  std::vector<int32_t> out_edge(n, -1);  // the single out-edge of an interior vertex
+  for (size_t i = 0; i < edges.size(); ++i) {
+    const Vertex a = vertex_of.at(edges[i].from.value), b = vertex_of.at(edges[i].to.value);
+    ++out_deg[a];
+    ++in_deg[b];
+    if (edges[i].kind == EdgeKind::kSequence) ++out_seq[a], ++in_seq[b];
+    out_edge[a] = int32_t(i);
+  }
+  std::vector<char> interior(n, 0);
+  for (size_t v = 0; v < n; ++v) interior[v] = in_deg[v] == 1 && out_deg[v] == 1 && in_seq[v] == 1 && out_seq[v] == 1;
+  branch_of.assign(n, -1);
+  chain_of.assign(n, -1);
+  pos_in_chain.assign(n, -1);
+  along_chain.assign(n, 0.0);
+  std::vector<std::vector<int32_t>> out_of(n);
+  for (size_t i = 0; i < edges.size(); ++i) out_of[vertex_of.at(edges[i].from.value)].push_back(int32_t(i));
+  auto make_branch = [&](Vertex v) {
+    branch_of[v] = int32_t(branch_vertex.size());
+    branch_vertex.push_back(v);
+  };
+  auto chains_from = [&](Vertex b) {
+    for (const int32_t first : out_of[b]) {
+      Chain c;
+      c.from = b;
+      int32_t e = first;
+      for (;;) {
+        c.edges.push_back(e);
+        c.cost += edges[size_t(e)].cost;
+        const Vertex v = vertex_of.at(edges[size_t(e)].to.value);
+        if (!interior[v]) {
+          c.to = v;
+          break;
+        }
+        chain_of[v] = int32_t(chains.size());
+        pos_in_chain[v] = int32_t(c.edges.size()) - 1;
+        along_chain[v] = c.cost;
+        e = out_edge[v];
+      }
+      chains.push_back(std::move(c));
+    }
+  };
+  for (size_t v = 0; v < n; ++v) {
+    if (!interior[v]) make_branch(Vertex(v));
+  }
+  for (const Vertex b : std::vector<Vertex>(branch_vertex)) chains_from(b);
+  // A cycle of interior vertices only (no way in or out) has no branch: one of its vertices
+  // becomes one.
+  for (size_t v = 0; v < n; ++v) {
+    if (interior[v] && chain_of[v] < 0) {
+      interior[v] = 0;
+      make_branch(Vertex(v));
+      chains_from(Vertex(v));
+    }
+  }
+  contracted = BoostGraph(branch_vertex.size());
+  for (size_t i = 0; i < branch_vertex.size(); ++i) contracted[Vertex(i)] = g[branch_vertex[i]];
+  for (size_t c = 0; c < chains.size(); ++c) {
+    boost::add_edge(Vertex(branch_of[chains[c].from]), Vertex(branch_of[chains[c].to]),
+                    EdgeProps{chains[c].cost, int32_t(c)}, contracted);
+  }
+}
 
 MapGraph::MapGraph(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 MapGraph::MapGraph(MapGraph&&) noexcept = default;
@@ -171,6 +256,7 @@ StatusOr<MapGraph> MapGraph::Build(std::vector<GraphNode> nodes, std::vector<Gra
   }
   impl->nodes = std::move(nodes);
   impl->edges = std::move(edges);
+  impl->Contract();
   return MapGraph(std::move(impl));
 }
 
@@ -299,6 +385,110 @@ StatusOr<KeyId> MapGraph::Resolve(std::string_view name) const {
   return NotFound("no place named '" + n + "' (a node is a place, SEQUENCE:INDEX or a key id)");
 }
 
+Status MapGraph::NoPath(KeyId from, KeyId to, const PlanMask& mask) const {
+  std::string reach;
+  for (const SequenceId q : ReachableSequences(from, mask)) {
+    reach += (reach.empty() ? "" : ", ") + (SequenceName(q).empty() ? "#" + std::to_string(q.value) : SequenceName(q));
+  }
+  return NotFound("no path from " + NameOf(from) + " to " + NameOf(to) +
+                  " (edges are directed: a run taught one way is no path the other way); the teach runs "
+                  "reachable from " + NameOf(from) + " are: " + reach);
+}
+
+StatusOr<GraphPath> MapGraph::ContractedPath(KeyId from, KeyId to) const {
+  const auto& I = *impl_;
+  const Vertex s = I.vertex_of.at(from.value), t = I.vertex_of.at(to.value);
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  // Leaving s: from an interior vertex, only along its chain to the chain's end branch.
+  Vertex src = s;
+  double off_s = 0.0;
+  if (I.branch_of[s] < 0) {
+    const auto& c = I.chains[size_t(I.chain_of[s])];
+    src = c.to;
+    off_s = c.cost - I.along_chain[s];
+  }
+  // Reaching t: into an interior vertex, only along its chain from the chain's start branch.
+  Vertex tgt = t;
+  double off_t = 0.0;
+  if (I.branch_of[t] < 0) {
+    tgt = I.chains[size_t(I.chain_of[t])].from;
+    off_t = I.along_chain[t];
+  }
+  // Both on one chain, t after s: along it, without leaving.
+  double direct = kInf;
+  if (I.branch_of[s] < 0 && I.branch_of[t] < 0 && I.chain_of[s] == I.chain_of[t] && I.along_chain[t] > I.along_chain[s]) {
+    direct = I.along_chain[t] - I.along_chain[s];
+  }
+  const int32_t family = I.g[s].family;
+  struct FamilyOnly {
+    const BoostGraph* g = nullptr;
+    int32_t family = 0;
+    bool operator()(const BoostEdge& e) const { return (*g)[boost::target(e, *g)].family == family; }
+    bool operator()(const Vertex& v) const { return (*g)[v].family == family; }
+  };
+  const FamilyOnly pred_family{&I.contracted, family};
+  boost::filtered_graph<BoostGraph, FamilyOnly, FamilyOnly> fg(I.contracted, pred_family, pred_family);
+  const size_t n = boost::num_vertices(I.contracted);
+  std::vector<double> dist(n, kInf);
+  std::vector<Vertex> pred(n);
+  for (size_t i = 0; i < n; ++i) pred[i] = Vertex(i);
+  const Vertex cs = Vertex(I.branch_of[src]), ct = Vertex(I.branch_of[tgt]);
+  if (cs != ct) {
+    try {
+      boost::dijkstra_shortest_paths_no_color_map(
+          fg, cs,
+          boost::predecessor_map(boost::make_iterator_property_map(pred.begin(), boost::get(boost::vertex_index, I.contracted)))
+              .distance_map(boost::make_iterator_property_map(dist.begin(), boost::get(boost::vertex_index, I.contracted)))
+              .weight_map(boost::get(&EdgeProps::cost, I.contracted))
+              .distance_inf(kInf)
+              .visitor(StopAtTarget(ct)));
+    } catch (const TargetReached&) {
+    }
+  } else {
+    dist[ct] = 0.0;
+  }
+  const double via = dist[ct] < kInf ? off_s + dist[ct] + off_t : kInf;
+  if (!(std::min(direct, via) < kInf)) return NoPath(from, to, {});
+  // The original edges of the path, in order.
+  std::vector<int32_t> path_edges;
+  if (direct <= via) {
+    const auto& c = I.chains[size_t(I.chain_of[s])];
+    for (int32_t i = I.pos_in_chain[s] + 1; i <= I.pos_in_chain[t]; ++i) path_edges.push_back(c.edges[size_t(i)]);
+  } else {
+    if (I.branch_of[s] < 0) {
+      const auto& c = I.chains[size_t(I.chain_of[s])];
+      for (size_t i = size_t(I.pos_in_chain[s]) + 1; i < c.edges.size(); ++i) path_edges.push_back(c.edges[i]);
+    }
+    std::vector<Vertex> vs;
+    for (Vertex v = ct; v != cs; v = pred[v]) vs.push_back(v);
+    vs.push_back(cs);
+    std::reverse(vs.begin(), vs.end());
+    for (size_t i = 1; i < vs.size(); ++i) {
+      // The cheapest chain between the two branches (parallel chains may join them).
+      int32_t best = -1;
+      for (auto [e, end] = boost::out_edges(vs[i - 1], fg); e != end; ++e) {
+        if (boost::target(*e, fg) != vs[i]) continue;
+        const int32_t c = I.contracted[*e].index;
+        if (best < 0 || I.chains[size_t(c)].cost < I.chains[size_t(best)].cost) best = c;
+      }
+      const auto& c = I.chains[size_t(best)];
+      path_edges.insert(path_edges.end(), c.edges.begin(), c.edges.end());
+    }
+    if (I.branch_of[t] < 0) {
+      const auto& c = I.chains[size_t(I.chain_of[t])];
+      for (int32_t i = 0; i <= I.pos_in_chain[t]; ++i) path_edges.push_back(c.edges[size_t(i)]);
+    }
+  }
+  GraphPath path;
+  path.keys.push_back(from);
+  for (const int32_t e : path_edges) {
+    path.edges.push_back(I.edges[size_t(e)]);
+    path.keys.push_back(I.edges[size_t(e)].to);
+    path.cost_m += I.edges[size_t(e)].cost;
+  }
+  return path;
+}
+
 StatusOr<GraphPath> MapGraph::ShortestPath(KeyId from, KeyId to, const PlanMask& mask) const {
   const auto& I = *impl_;
   auto fa = I.vertex_of.find(from.value), ta = I.vertex_of.find(to.value);
@@ -309,6 +499,7 @@ StatusOr<GraphPath> MapGraph::ShortestPath(KeyId from, KeyId to, const PlanMask&
     return InvalidArgument(NameOf(from) + " is a " + I.families[size_t(I.g[s].family)] + " key image and " + NameOf(to) +
                            " a " + I.families[size_t(I.g[t].family)] + " one: a route keeps one feature family");
   }
+  if (mask.blocked_edges.empty() && mask.blocked_keys.empty() && s != t) return ContractedPath(from, to);
   const auto storage = I.MakeMask(mask);
   Impl::Mask m{&I, I.g[s].family, storage.any_edges ? &storage.edges : nullptr,
                storage.any_vertices ? &storage.vertices : nullptr};

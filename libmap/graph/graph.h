@@ -103,6 +103,9 @@ class MapGraph {
  private:
   struct Impl;
   explicit MapGraph(std::unique_ptr<Impl> impl);
+  // The unmasked plan on the graph with its chains of key images contracted.
+  StatusOr<GraphPath> ContractedPath(KeyId from, KeyId to) const;
+  Status NoPath(KeyId from, KeyId to, const PlanMask& mask) const;
   std::unique_ptr<Impl> impl_;
 };
 

@@ -70,8 +70,9 @@ std::vector<double> Reference(const Generated& g, size_t source, const std::vect
 }
 
 TEST(MapGraph, ShortestPathCostsEqualTheBruteForceReferenceForEveryPair) {
-  for (uint32_t seed : {1u, 2u, 3u}) {
-    const Generated g = Generate(5, 12, 10, seed, 3);
+  // Many junctions, and few (long chains of key images between them: the contracted graph).
+  for (uint32_t seed : {1u, 2u, 3u, 4u, 5u}) {
+    const Generated g = Generate(5, 12, seed <= 3 ? 10 : 3, seed, 3);
     auto graph = MapGraph::Build(g.nodes, g.edges);
     ASSERT_TRUE(graph.ok()) << graph.status().ToString();
     int paths = 0, none = 0;
@@ -106,6 +107,37 @@ TEST(MapGraph, ShortestPathCostsEqualTheBruteForceReferenceForEveryPair) {
     }
     EXPECT_GT(paths, 100);
     EXPECT_GT(none, 0);  // edges are directed: a run is no path backwards
+  }
+}
+
+// A ring of sequence edges with no way in or out (no branch at all), and a run whose last key image
+// joins its first: paths go round.
+TEST(MapGraph, PathsGoRoundRings) {
+  std::vector<GraphNode> nodes;
+  std::vector<GraphEdge> edges;
+  for (int i = 0; i < 6; ++i) {
+    nodes.push_back({KeyId{i + 1}, SequenceId{1}, i, "mi"});
+    edges.push_back({EdgeId{i + 1}, KeyId{i + 1}, KeyId{(i + 1) % 6 + 1}, EdgeKind::kSequence, 1.0 + i});
+  }
+  auto ring = MapGraph::Build(nodes, edges);
+  ASSERT_TRUE(ring.ok());
+  auto p = ring->ShortestPath(KeyId{5}, KeyId{2});  // 5 -> 6 -> 1 -> 2: 5 + 6 + 1
+  ASSERT_TRUE(p.ok()) << p.status().ToString();
+  EXPECT_DOUBLE_EQ(p->cost_m, 12.0);
+  EXPECT_EQ(p->keys, (std::vector<KeyId>{KeyId{5}, KeyId{6}, KeyId{1}, KeyId{2}}));
+  auto q = ring->ShortestPath(KeyId{2}, KeyId{4});
+  ASSERT_TRUE(q.ok());
+  EXPECT_DOUBLE_EQ(q->cost_m, 5.0);
+  // Every pair against the reference.
+  Generated g{nodes, edges};
+  for (size_t a = 0; a < nodes.size(); ++a) {
+    const auto ref = Reference(g, a);
+    for (size_t b = 0; b < nodes.size(); ++b) {
+      if (a == b) continue;
+      auto r = ring->ShortestPath(nodes[a].key, nodes[b].key);
+      ASSERT_TRUE(r.ok());
+      EXPECT_NEAR(r->cost_m, ref[b], 1e-12) << a << " -> " << b;
+    }
   }
 }
 
