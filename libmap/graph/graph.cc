@@ -74,6 +74,28 @@ class StopAtTarget : public boost::default_dijkstra_visitor {
   Vertex target_;
 };
 
+// Dijkstra from s over the (filtered) graph `fg` of `base`, stopping when t is settled: the
+// distances (infinity where unreached) and predecessors of every vertex.
+template <class FilteredGraph>
+void DijkstraUntil(const FilteredGraph& fg, const BoostGraph& base, Vertex s, Vertex t, std::vector<double>* dist,
+                   std::vector<Vertex>* pred) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  const size_t n = boost::num_vertices(base);
+  dist->assign(n, kInf);
+  pred->resize(n);
+  for (size_t i = 0; i < n; ++i) (*pred)[i] = Vertex(i);
+  try {
+    boost::dijkstra_shortest_paths_no_color_map(
+        fg, s,
+        boost::predecessor_map(boost::make_iterator_property_map(pred->begin(), boost::get(boost::vertex_index, base)))
+            .distance_map(boost::make_iterator_property_map(dist->begin(), boost::get(boost::vertex_index, base)))
+            .weight_map(boost::get(&EdgeProps::cost, base))
+            .distance_inf(kInf)
+            .visitor(StopAtTarget(t)));
+  } catch (const TargetReached&) {
+  }
+}
+
 }  // namespace
 
 struct MapGraph::Impl {
@@ -428,25 +450,10 @@ StatusOr<GraphPath> MapGraph::ContractedPath(KeyId from, KeyId to) const {
   };
   const FamilyOnly pred_family{&I.contracted, family};
   boost::filtered_graph<BoostGraph, FamilyOnly, FamilyOnly> fg(I.contracted, pred_family, pred_family);
-  const size_t n = boost::num_vertices(I.contracted);
-  std::vector<double> dist(n, kInf);
-  std::vector<Vertex> pred(n);
-  for (size_t i = 0; i < n; ++i) pred[i] = Vertex(i);
+  std::vector<double> dist;
+  std::vector<Vertex> pred;
   const Vertex cs = Vertex(I.branch_of[src]), ct = Vertex(I.branch_of[tgt]);
-  if (cs != ct) {
-    try {
-      boost::dijkstra_shortest_paths_no_color_map(
-          fg, cs,
-          boost::predecessor_map(boost::make_iterator_property_map(pred.begin(), boost::get(boost::vertex_index, I.contracted)))
-              .distance_map(boost::make_iterator_property_map(dist.begin(), boost::get(boost::vertex_index, I.contracted)))
-              .weight_map(boost::get(&EdgeProps::cost, I.contracted))
-              .distance_inf(kInf)
-              .visitor(StopAtTarget(ct)));
-    } catch (const TargetReached&) {
-    }
-  } else {
-    dist[ct] = 0.0;
-  }
+  DijkstraUntil(fg, I.contracted, cs, ct, &dist, &pred);
   const double via = dist[ct] < kInf ? off_s + dist[ct] + off_t : kInf;
   if (!(std::min(direct, via) < kInf)) return NoPath(from, to, {});
   // The original edges of the path, in order.
@@ -503,16 +510,7 @@ StatusOr<GraphPath> MapGraph::ShortestPath(KeyId from, KeyId to, const PlanMask&
   const auto storage = I.MakeMask(mask);
   Impl::Mask m{&I, I.g[s].family, storage.any_edges ? &storage.edges : nullptr,
                storage.any_vertices ? &storage.vertices : nullptr};
-  auto no_path = [&]() -> Status {
-    std::string reach;
-    for (const SequenceId q : ReachableSequences(from, mask)) {
-      reach += (reach.empty() ? "" : ", ") + (SequenceName(q).empty() ? "#" + std::to_string(q.value) : SequenceName(q));
-    }
-    return NotFound("no path from " + NameOf(from) + " to " + NameOf(to) +
-                    " (edges are directed: a run taught one way is no path the other way); the teach runs "
-                    "reachable from " + NameOf(from) + " are: " + reach);
-  };
-  if (m.blocked_vertices && ((*m.blocked_vertices)[s] || (*m.blocked_vertices)[t])) return no_path();
+  if (m.blocked_vertices && ((*m.blocked_vertices)[s] || (*m.blocked_vertices)[t])) return NoPath(from, to, mask);
   GraphPath path;
   if (s == t) {
     path.keys = {from};
@@ -521,22 +519,10 @@ StatusOr<GraphPath> MapGraph::ShortestPath(KeyId from, KeyId to, const PlanMask&
   Impl::EdgeAllowed ea{&m};
   Impl::VertexAllowed va{&m};
   boost::filtered_graph<BoostGraph, Impl::EdgeAllowed, Impl::VertexAllowed> fg(I.g, ea, va);
-  const size_t n = boost::num_vertices(I.g);
-  constexpr double kInf = std::numeric_limits<double>::infinity();
-  std::vector<double> dist(n, kInf);
-  std::vector<Vertex> pred(n);
-  for (size_t i = 0; i < n; ++i) pred[i] = Vertex(i);
-  try {
-    boost::dijkstra_shortest_paths_no_color_map(
-        fg, s,
-        boost::predecessor_map(boost::make_iterator_property_map(pred.begin(), boost::get(boost::vertex_index, I.g)))
-            .distance_map(boost::make_iterator_property_map(dist.begin(), boost::get(boost::vertex_index, I.g)))
-            .weight_map(boost::get(&EdgeProps::cost, I.g))
-            .distance_inf(kInf)
-            .visitor(StopAtTarget(t)));
-  } catch (const TargetReached&) {
-  }
-  if (!(dist[t] < kInf)) return no_path();
+  std::vector<double> dist;
+  std::vector<Vertex> pred;
+  DijkstraUntil(fg, I.g, s, t, &dist, &pred);
+  if (!(dist[t] < std::numeric_limits<double>::infinity())) return NoPath(from, to, mask);
   // Walk back from the goal; between two vertices take the cheapest allowed edge (parallel edges
   // of two kinds may join them).
   std::vector<Vertex> vs;

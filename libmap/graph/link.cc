@@ -149,10 +149,12 @@ class Verifier {
         inliers = e->num_inliers;
         yaw = EssentialYaw(*e, pa, pb, a.camera);
       }
-      // Two views from (nearly) the same place have no baseline: the essential matrix is not
-      // defined there, and a homography explains them.
+      // Two views from (nearly) the same place have no baseline: the essential matrix's estimate
+      // may fail there, and a homography explains them. Only then is one fitted (it costs as much
+      // as the rest of the verification).
       std::vector<uint8_t> mask;
-      const cv::Mat h = cv::findHomography(pa, pb, cv::RANSAC, 3.0, mask, 2000, 0.999);
+      const cv::Mat h = 2 * inliers < int(matches.size()) ? cv::findHomography(pa, pb, cv::RANSAC, 3.0, mask, 2000, 0.999)
+                                                          : cv::Mat();
       if (!h.empty()) {
         const int h_inliers = int(std::count(mask.begin(), mask.end(), uint8_t(1)));
         if (h_inliers > inliers) {

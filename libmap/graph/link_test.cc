@@ -74,7 +74,8 @@ struct KeyRef {
 // A same_place pair group along two runs (A <= B by name; one run: i < j).
 struct TruthStretch {
   int run_a = -1, run_b = -1;
-  std::vector<std::pair<int, int>> pairs;  // (i in A, j in B), by i
+  std::vector<std::pair<int, int>> pairs;  // (i in A, j in B), by (i, j)
+  int chains = 1;                          // chains of the rule merged into it (see AddTruthStretches)
 };
 
 struct Floor {
@@ -118,15 +119,29 @@ std::string BuildTag() {
   return Sha256Hex(fs::read_symlink("/proc/self/exe", ec).string()).substr(0, 10);
 }
 
-// What the recordings and the map depend on: this binary (every library it links) and the world.
+// What the recordings and the map depend on: the world and the libraries that record, import and
+// select (their archives next to this binary's build folder; not the link code, so that a change
+// of link.cc does not record again). Without them, this binary itself.
 std::string BuildStamp(const fs::path& world_file) {
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
   std::ostringstream s;
-  s << exe.string() << " " << fs::file_size(exe, ec) << " "
-    << fs::last_write_time(exe, ec).time_since_epoch().count() << " ";
   auto world = ReadFileBytes(world_file);
-  s << (world.ok() ? Sha256Hex(*world) : std::string("?")) << "\n";
+  s << "world " << (world.ok() ? Sha256Hex(*world) : std::string("?")) << "\n";
+  const fs::path libmap = exe.parent_path().parent_path();  // build/libmap (this is build/libmap/graph/...)
+  int found = 0;
+  for (const char* m : {"core", "io", "store", "robot", "sim", "ops", "camera", "features", "geometry", "matching",
+                        "similarity", "mapping"}) {
+    const fs::path lib = libmap / m / ("libvmap_" + std::string(m) + ".a");
+    if (!fs::exists(lib, ec)) continue;
+    ++found;
+    s << lib.string() << " " << fs::file_size(lib, ec) << " " << fs::last_write_time(lib, ec).time_since_epoch().count()
+      << "\n";
+  }
+  if (found < 6) {
+    s << exe.string() << " " << fs::file_size(exe, ec) << " " << fs::last_write_time(exe, ec).time_since_epoch().count()
+      << "\n";
+  }
   return s.str();
 }
 
@@ -222,7 +237,14 @@ Status BuildPristineMap(const fs::path& cache, const fs::path& world_file, const
   return Status::Ok();
 }
 
-// Same-place pairs of two runs grouped into stretches along run A.
+// Same-place pairs of two runs grouped into stretches along run A: sorted by i, a pair continues an
+// open stretch when its i is at most 3 above the stretch's last i and its j at most 3 above (or
+// equal to) the stretch's last j (of several such stretches, the one whose last j is nearest);
+// otherwise it starts a stretch. In a turn a run's key images are centimetres apart, and one key
+// image is the same place as several of the other run's: the rule then grows parallel chains
+// beside each other (one stretch's last j runs ahead of the next i's first matches). Chains that
+// run alongside (a pair of each within 3 in both i and j) are one stretch. A stretch counts when
+// it spans >= 1 m of true path along run A.
 void AddTruthStretches(Floor& f, int ra, int rb) {
   const Run& a = f.runs[size_t(ra)];
   const Run& b = f.runs[size_t(rb)];
@@ -236,17 +258,37 @@ void AddTruthStretches(Floor& f, int ra, int rb) {
   std::sort(pairs.begin(), pairs.end());
   std::vector<TruthStretch> open;
   for (const auto& [i, j] : pairs) {
-    // The open stretch this pair continues (its last j nearest), if any.
     TruthStretch* best = nullptr;
     for (auto& s : open) {
       const auto [li, lj] = s.pairs.back();
       if (i - li < 0 || i - li > kStretchStep || j - lj < 0 || j - lj > kStretchStep) continue;
-      if (!best || std::abs(j - lj) < std::abs(j - best->pairs.back().second)) best = &s;
+      if (!best || j - lj < j - best->pairs.back().second) best = &s;
     }
     if (best) {
       best->pairs.push_back({i, j});
     } else {
-      open.push_back({ra, rb, {{i, j}}});
+      open.push_back({ra, rb, {{i, j}}, 1});
+    }
+  }
+  auto alongside = [](const TruthStretch& s, const TruthStretch& t) {
+    for (const auto& p : s.pairs) {
+      for (const auto& q : t.pairs) {
+        if (std::abs(p.first - q.first) <= kStretchStep && std::abs(p.second - q.second) <= kStretchStep) return true;
+      }
+    }
+    return false;
+  };
+  for (bool merged = true; merged;) {
+    merged = false;
+    for (size_t x = 0; x < open.size() && !merged; ++x) {
+      for (size_t y = x + 1; y < open.size() && !merged; ++y) {
+        if (!alongside(open[x], open[y])) continue;
+        open[x].pairs.insert(open[x].pairs.end(), open[y].pairs.begin(), open[y].pairs.end());
+        std::sort(open[x].pairs.begin(), open[x].pairs.end());
+        open[x].chains += open[y].chains;
+        open.erase(open.begin() + long(y));
+        merged = true;
+      }
     }
   }
   for (auto& s : open) {
@@ -259,10 +301,10 @@ std::string StretchText(const Floor& f, const TruthStretch& s) {
   char buf[256];
   const auto [i0, j0] = s.pairs.front();
   const auto [i1, j1] = s.pairs.back();
-  std::snprintf(buf, sizeof buf, "%s x %s: (%s, %s) .. (%s, %s), %zu pairs, %.2f m along %s",
+  std::snprintf(buf, sizeof buf, "%s x %s: (%s, %s) .. (%s, %s), %zu pairs (%d chains), %.2f m along %s",
                 f.runs[size_t(s.run_a)].name.c_str(), f.runs[size_t(s.run_b)].name.c_str(), f.Name({s.run_a, i0}).c_str(),
                 f.Name({s.run_b, j0}).c_str(), f.Name({s.run_a, i1}).c_str(), f.Name({s.run_b, j1}).c_str(),
-                s.pairs.size(),
+                s.pairs.size(), s.chains,
                 f.runs[size_t(s.run_a)].along[size_t(i1)] - f.runs[size_t(s.run_a)].along[size_t(i0)],
                 f.runs[size_t(s.run_a)].name.c_str());
   return buf;
@@ -399,6 +441,65 @@ std::vector<std::tuple<int64_t, int64_t, int64_t, std::string, double, std::stri
   return out;
 }
 
+std::string PrintResult(const LinkResult& r, bool dry_run, int threads) {
+  char buf[400];
+  std::snprintf(buf, sizeof buf,
+                "[link] %s%lld key images, %lld shortlisted, %lld verified, %lld accepted, %lld stretches, "
+                "%zu junctions, removed %lld, skipped %lld rejected %lld manual, %.1f s (threads %d)\n",
+                dry_run ? "dry run: " : "", (long long)r.key_images, (long long)r.pairs_shortlisted,
+                (long long)r.pairs_verified, (long long)r.pairs_accepted, (long long)r.stretches, r.junctions.size(),
+                (long long)r.removed, (long long)r.skipped_rejected, (long long)r.skipped_manual, r.seconds, threads);
+  return buf;
+}
+
+// The first `link --auto` of the pristine map (a minute of the binary's budget: shared by the
+// tests that only read its result or need a map an earlier run wrote): its result and the map
+// it wrote (kept read-only here; tests copy it).
+struct Linked {
+  bool ok = false;
+  std::string error;
+  fs::path dir, map;
+  LinkResult result;
+  ~Linked() {
+    std::error_code ec;
+    if (!dir.empty()) fs::remove_all(dir, ec);
+  }
+};
+
+const Linked& GetLinked() {
+  static const Linked* linked = [] {
+    auto* l = new Linked;
+    static std::unique_ptr<Linked> owner(l);  // removes the folder at exit
+    const Floor& f = GetFloor();
+    if (!f.ok) {
+      l->error = f.error;
+      return l;
+    }
+    l->dir = fs::path(::testing::TempDir()) / ("vmap_link_" + BuildTag() + "_linked_" + std::to_string(::getpid()));
+    std::error_code ec;
+    fs::remove_all(l->dir, ec);
+    fs::create_directories(l->dir);
+    l->map = l->dir / "map.db";
+    if (Status st = CopyMap(f.pristine, l->map); !st.ok()) {
+      l->error = st.ToString();
+      return l;
+    }
+    LinkOptions o;
+    o.map_path = l->map;
+    auto r = RunLinkAuto(o);
+    if (!r.ok()) {
+      l->error = "link --auto of the pristine map: " + r.status().ToString();
+      return l;
+    }
+    l->result = *r;
+    std::printf("%s", PrintResult(l->result, false, o.threads).c_str());
+    std::fflush(stdout);
+    l->ok = true;
+    return l;
+  }();
+  return *linked;
+}
+
 class LinkTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -409,7 +510,6 @@ class LinkTest : public ::testing::Test {
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     map_ = dir_ / "map.db";
-    ASSERT_TRUE(CopyMap(f.pristine, map_).ok());
   }
   void TearDown() override {
     // A failed test keeps its map for a look.
@@ -419,6 +519,14 @@ class LinkTest : public ::testing::Test {
     }
   }
   const Floor& floor() const { return GetFloor(); }
+  // This test's map: a copy of the pristine map (nothing linked), or of the map the first
+  // link --auto wrote.
+  void CopyPristine() { ASSERT_TRUE(CopyMap(floor().pristine, map_).ok()); }
+  void CopyLinked() {
+    const Linked& l = GetLinked();
+    ASSERT_TRUE(l.ok) << l.error;
+    ASSERT_TRUE(CopyMap(l.map, map_).ok());
+  }
 
   std::unique_ptr<MapStore> Open() {
     auto s = MapStore::Open(map_);
@@ -447,12 +555,7 @@ class LinkTest : public ::testing::Test {
     auto r = RunLinkAuto(o);
     EXPECT_TRUE(r.ok()) << r.status().ToString();
     if (!r.ok()) return {};
-    std::printf("[link] %s%lld key images, %lld shortlisted, %lld verified, %lld accepted, %lld stretches, "
-                "%zu junctions, removed %lld, skipped %lld rejected %lld manual, %.1f s (threads %d)\n",
-                dry_run ? "dry run: " : "", (long long)r->key_images, (long long)r->pairs_shortlisted,
-                (long long)r->pairs_verified, (long long)r->pairs_accepted, (long long)r->stretches,
-                r->junctions.size(), (long long)r->removed, (long long)r->skipped_rejected,
-                (long long)r->skipped_manual, r->seconds, threads);
+    std::printf("%s", PrintResult(*r, dry_run, threads).c_str());
     std::fflush(stdout);
     return *r;
   }
@@ -467,9 +570,13 @@ class LinkTest : public ::testing::Test {
   fs::path dir_, map_;
 };
 
+// Every junction found is one place facing one way; never the look-alike twin, never the
+// 90-degree crossing.
 TEST_F(LinkTest, NoFalseJunction) {
   const Floor& f = floor();
-  const LinkResult r = Auto();
+  const Linked& linked = GetLinked();
+  ASSERT_TRUE(linked.ok) << linked.error;
+  const LinkResult& r = linked.result;
   EXPECT_FALSE(r.junctions.empty());
   const int twin = f.RunOf("twin"), we = f.RunOf("cross_we"), sn = f.RunOf("cross_sn");
   std::printf("[link] %zu junctions (true distance, heading difference):\n", r.junctions.size());
@@ -478,18 +585,16 @@ TEST_F(LinkTest, NoFalseJunction) {
     ASSERT_GE(a.run, 0) << j.from_name << " is not a key image of the floor";
     ASSERT_GE(b.run, 0) << j.to_name << " is not a key image of the floor";
     const double d = f.Distance(a, b), th = f.HeadingDeg(a, b);
+    const bool loop_ok = a.run != b.run || std::abs(f.AlongOf(a) - f.AlongOf(b)) >= kLoopSeparationM;
     std::printf("[link]   %-12s -> %-12s %-7s %-10s inliers %4lld/%4lld  pairs %2lld  %.2f m  %5.1f deg%s\n",
                 j.from_name.c_str(), j.to_name.c_str(), j.evidence.role.c_str(), j.evidence.verification.c_str(),
                 (long long)j.evidence.inliers, (long long)j.evidence.matches, (long long)j.evidence.consistent_pairs, d,
-                th, (d <= kJunctionM && th <= kJunctionDeg) ? "" : "  <-- FALSE");
+                th, (d <= kJunctionM && th <= kJunctionDeg && loop_ok) ? "" : "  <-- FALSE");
     EXPECT_EQ(j.from_name, f.Name(a));
     EXPECT_EQ(j.to_name, f.Name(b));
     EXPECT_LE(d, kJunctionM) << j.from_name << " -> " << j.to_name << " are not one place";
     EXPECT_LE(th, kJunctionDeg) << j.from_name << " -> " << j.to_name << " do not face the same way";
-    if (a.run == b.run) {
-      EXPECT_GE(std::abs(f.AlongOf(a) - f.AlongOf(b)), kLoopSeparationM)
-          << j.from_name << " -> " << j.to_name << ": neighbours of one run, not a loop";
-    }
+    EXPECT_TRUE(loop_ok) << j.from_name << " -> " << j.to_name << ": neighbours of one run, not a loop";
     EXPECT_TRUE(a.run != twin && b.run != twin) << j.from_name << " -> " << j.to_name << " joins the look-alike twin";
     EXPECT_FALSE((a.run == we && b.run == sn) || (a.run == sn && b.run == we))
         << j.from_name << " -> " << j.to_name << " joins the 90-degree crossing";
@@ -497,9 +602,12 @@ TEST_F(LinkTest, NoFalseJunction) {
   std::fflush(stdout);
 }
 
+// Every truth stretch is joined at both its ends (merge and diverge points).
 TEST_F(LinkTest, FindsEveryTrueJunction) {
   const Floor& f = floor();
-  const LinkResult r = Auto();
+  const Linked& linked = GetLinked();
+  ASSERT_TRUE(linked.ok) << linked.error;
+  const LinkResult& r = linked.result;
   ASSERT_FALSE(f.stretches.empty()) << "the floor's truth has no shared stretch";
   // The end of a junction on run `run` is near key image `k` of that run.
   auto near = [&](KeyRef end, int run, int k) {
@@ -530,9 +638,15 @@ TEST_F(LinkTest, FindsEveryTrueJunction) {
       ++misses;
       std::string near_text = "none between these runs";
       if (nearest) {
-        char buf[200];
-        std::snprintf(buf, sizeof buf, "%s -> %s (%s; %.2f m from the truth pair, summed over both ends)",
-                      nearest->from_name.c_str(), nearest->to_name.c_str(), nearest->evidence.role.c_str(), nearest_d);
+        const KeyRef x = f.Ref(nearest->from), y = f.Ref(nearest->to);
+        const bool straight = x.run == s.run_a && y.run == s.run_b;
+        const KeyRef xa = straight ? x : y, yb = straight ? y : x;
+        char buf[320];
+        std::snprintf(buf, sizeof buf,
+                      "%s -> %s (%s): %s is %+d key images / %.2f m from %s, %s is %+d key images / %.2f m from %s",
+                      nearest->from_name.c_str(), nearest->to_name.c_str(), nearest->evidence.role.c_str(),
+                      f.Name(xa).c_str(), xa.index - ta.index, f.Distance(xa, ta), f.Name(ta).c_str(),
+                      f.Name(yb).c_str(), yb.index - tb.index, f.Distance(yb, tb), f.Name(tb).c_str());
         near_text = buf;
       }
       ADD_FAILURE() << "MISSED the " << which << " pair (" << f.Name(ta) << ", " << f.Name(tb) << ") of stretch "
@@ -546,15 +660,20 @@ TEST_F(LinkTest, FindsEveryTrueJunction) {
   std::fflush(stdout);
 }
 
+// A second run on the map the first wrote finds the same junctions and replaces the first's; so
+// does a run on one thread.
 TEST_F(LinkTest, Deterministic) {
-  const LinkResult first = Auto();
+  const Linked& linked = GetLinked();
+  ASSERT_TRUE(linked.ok) << linked.error;
+  const LinkResult& first = linked.result;
   ASSERT_FALSE(first.junctions.empty());
   const EdgeSet set1 = JunctionSet(first.junctions);
   EXPECT_EQ(set1.size(), first.junctions.size()) << "a (from, to) junction listed twice";
-  EXPECT_EQ(StoredEdges(Links(), "junction"), set1);
+  CopyLinked();
+  EXPECT_EQ(StoredEdges(Links(), "junction"), set1) << "the first run stored other junctions than it reported";
 
   const LinkResult second = Auto();
-  EXPECT_EQ(JunctionSet(second.junctions), set1);
+  EXPECT_EQ(JunctionSet(second.junctions), set1) << "a second run on the same map found other junctions";
   EXPECT_EQ(second.removed, int64_t(first.junctions.size()));
   EXPECT_EQ(StoredEdges(Links(), "junction"), set1);
 
@@ -564,7 +683,9 @@ TEST_F(LinkTest, Deterministic) {
   EXPECT_EQ(StoredEdges(Links(), "junction"), set1);
 }
 
+// A dry run changes no edge and not the graph revision, and reports what a real run writes.
 TEST_F(LinkTest, DryRunWritesNothing) {
+  CopyPristine();
   const auto before = Snapshot(Links());
   const int64_t revision = Revision();
   const LinkResult dry = Auto(true);
@@ -573,15 +694,29 @@ TEST_F(LinkTest, DryRunWritesNothing) {
   EXPECT_EQ(dry.removed, 0);
   EXPECT_FALSE(dry.junctions.empty());
 
-  const LinkResult real = Auto();
-  EXPECT_EQ(JunctionSet(dry.junctions), JunctionSet(real.junctions));
-  EXPECT_EQ(StoredEdges(Links(), "junction"), JunctionSet(dry.junctions))
+  // The real run of the same map (the shared first run of the pristine map).
+  const Linked& linked = GetLinked();
+  ASSERT_TRUE(linked.ok) << linked.error;
+  EXPECT_EQ(JunctionSet(dry.junctions), JunctionSet(linked.result.junctions));
+  auto real = MapStore::Open(linked.map, OpenOptions{false, true});
+  ASSERT_TRUE(real.ok()) << real.status().ToString();
+  auto real_links = (*real)->ListLinks();
+  ASSERT_TRUE(real_links.ok()) << real_links.status().ToString();
+  EXPECT_EQ(StoredEdges(*real_links, "junction"), JunctionSet(dry.junctions))
       << "the dry run reported other junctions than the real run wrote";
-  EXPECT_GT(Revision(), revision);
+  auto real_revision = (*real)->GraphRevision();
+  ASSERT_TRUE(real_revision.ok());
+  EXPECT_GT(*real_revision, revision) << "the real run did not move the graph revision";
 }
 
+// link A B adds a manual edge that link --auto keeps; unlink removes an automatic junction for
+// good; refused edits change nothing.
 TEST_F(LinkTest, ManualLinkAndUnlink) {
   const Floor& f = floor();
+  const Linked& linked = GetLinked();
+  ASSERT_TRUE(linked.ok) << linked.error;
+  ASSERT_FALSE(linked.result.junctions.empty());
+  CopyLinked();  // the map link --auto wrote: its junctions are "the found list"
   const KeyId twin3 = f.runs[size_t(f.RunOf("twin"))].keys.at(3).id;
   const KeyId loop5 = f.runs[size_t(f.RunOf("loop"))].keys.at(5).id;
 
@@ -608,13 +743,8 @@ TEST_F(LinkTest, ManualLinkAndUnlink) {
   };
   EXPECT_TRUE(has_manual(Links())) << "no manual edge twin:3 -> loop:5 stored";
 
-  // link --auto keeps it.
-  const LinkResult first = Auto();
-  ASSERT_FALSE(first.junctions.empty());
-  EXPECT_TRUE(has_manual(Links())) << "link --auto removed the manual edge";
-
   // Unlink one automatic junction: gone, and recorded as rejected.
-  const FoundLink victim = first.junctions.front();
+  const FoundLink victim = linked.result.junctions.front();
   auto u = RunUnlink(Manual(victim.from_name, victim.to_name));
   ASSERT_TRUE(u.ok()) << u.status().ToString();
   EXPECT_EQ(u->links.size(), 1u);
@@ -628,16 +758,20 @@ TEST_F(LinkTest, ManualLinkAndUnlink) {
     EXPECT_NE(std::find(rejected->begin(), rejected->end(), std::pair{victim.from, victim.to}), rejected->end())
         << victim.from_name << " -> " << victim.to_name << " not recorded as rejected";
   }
-  // ... and never joined again.
+
+  // link --auto keeps the manual edge and never joins the unlinked pair again.
   const LinkResult again = Auto();
+  EXPECT_TRUE(has_manual(Links())) << "link --auto removed the manual edge";
   EXPECT_GE(again.skipped_rejected, 1);
   EXPECT_EQ(JunctionSet(again.junctions).count({victim.from.value, victim.to.value}), 0u);
   EXPECT_EQ(StoredEdges(Links(), "junction").count({victim.from.value, victim.to.value}), 0u)
       << "link --auto joined an unlinked pair again";
-  EXPECT_TRUE(has_manual(Links()));
+  EXPECT_EQ(again.junctions.size() + 1, linked.result.junctions.size())
+      << "other junctions than the unlinked one changed";
 
   // Refusals leave the map as it is.
   const auto before = Snapshot(Links());
+  const int64_t revision = Revision();
   auto self = RunLinkManual(Manual("loop:5", "loop:5"));
   EXPECT_EQ(self.status().code(), StatusCode::kInvalidArgument) << self.status().ToString();
   auto unknown = RunLinkManual(Manual("nowhere:0", "loop:5"));
@@ -647,17 +781,21 @@ TEST_F(LinkTest, ManualLinkAndUnlink) {
   auto twice = RunLinkManual(Manual("twin:3", "loop:5"));
   EXPECT_EQ(twice.status().code(), StatusCode::kInvalidArgument) << twice.status().ToString();
   EXPECT_EQ(Snapshot(Links()), before) << "a refused link changed the map";
+  EXPECT_EQ(Revision(), revision) << "a refused link changed the graph revision";
 }
 
+// A cancelled run writes nothing: the junctions an earlier run wrote stay.
 TEST_F(LinkTest, CancelLeavesMapUnchanged) {
+  CopyLinked();
   const auto before = Snapshot(Links());
+  ASSERT_FALSE(StoredEdges(before.empty() ? std::vector<LinkRecord>{} : Links(), "junction").empty());
   const int64_t revision = Revision();
   LinkOptions o;
   o.map_path = map_;
   std::atomic<bool> cancel{true};
   auto r = RunLinkAuto(o, {}, &cancel);
   EXPECT_EQ(r.status().code(), StatusCode::kCancelled) << (r.ok() ? "finished" : r.status().ToString());
-  EXPECT_EQ(Snapshot(Links()), before);
+  EXPECT_EQ(Snapshot(Links()), before) << "a cancelled run changed the map's edges";
   EXPECT_EQ(Revision(), revision);
 }
 
