@@ -384,12 +384,12 @@ void AddLink(CLI::App& app, const GlobalFlags& global, std::function<int()>* run
                   "key image this many metres away")
       ->capture_default_str();
   cmd->add_option("--min-point-inliers", o->min_point_inliers,
-                  "--auto, lines+points: essential-matrix RANSAC inliers a pair needs")
+                  "--auto: essential-matrix RANSAC inliers of ORB points a pair needs (every family)")
       ->capture_default_str();
   cmd->add_option("--max-yaw", o->max_yaw_rad,
-                  "--auto, lines+points: views turned further apart than this (rad) are not one place")
+                  "--auto: views turned further apart than this (rad) are not one place")
       ->capture_default_str();
-  cmd->add_option("--min-inlier-ratio", o->min_point_inlier_ratio, "--auto, lines+points: inliers / ORB matches")
+  cmd->add_option("--min-inlier-ratio", o->min_point_inlier_ratio, "--auto: inliers / ORB matches")
       ->capture_default_str();
   cmd->add_option("--min-line-matches", o->min_line_matches, "--auto, lines: verified LBD matches a pair needs")
       ->capture_default_str();

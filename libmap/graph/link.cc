@@ -47,6 +47,7 @@ Status LinkOptions::Validate() const {
 namespace {
 
 constexpr int kMiDownscale = 2;
+constexpr int kOrbPoints = 1000;  // ORB points detected where a key image has none stored
 
 // The steps (in key indices of the two runs) between consecutive pairs of a stretch: each run's
 // key images are spaced by its own selection, and a pair whose key image has no mutual best
@@ -128,82 +129,81 @@ class Verifier {
  public:
   explicit Verifier(const LinkOptions& o) : o_(o) {}
 
+  // Every family's pairs are checked geometrically by their points (the key images' stored ORB
+  // points for lines + points; for the other families ORB points detected on their key images):
+  // line matches and MI also hold between views of a symmetric corridor facing opposite ways, or
+  // of two corridors alike. The family's own measure must hold too, since navigation uses that
+  // family across the junction: lines, the verified LBD matches; MI, the registered MI.
   PairVerdict Verify(const KeyData& a, const KeyData& b) const {
-    PairVerdict v;
-    v.evidence.method = "auto";
-    if (a.node.family == "lines+points") {
-      v.evidence.verification = "essential";
-      const auto matches = MatchDescribedPoints(a.orb, b.orb);
-      v.evidence.matches = int64_t(matches.size());
-      if (int(matches.size()) < o_.min_point_inliers) return v;
-      std::vector<cv::Point2f> pa, pb;
-      for (const auto& m : matches) {
-        pa.push_back(a.orb.points[size_t(m.a)]);
-        pb.push_back(b.orb.points[size_t(m.b)]);
-      }
-      ScopedOpenCvRngSeed seed;
-      int inliers = 0;
-      double yaw = 0.0;  // rad: how far b's view is turned from a's about the vertical
-      auto e = EstimateEssentialRansac(pa, pb, a.camera);
-      if (e.ok()) {
-        inliers = e->num_inliers;
-        yaw = EssentialYaw(*e, pa, pb, a.camera);
-      }
-      // Two views from (nearly) the same place have no baseline: the essential matrix's estimate
-      // may fail there, and a homography explains them. Only then is one fitted (it costs as much
-      // as the rest of the verification).
-      std::vector<uint8_t> mask;
-      const cv::Mat h = 2 * inliers < int(matches.size()) ? cv::findHomography(pa, pb, cv::RANSAC, 3.0, mask, 2000, 0.999)
-                                                          : cv::Mat();
-      if (!h.empty()) {
-        const int h_inliers = int(std::count(mask.begin(), mask.end(), uint8_t(1)));
-        if (h_inliers > inliers) {
-          inliers = h_inliers;
-          v.evidence.verification = "homography";
-          // Without a baseline the views differ by a rotation: the median horizontal shift of the
-          // inliers is its yaw (x_b ~ x_a - fx tan(yaw)).
-          std::vector<double> dx;
-          for (size_t i = 0; i < mask.size(); ++i) {
-            if (mask[i]) dx.push_back(pb[i].x - pa[i].x);
-          }
-          std::nth_element(dx.begin(), dx.begin() + long(dx.size() / 2), dx.end());
-          yaw = std::atan2(-dx[dx.size() / 2], a.camera.fx);
-        }
-      }
-      // "Facing the same way": a view turned further shares the scene only at the image's edge
-      // (two legs of a corner seeing one wall), which no robot can drive between.
-      if (std::abs(yaw) > o_.max_yaw_rad) {
-        v.measure = 0;
-        v.evidence.score = 0;
-        return v;
-      }
-      v.evidence.inliers = inliers;
-      v.measure = inliers;
-      const double denom = double(std::max(1, std::min(a.orb.size(), b.orb.size())));
-      v.evidence.score = std::clamp(double(inliers) / denom, 0.0, 1.0);
-      v.accepted = inliers >= o_.min_point_inliers && double(inliers) >= o_.min_point_inlier_ratio * double(matches.size());
-    } else if (a.node.family == "lines") {
+    PairVerdict v = VerifyPoints(a, b);
+    if (!v.accepted) return v;
+    if (a.node.family == "lines") {
       v.evidence.verification = "lines";
-      const auto matches = MatchLines(a.lines, b.lines);
-      v.evidence.matches = int64_t(matches.size());
-      v.evidence.inliers = int64_t(matches.size());
-      const double denom = double(std::max(1, std::min(a.lines.size(), b.lines.size())));
-      v.evidence.score = std::clamp(double(matches.size()) / denom, 0.0, 1.0);
-      v.measure = double(matches.size());
-      v.accepted = int(matches.size()) >= o_.min_line_matches;
-    } else {
+      const auto lines = MatchLines(a.lines, b.lines);
+      v.accepted = int(lines.size()) >= o_.min_line_matches;
+    } else if (a.node.family == "mi") {
       v.evidence.verification = "mi";
       MiRegistrationOptions ro;
       ro.levels = 3;
       auto r = RegisterMi(b.mi_image, a.mi_image, ro);
-      if (!r.ok()) return v;
-      const double ratio = r->mi / std::max(a.self_mi, 1e-9);
-      v.evidence.score = std::clamp(ratio, 0.0, 1.0);
-      v.measure = ratio;
       // A registration at the edge of its range is a view turned away, not the same view.
       const double max_shift = 0.15 * a.mi_image.cols;
-      v.accepted = ratio >= o_.min_mi_ratio && r->shift.norm() <= max_shift;
+      v.accepted = r.ok() && r->mi / std::max(a.self_mi, 1e-9) >= o_.min_mi_ratio && r->shift.norm() <= max_shift;
     }
+    return v;
+  }
+
+ private:
+  // ORB matches, then the essential matrix's RANSAC inliers (a homography's where the views have
+  // no baseline), and the views' yaw.
+  PairVerdict VerifyPoints(const KeyData& a, const KeyData& b) const {
+    PairVerdict v;
+    v.evidence.method = "auto";
+    v.evidence.verification = "essential";
+    const auto matches = MatchDescribedPoints(a.orb, b.orb);
+    v.evidence.matches = int64_t(matches.size());
+    if (int(matches.size()) < o_.min_point_inliers) return v;
+    std::vector<cv::Point2f> pa, pb;
+    for (const auto& m : matches) {
+      pa.push_back(a.orb.points[size_t(m.a)]);
+      pb.push_back(b.orb.points[size_t(m.b)]);
+    }
+    ScopedOpenCvRngSeed seed;
+    int inliers = 0;
+    double yaw = 0.0;  // rad: how far b's view is turned from a's about the vertical
+    auto e = EstimateEssentialRansac(pa, pb, a.camera);
+    if (e.ok()) {
+      inliers = e->num_inliers;
+      yaw = EssentialYaw(*e, pa, pb, a.camera);
+    }
+    // Two views from (nearly) the same place have no baseline: the essential matrix's estimate
+    // may fail there, and a homography explains them. Only then is one fitted.
+    std::vector<uint8_t> mask;
+    const cv::Mat h = 2 * inliers < int(matches.size()) ? cv::findHomography(pa, pb, cv::RANSAC, 3.0, mask, 2000, 0.999)
+                                                        : cv::Mat();
+    if (!h.empty()) {
+      const int h_inliers = int(std::count(mask.begin(), mask.end(), uint8_t(1)));
+      if (h_inliers > inliers) {
+        inliers = h_inliers;
+        v.evidence.verification = "homography";
+        // Without a baseline the views differ by a rotation: the median horizontal shift of the
+        // inliers is its yaw (x_b ~ x_a - fx tan(yaw)).
+        std::vector<double> dx;
+        for (size_t i = 0; i < mask.size(); ++i) {
+          if (mask[i]) dx.push_back(pb[i].x - pa[i].x);
+        }
+        std::nth_element(dx.begin(), dx.begin() + long(dx.size() / 2), dx.end());
+        yaw = std::atan2(-dx[dx.size() / 2], a.camera.fx);
+      }
+    }
+    // "Facing the same way": a view turned further shares the scene only at the image's edge
+    // (two legs of a corner seeing one wall), which no robot can drive between.
+    if (std::abs(yaw) > o_.max_yaw_rad) return v;
+    v.evidence.inliers = inliers;
+    v.measure = inliers;
+    const double denom = double(std::max(1, std::min(a.orb.size(), b.orb.size())));
+    v.evidence.score = std::clamp(double(inliers) / denom, 0.0, 1.0);
+    v.accepted = inliers >= o_.min_point_inliers && double(inliers) >= o_.min_point_inlier_ratio * double(matches.size());
     return v;
   }
 
@@ -339,6 +339,7 @@ StatusOr<LinkResult> RunLinkAuto(const LinkOptions& o, const LinkProgressFn& pro
       if (gray.channels() == 3) cv::cvtColor(gray, gray, cv::COLOR_BGR2GRAY);
       else if (gray.channels() == 4) cv::cvtColor(gray, gray, cv::COLOR_BGRA2GRAY);
       d.thumbnail = ShortlistDescriptor(gray);
+      if (family != "lines+points") d.orb = DetectOrb(gray, kOrbPoints);
       if (family == "mi") {
         cv::resize(gray, d.mi_image, cv::Size(gray.cols / kMiDownscale, gray.rows / kMiDownscale), 0, 0, cv::INTER_AREA);
         auto self = MutualInformation(d.mi_image, d.mi_image);
@@ -357,7 +358,7 @@ StatusOr<LinkResult> RunLinkAuto(const LinkOptions& o, const LinkProgressFn& pro
             d.lines = std::move(*l);
           }
         }
-        if (family == "lines+points" && d.orb.size() == 0) d.orb = DetectOrb(gray, 1000);
+        if (family == "lines+points" && d.orb.size() == 0) d.orb = DetectOrb(gray, kOrbPoints);
         if (family == "lines" && d.lines.size() == 0 && d.lines.descriptors.empty()) d.lines.descriptors = cv::Mat(0, 32, CV_8U);
       }
       tick();
@@ -712,6 +713,7 @@ StatusOr<ManualLinkResult> RunLinkManual(const ManualLinkOptions& o) {
     VMAP_ASSIGN_OR_RETURN(auto img, DecodeImage(bytes));
     cv::Mat gray = img.pixels;
     if (gray.channels() != 1) cv::cvtColor(gray, gray, gray.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
+    if (n.family != "lines+points") d.orb = DetectOrb(gray, kOrbPoints);
     if (n.family == "mi") {
       cv::resize(gray, d.mi_image, cv::Size(gray.cols / kMiDownscale, gray.rows / kMiDownscale), 0, 0, cv::INTER_AREA);
       VMAP_ASSIGN_OR_RETURN(d.self_mi, MutualInformation(d.mi_image, d.mi_image));
@@ -724,7 +726,7 @@ StatusOr<ManualLinkResult> RunLinkManual(const ManualLinkOptions& o) {
           VMAP_ASSIGN_OR_RETURN(d.lines, LinesFromFeatures(f, gray.cols, gray.rows, n.key));
         }
       }
-      if (n.family == "lines+points" && d.orb.size() == 0) d.orb = DetectOrb(gray, 1000);
+      if (n.family == "lines+points" && d.orb.size() == 0) d.orb = DetectOrb(gray, kOrbPoints);
     }
   }
   PairVerdict v = verifier.Verify(data[0], data[1]);

@@ -6,10 +6,14 @@
 //  1. a shortlist by global similarity: each key image's thumbnail (ShortlistDescriptor, the
 //     normalized cross-correlation of 32 x 24 blurred thumbnails) against every other run's and
 //     its own run's away from its neighbours; the `shortlist` best above `min_similarity`;
-//  2. geometric verification of each candidate pair with the family's own matching: lines +
-//     points, ORB matches and the 5-point essential matrix's RANSAC inliers; lines, the LBD
-//     matches that pass the pairwise geometric check; MI, the mutual information after
-//     registration against the key image's own;
+//  2. geometric verification of each candidate pair by its points: ORB matches (the key images'
+//     stored ones for lines + points, detected on the key images for the other families) and the
+//     5-point essential matrix's RANSAC inliers (a homography's where the views have no
+//     baseline), the two views turned less than max_yaw_rad apart; and the family's own
+//     matching, since navigation uses it across the junction: lines, the LBD matches that pass
+//     the pairwise geometric check; MI, the mutual information after registration against the
+//     key image's own (line matches and MI alone hold between the two ways of a symmetric
+//     corridor);
 //  3. sequence consistency, as SeqSLAM and DLoopDetector reject look-alike places: verified pairs
 //     are first thinned to local maxima (the best of each key image against the other run's key
 //     images within 2 place_radius_m, by the verification's measure, both ways) that also match at least as well as each key image matches its own
@@ -57,10 +61,10 @@ struct LinkOptions {
   // within max_yaw_rad plus this fraction, in rad per metre): odometry drifts, but not by metres
   // over a room.
   double loop_drift = 0.05;
-  // Verification: lines + points (ORB, essential RANSAC inliers), lines (verified LBD matches),
-  // MI (registered MI over the key image's own).
+  // Verification: ORB points and the essential matrix's RANSAC inliers for every family; lines
+  // also need verified LBD matches, MI the registered MI over the key image's own.
   int min_point_inliers = 40;
-  double max_yaw_rad = 0.5;        // lines + points: views turned further apart are not one place
+  double max_yaw_rad = 0.5;        // views turned further apart than this are not one place
   double min_point_inlier_ratio = 0.4;  // inliers / matches
   int min_line_matches = 20;
   double min_mi_ratio = 0.6;

@@ -16,6 +16,8 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
+#include <mutex>
 #include <set>
 #include <sstream>
 #include <string>
@@ -466,38 +468,39 @@ struct Linked {
   }
 };
 
+void MakeLinked(Linked& l) {
+  const Floor& f = GetFloor();
+  if (!f.ok) {
+    l.error = f.error;
+    return;
+  }
+  l.dir = fs::path(::testing::TempDir()) / ("vmap_link_" + BuildTag() + "_linked_" + std::to_string(::getpid()));
+  std::error_code ec;
+  fs::remove_all(l.dir, ec);
+  fs::create_directories(l.dir);
+  l.map = l.dir / "map.db";
+  if (Status st = CopyMap(f.pristine, l.map); !st.ok()) {
+    l.error = st.ToString();
+    return;
+  }
+  LinkOptions o;
+  o.map_path = l.map;
+  auto r = RunLinkAuto(o);
+  if (!r.ok()) {
+    l.error = "link --auto of the pristine map: " + r.status().ToString();
+    return;
+  }
+  l.result = *r;
+  std::printf("%s", PrintResult(l.result, false, o.threads).c_str());
+  std::fflush(stdout);
+  l.ok = true;
+}
+
 const Linked& GetLinked() {
-  static const Linked* linked = [] {
-    auto* l = new Linked;
-    static std::unique_ptr<Linked> owner(l);  // removes the folder at exit
-    const Floor& f = GetFloor();
-    if (!f.ok) {
-      l->error = f.error;
-      return l;
-    }
-    l->dir = fs::path(::testing::TempDir()) / ("vmap_link_" + BuildTag() + "_linked_" + std::to_string(::getpid()));
-    std::error_code ec;
-    fs::remove_all(l->dir, ec);
-    fs::create_directories(l->dir);
-    l->map = l->dir / "map.db";
-    if (Status st = CopyMap(f.pristine, l->map); !st.ok()) {
-      l->error = st.ToString();
-      return l;
-    }
-    LinkOptions o;
-    o.map_path = l->map;
-    auto r = RunLinkAuto(o);
-    if (!r.ok()) {
-      l->error = "link --auto of the pristine map: " + r.status().ToString();
-      return l;
-    }
-    l->result = *r;
-    std::printf("%s", PrintResult(l->result, false, o.threads).c_str());
-    std::fflush(stdout);
-    l->ok = true;
-    return l;
-  }();
-  return *linked;
+  static Linked linked;  // its folder goes at exit
+  static std::once_flag once;
+  std::call_once(once, [] { MakeLinked(linked); });
+  return linked;
 }
 
 class LinkTest : public ::testing::Test {
@@ -787,8 +790,9 @@ TEST_F(LinkTest, ManualLinkAndUnlink) {
 // A cancelled run writes nothing: the junctions an earlier run wrote stay.
 TEST_F(LinkTest, CancelLeavesMapUnchanged) {
   CopyLinked();
-  const auto before = Snapshot(Links());
-  ASSERT_FALSE(StoredEdges(before.empty() ? std::vector<LinkRecord>{} : Links(), "junction").empty());
+  const auto links = Links();
+  ASSERT_FALSE(StoredEdges(links, "junction").empty());
+  const auto before = Snapshot(links);
   const int64_t revision = Revision();
   LinkOptions o;
   o.map_path = map_;
