@@ -17,7 +17,9 @@ vmap_add_test(vmap_graph_test
 
 if(VMAP_BUILD_BENCHMARKS)
   add_executable(vmap_graph_benchmark graph_benchmark.cc)
-  target_link_libraries(vmap_graph_benchmark PRIVATE vmap_graph vmap_store benchmark::benchmark vmap_warnings)
+  target_link_libraries(vmap_graph_benchmark PRIVATE vmap_graph vmap_store vmap_sim vmap_ops vmap_mapping
+                        benchmark::benchmark vmap_warnings)
+  target_compile_definitions(vmap_graph_benchmark PRIVATE VMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
 # Junctions found on simulated teach runs of data/worlds/floor.yaml, scored against the

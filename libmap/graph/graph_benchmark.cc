@@ -5,17 +5,24 @@
 //
 //   build/libmap/graph/vmap_graph_benchmark --benchmark_filter=Plan
 //   build/libmap/graph/vmap_graph_benchmark --benchmark_filter=Load   (writes a 100k-key map in /tmp)
+//   build/libmap/graph/vmap_graph_benchmark --benchmark_filter=Link   (records the junction world's four
+//       teach runs in /tmp, then links them, and links a 5,000-key map made of copies of them)
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
+#include <fstream>
 #include <random>
 
 #include <opencv2/core.hpp>
 
 #include "libmap/core/image_io.h"
 #include "libmap/graph/graph.h"
+#include "libmap/graph/link.h"
+#include "libmap/mapping/select_keys.h"
+#include "libmap/ops/import.h"
+#include "libmap/sim/record.h"
 #include "libmap/store/map_store.h"
 
 namespace vmap {
@@ -143,6 +150,126 @@ void BM_LoadGraph(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_LoadGraph)->Arg(100'000)->Iterations(5)->Unit(benchmark::kMillisecond);
+
+// The junction world's four teach runs (seeds 1-4), mapped with lines + points, made once.
+std::filesystem::path JunctionMap() {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / "vmap_link_bench";
+  const fs::path map = dir / "junction.db";
+  if (fs::exists(dir / "done")) return map;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  uint64_t seed = 1;
+  for (const char* run : {"west_south", "south_east", "west_east", "east_west"}) {
+    sim::RecordSimOptions r;
+    r.world_file = fs::path(VMAP_SOURCE_DIR) / "data/worlds/junction.yaml";
+    r.path_name = run;
+    r.out_dir = dir / run;
+    r.seed = seed++;
+    if (!sim::RunRecordSim(r).ok()) return {};
+    ImportOptions i;
+    i.map_path = map;
+    i.name = run;
+    i.images_dir = r.out_dir / "frames";
+    i.camera_file = r.out_dir / "camera.yaml";
+    i.odometry_file = r.out_dir / "odometry.csv";
+    if (!RunImport(i).ok()) return {};
+    SelectKeysOptions k;
+    k.map_path = map;
+    k.sequence = run;
+    if (!RunSelectKeys(k).ok()) return {};
+  }
+  std::ofstream(dir / "done") << "ok\n";
+  return map;
+}
+
+// `copies` copies of every run of `source` (their key images, features and sequence edges; each
+// key image's frame is the only frame kept) in a new map: a map of many runs that all share
+// places with each other, the most work link --auto can be given per key image.
+StatusOr<std::filesystem::path> CopiedMap(const std::filesystem::path& source, int copies) {
+  namespace fs = std::filesystem;
+  const fs::path map = source.parent_path() / ("copies_" + std::to_string(copies) + ".db");
+  if (fs::exists(source.parent_path() / ("copies_" + std::to_string(copies) + ".done"))) return map;
+  for (const char* suffix : {"", "-wal", "-shm"}) fs::remove(map.string() + suffix);
+  VMAP_ASSIGN_OR_RETURN(auto src, MapStore::Open(source));
+  OpenOptions oo;
+  oo.create_if_missing = true;
+  VMAP_ASSIGN_OR_RETURN(auto dst, MapStore::Open(map, oo));
+  VMAP_ASSIGN_OR_RETURN(auto txn, dst->BeginWrite());
+  VMAP_ASSIGN_OR_RETURN(const auto sequences, src->ListSequences());
+  for (const auto& q : sequences) {
+    VMAP_ASSIGN_OR_RETURN(const auto keys, src->ListKeyImages(q.id));
+    VMAP_ASSIGN_OR_RETURN(const auto frames, src->ListFrames(q.id));
+    for (int c = 0; c < copies; ++c) {
+      std::optional<CameraId> cam;
+      if (q.camera) {
+        VMAP_ASSIGN_OR_RETURN(cam, dst->FindOrAddCamera(*q.camera));
+      }
+      VMAP_ASSIGN_OR_RETURN(const SequenceId seq,
+                            dst->AddSequence({q.name + "_" + std::to_string(c), "sim", q.source, cam, q.width, q.height}));
+      KeyId prev{};
+      for (size_t k = 0; k < keys.size(); ++k) {
+        FrameRecord f = frames[size_t(keys[k].frame_index)];
+        VMAP_ASSIGN_OR_RETURN(const std::string bytes, src->ReadFrameImage(f));
+        f.sequence = seq;
+        f.index = int64_t(k);
+        f.source_index = int64_t(k);
+        VMAP_ASSIGN_OR_RETURN(const FrameId fid, dst->AddFrame(f, bytes));
+        KeyImageRecord r = keys[k];
+        r.sequence = seq;
+        r.frame = fid;
+        r.key_index = int64_t(k);
+        VMAP_ASSIGN_OR_RETURN(const std::string image, src->ReadKeyImage(keys[k].id));
+        VMAP_ASSIGN_OR_RETURN(const KeyId id, dst->AddKeyImage(r, image));
+        VMAP_ASSIGN_OR_RETURN(const auto features, src->GetFeatures(keys[k].id));
+        for (const auto& fs : features) VMAP_RETURN_IF_ERROR(dst->PutFeatures(id, fs));
+        if (k > 0) VMAP_RETURN_IF_ERROR(dst->AddEdge({{}, prev, id, "sequence", 0.3, 0}).status());
+        prev = id;
+      }
+    }
+  }
+  VMAP_RETURN_IF_ERROR(txn->Commit());
+  std::ofstream(source.parent_path() / ("copies_" + std::to_string(copies) + ".done")) << "ok\n";
+  return map;
+}
+
+void RunLinkBenchmark(benchmark::State& state, const std::filesystem::path& map) {
+  if (map.empty()) {
+    state.SkipWithError("could not make the map");
+    return;
+  }
+  LinkResult last;
+  for (auto _ : state) {
+    LinkOptions o;
+    o.map_path = map;
+    o.dry_run = true;
+    auto r = RunLinkAuto(o);
+    if (!r.ok()) {
+      state.SkipWithError(r.status().ToString().c_str());
+      return;
+    }
+    last = *r;
+  }
+  state.counters["key_images"] = double(last.key_images);
+  state.counters["key_images_per_s"] = last.key_images_per_second;
+  state.counters["pairs_verified"] = double(last.pairs_verified);
+  state.counters["junctions"] = double(last.junctions.size());
+}
+
+void BM_LinkJunctionWorld(benchmark::State& state) { RunLinkBenchmark(state, JunctionMap()); }
+BENCHMARK(BM_LinkJunctionWorld)->Iterations(1)->Unit(benchmark::kSecond);
+
+void BM_LinkCopies(benchmark::State& state) {
+  const auto source = JunctionMap();
+  auto map = source.empty() ? StatusOr<std::filesystem::path>(Internal("no junction map")) : CopiedMap(source, int(state.range(0)));
+  if (!map.ok()) {
+    state.SkipWithError(map.status().ToString().c_str());
+    return;
+  }
+  RunLinkBenchmark(state, *map);
+}
+// 14 copies of the junction world's 364 key images: about 5,000.
+BENCHMARK(BM_LinkCopies)->Arg(14)->Iterations(1)->Unit(benchmark::kSecond);
 
 }  // namespace
 }  // namespace vmap

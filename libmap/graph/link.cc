@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <optional>
@@ -29,6 +30,7 @@ Status LinkOptions::Validate() const {
   if (shortlist < 1) return InvalidArgument("--shortlist must be >= 1");
   if (!(min_similarity >= -1.0 && min_similarity <= 1.0)) return InvalidArgument("--min-similarity must be in [-1, 1]");
   if (min_consistent_pairs < 2) return InvalidArgument("--min-consistent-pairs must be >= 2");
+  if (!(min_stretch_m >= 0)) return InvalidArgument("--min-stretch must be >= 0");
   if (!(loop_min_separation_m > 0)) return InvalidArgument("--loop-separation must be > 0");
   if (!(place_radius_m > 0)) return InvalidArgument("--place-radius must be > 0");
   if (!(loop_drift >= 0 && loop_drift <= 1)) return InvalidArgument("--loop-drift must be in [0, 1]");
@@ -52,7 +54,10 @@ constexpr int kOrbPoints = 1000;  // ORB points detected where a key image has n
 // The steps (in key indices of the two runs) between consecutive pairs of a stretch: each run's
 // key images are spaced by its own selection, and a pair whose key image has no mutual best
 // partner leaves a gap of one or two.
-constexpr std::pair<int, int> kChainSteps[] = {{1, 1}, {1, 2}, {2, 1}, {2, 2}, {1, 3}, {3, 1}, {2, 3}, {3, 2}, {3, 3}};
+// In a turn a run's key images are centimetres apart, and one key image of a run is the same place
+// as two of the other's: (1, 0) and (0, 1).
+constexpr std::pair<int, int> kChainSteps[] = {{1, 1}, {1, 2}, {2, 1}, {2, 2}, {1, 3}, {3, 1},
+                                               {2, 3}, {3, 2}, {3, 3}, {1, 0}, {0, 1}};
 
 // What verification needs of one key image, loaded once.
 struct KeyData {
@@ -66,13 +71,18 @@ struct KeyData {
   double self_mi = 1.0;    // MI of mi_image with itself
   double spacing = 0.5;    // metres: mean of its run's sequence edges touching it (0.5 when unknown)
   double along = 0.0;      // metres along its run from its first key image (sequence edge costs)
-  double reference = -1;   // the measure against its run's key image place_radius_m away (< 0: none)
+  // The essential inliers with its run's key image place_radius_m away (none where that pair does
+  // not verify: a turn).
+  std::optional<int64_t> reference;
+  std::optional<double> reference_measure;  // and minus its parallax
   std::optional<Pose2> odometry;  // its run's odometry at the key image
 };
 
 struct PairVerdict {
   bool accepted = false;   // the family's absolute thresholds hold
-  double measure = 0.0;    // what the place test compares: inliers, line matches, or the MI ratio
+  // How near the views are, higher for nearer: minus their parallax (pixels); minus infinity
+  // where the points do not verify.
+  double measure = -std::numeric_limits<double>::infinity();
   LinkEvidence evidence;
 };
 
@@ -104,25 +114,48 @@ Status ParallelFor(int64_t n, int threads, const std::function<Status(int64_t)>&
   return first;
 }
 
-// The rotation about the camera's vertical axis between two views, from their essential matrix
-// (cv::recoverPose picks the decomposition that puts the inliers in front of both cameras).
-double EssentialYaw(const EssentialRansacResult& e, const std::vector<cv::Point2f>& pa, const std::vector<cv::Point2f>& pb,
-                    const Camera& camera) {
+// What the essential matrix says of two views: the rotation about the camera's vertical axis
+// between them (cv::recoverPose picks the decomposition that puts the inliers in front of both
+// cameras), and their parallax: the median, over the inliers, of how far a point of b moved from
+// its place in a once b's rotation is taken out (pixels). The parallax grows with the distance
+// between the two camera centres (for one scene): the pair of views with the least is the
+// nearest.
+struct EssentialMotion {
+  double yaw = 0.0;       // rad
+  double parallax = 0.0;  // pixels
+};
+EssentialMotion MotionOf(const EssentialRansacResult& e, const std::vector<cv::Point2f>& pa,
+                         const std::vector<cv::Point2f>& pb, const Camera& camera) {
+  EssentialMotion m;
   std::vector<cv::Point2d> na, nb;
   for (size_t i = 0; i < pa.size(); ++i) {
     if (!e.inlier_mask[i]) continue;
     na.emplace_back((pa[i].x - camera.cx) / camera.fx, (pa[i].y - camera.cy) / camera.fy);
     nb.emplace_back((pb[i].x - camera.cx) / camera.fx, (pb[i].y - camera.cy) / camera.fy);
   }
-  if (na.size() < 5) return 0.0;
+  if (na.size() < 5) return m;
   cv::Mat E(3, 3, CV_64F), R, t;
   for (int r = 0; r < 3; ++r) {
     for (int c = 0; c < 3; ++c) E.at<double>(r, c) = e.essential(r, c);
   }
   cv::recoverPose(E, na, nb, cv::Mat::eye(3, 3, CV_64F), R, t);
-  if (R.empty()) return 0.0;
+  if (R.empty()) return m;
   // Camera frame: x right, y down, z forward; a turn about y moves the optical axis in x-z.
-  return std::atan2(R.at<double>(0, 2), R.at<double>(2, 2));
+  m.yaw = std::atan2(R.at<double>(0, 2), R.at<double>(2, 2));
+  // x_b ~ R x_a + t, so R^T x_b ~ x_a + R^T t: what is left after the rotation is the parallax.
+  std::vector<double> d;
+  for (size_t i = 0; i < na.size(); ++i) {
+    const cv::Mat xb = (cv::Mat_<double>(3, 1) << nb[i].x, nb[i].y, 1.0);
+    const cv::Mat r = R.t() * xb;
+    const double z = r.at<double>(2);
+    if (z <= 1e-6) continue;
+    d.push_back(camera.fx * std::hypot(r.at<double>(0) / z - na[i].x, r.at<double>(1) / z - na[i].y));
+  }
+  if (!d.empty()) {
+    std::nth_element(d.begin(), d.begin() + long(d.size() / 2), d.end());
+    m.parallax = d[d.size() / 2];
+  }
+  return m;
 }
 
 class Verifier {
@@ -170,11 +203,11 @@ class Verifier {
     }
     ScopedOpenCvRngSeed seed;
     int inliers = 0;
-    double yaw = 0.0;  // rad: how far b's view is turned from a's about the vertical
+    EssentialMotion motion;
     auto e = EstimateEssentialRansac(pa, pb, a.camera);
     if (e.ok()) {
       inliers = e->num_inliers;
-      yaw = EssentialYaw(*e, pa, pb, a.camera);
+      motion = MotionOf(*e, pa, pb, a.camera);
     }
     // Two views from (nearly) the same place have no baseline: the essential matrix's estimate
     // may fail there, and a homography explains them. Only then is one fitted.
@@ -188,19 +221,26 @@ class Verifier {
         v.evidence.verification = "homography";
         // Without a baseline the views differ by a rotation: the median horizontal shift of the
         // inliers is its yaw (x_b ~ x_a - fx tan(yaw)).
-        std::vector<double> dx;
+        // Its parallax is what the homography leaves: the noise of the points.
+        std::vector<double> dx, residual;
+        std::vector<cv::Point2f> mapped;
+        cv::perspectiveTransform(pa, mapped, h);
         for (size_t i = 0; i < mask.size(); ++i) {
-          if (mask[i]) dx.push_back(pb[i].x - pa[i].x);
+          if (!mask[i]) continue;
+          dx.push_back(pb[i].x - pa[i].x);
+          residual.push_back(std::hypot(pb[i].x - mapped[i].x, pb[i].y - mapped[i].y));
         }
         std::nth_element(dx.begin(), dx.begin() + long(dx.size() / 2), dx.end());
-        yaw = std::atan2(-dx[dx.size() / 2], a.camera.fx);
+        std::nth_element(residual.begin(), residual.begin() + long(residual.size() / 2), residual.end());
+        motion.yaw = std::atan2(-dx[dx.size() / 2], a.camera.fx);
+        motion.parallax = residual[residual.size() / 2];
       }
     }
     // "Facing the same way": a view turned further shares the scene only at the image's edge
     // (two legs of a corner seeing one wall), which no robot can drive between.
-    if (std::abs(yaw) > o_.max_yaw_rad) return v;
+    if (std::abs(motion.yaw) > o_.max_yaw_rad) return v;
     v.evidence.inliers = inliers;
-    v.measure = inliers;
+    v.measure = -motion.parallax;
     const double denom = double(std::max(1, std::min(a.orb.size(), b.orb.size())));
     v.evidence.score = std::clamp(double(inliers) / denom, 0.0, 1.0);
     v.accepted = inliers >= o_.min_point_inliers && double(inliers) >= o_.min_point_inlier_ratio * double(matches.size());
@@ -367,9 +407,10 @@ StatusOr<LinkResult> RunLinkAuto(const LinkOptions& o, const LinkProgressFn& pro
     readers.clear();
 
     // Distances along each run (its sequence edges' costs), and each key image's reference: how
-    // well it matches its own run's key image place_radius_m ahead (behind, at the run's end).
-    // A pair of two runs is one place only where it matches at least that well: in a corridor
-    // whose far end stays in view, views metres apart still share features, fewer the farther.
+    // many essential inliers it shares with its own run's key image place_radius_m ahead (behind,
+    // at the run's end). A pair of two runs is one place only where it shares at least as many:
+    // in a corridor whose far end stays in view, views metres apart still share features, fewer
+    // the farther; and two places alike share fewer than one place seen twice.
     for (size_t i = 0; i < keys.size(); ++i) {
       if (i == 0 || keys[i].node.sequence != keys[i - 1].node.sequence) continue;
       auto it = seq_cost.find({keys[i - 1].node.id.value, keys[i].node.id.value});
@@ -391,12 +432,19 @@ StatusOr<LinkResult> RunLinkAuto(const LinkOptions& o, const LinkProgressFn& pro
         }
         if (best >= 0) refs.push_back({i, best});
       }
-      std::vector<double> measure(refs.size());
+      std::vector<double> measure(refs.size()), parallax(refs.size());
       VMAP_RETURN_IF_ERROR(ParallelFor(int64_t(refs.size()), o.threads, [&](int64_t r) -> Status {
-        measure[size_t(r)] = verifier.Verify(keys[size_t(refs[size_t(r)].first)], keys[size_t(refs[size_t(r)].second)]).measure;
+        const PairVerdict v = verifier.Verify(keys[size_t(refs[size_t(r)].first)], keys[size_t(refs[size_t(r)].second)]);
+        measure[size_t(r)] = v.evidence.inliers > 0 ? double(v.evidence.inliers) : std::numeric_limits<double>::quiet_NaN();
+        parallax[size_t(r)] = v.measure;
         return Status::Ok();
       }, cancel));
-      for (size_t r = 0; r < refs.size(); ++r) keys[size_t(refs[r].first)].reference = measure[r];
+      for (size_t r = 0; r < refs.size(); ++r) {
+        if (!std::isnan(measure[r])) {
+          keys[size_t(refs[r].first)].reference = int64_t(measure[r]);
+          keys[size_t(refs[r].first)].reference_measure = parallax[r];
+        }
+      }
     }
 
     // 1. Shortlist: thumbnails as rows of a matrix, their correlations block by block.
@@ -457,8 +505,9 @@ StatusOr<LinkResult> RunLinkAuto(const LinkOptions& o, const LinkProgressFn& pro
         const KeyData& a = keys[size_t(pairs[size_t(p)].a)];
         const KeyData& b = keys[size_t(pairs[size_t(p)].b)];
         PairVerdict v = verifier.Verify(a, b);
-        for (const double r : {a.reference, b.reference}) {
-          if (r >= 0 && v.measure < r) v.accepted = false;
+        for (const KeyData* k : {&a, &b}) {
+          if (k->reference && v.evidence.inliers < *k->reference) v.accepted = false;
+          if (k->reference_measure && v.measure < *k->reference_measure) v.accepted = false;
         }
         out[size_t(p)] = v;
         return Status::Ok();
@@ -572,9 +621,35 @@ StatusOr<LinkResult> RunLinkAuto(const LinkOptions& o, const LinkProgressFn& pro
         const double dj = double(path.back().second - path.front().second);
         const double slope = di > 0 ? dj / di : 0.0;
         if (slope < 0.5 || slope > 2.0) continue;
+        // Consistent over a distance, not only over key images: in a turn, three pairs of key
+        // images span centimetres, and two corners that look alike pass them.
+        const KeyData& first_a = keys[size_t(pairs.at(path.front()).a)];
+        const KeyData& last_a = keys[size_t(pairs.at(path.back()).a)];
+        const KeyData& first_b = keys[size_t(pairs.at(path.front()).b)];
+        const KeyData& last_b = keys[size_t(pairs.at(path.back()).b)];
+        if (std::abs(last_a.along - first_a.along) < o.min_stretch_m ||
+            std::abs(last_b.along - first_b.along) < o.min_stretch_m) {
+          continue;
+        }
         ++result.stretches;
         // 4. Junction edges at the merge point (first pair) and the diverge point (last), each way.
-        for (const auto& [ij, role] : {std::pair{path.front(), "merge"}, {path.back(), "diverge"}}) {
+        // The merge point is the nearer pair (less parallax) of the stretch's first two, the
+        // diverge point that of its last two: at a stretch's ends the runs are turning apart,
+        // and their last pair may see one scene from a metre apart.
+        auto nearest = [&](size_t lo, size_t hi) {
+          std::pair<int64_t, int64_t> best = path[lo];
+          double best_measure = -std::numeric_limits<double>::infinity();
+          for (size_t q = lo; q < hi; ++q) {
+            const PairKey pk = pairs.at(path[q]);
+            const double m = verdicts.at(PairKey{std::min(pk.a, pk.b), std::max(pk.a, pk.b)}).measure;
+            if (m > best_measure) best = path[q], best_measure = m;
+          }
+          return best;
+        };
+        const size_t ends = std::min<size_t>(2, path.size());
+        const auto merge_pair = nearest(0, ends);
+        const auto diverge_pair = nearest(path.size() - ends, path.size());
+        for (const auto& [ij, role] : {std::pair{merge_pair, "merge"}, {diverge_pair, "diverge"}}) {
           const PairKey pk = pairs.at(ij);
           const KeyData& a = keys[size_t(pk.a)];
           const KeyData& b = keys[size_t(pk.b)];

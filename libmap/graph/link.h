@@ -15,16 +15,20 @@
 //     key image's own (line matches and MI alone hold between the two ways of a symmetric
 //     corridor);
 //  3. sequence consistency, as SeqSLAM and DLoopDetector reject look-alike places: verified pairs
-//     are first thinned to local maxima (the best of each key image against the other run's key
-//     images within 2 place_radius_m, by the verification's measure, both ways) that also match at least as well as each key image matches its own
-//     run's key image `place_radius_m` away; they are then chained through steps of 1 to 3 key
-//     indices on both runs (each run's key images are spaced by its own selection), verifying
-//     the neighbours of the shortlist's pairs as the chain grows; a stretch needs
-//     `min_consistent_pairs` pairs and a slope between 0.5 and 2;
-//  4. at both ends of each stretch, the merge point (its first pair) and the diverge point (its
-//     last), a junction edge each way between the two key images, with the evidence of that pair.
-// A forward camera at a 90-degree crossing shares no view: no pair verifies, no junction. A look-
-// alike corridor may pass the shortlist and even a pair's verification, but not a whole stretch.
+//     are first thinned to local maxima (for each key image, the nearest of the other run's key
+//     images within 2 place_radius_m, both ways; nearest by the views' parallax: the median
+//     motion of the inliers once the rotation the essential matrix gives is taken out), that
+//     also share at least as many inliers as each key image shares with its own run's key image
+//     `place_radius_m` away; they are then chained through steps of 0 to 3 key indices on both runs (each run's
+//     key images are spaced by its own selection), verifying the neighbours of the shortlist's
+//     pairs as the chain grows; a stretch needs `min_consistent_pairs` pairs over
+//     `min_stretch_m` of both runs, and a slope between 0.5 and 2;
+//  4. at both ends of each stretch, the merge point (the nearer pair, by parallax, of its first
+//     two) and the diverge point (of its last two), a junction edge each way between the two key
+//     images, with the evidence of that pair.
+// A forward camera at a 90-degree crossing shares little view: a pair may verify on the floor's
+// and ceiling's tiles, but no stretch does. A look-alike corridor or two corners alike may pass
+// the shortlist and even a pair's verification, but not a stretch of a metre.
 // Within one run, the run's odometry gates where a loop can close (loop_drift).
 //
 // Each run replaces the map's automatic junctions in one transaction (the same map gives the
@@ -50,11 +54,12 @@ struct LinkOptions {
   int shortlist = 8;               // candidates per key image by global similarity
   double min_similarity = 0.3;     // thumbnail correlation below which a pair is not verified
   int min_consistent_pairs = 3;    // verified pairs a stretch needs
+  double min_stretch_m = 1.0;      // and the length it needs along both runs (metres of odometry)
   // Key images of one run less than this far apart along it (metres of odometry; key images where
   // the run has none) are neighbours, not a loop.
   double loop_min_separation_m = 3.0;
-  // A pair is one place only where it matches at least as well as each of its key images matches
-  // its own run's key image this far away (metres along the run).
+  // A pair is one place only where it shares at least as many inliers as each of its key images
+  // shares with its own run's key image this far away (metres along the run).
   double place_radius_m = 1.0;
   // Within one run, a loop closes only where the run's own odometry puts the two key images within
   // place_radius_m plus this fraction of the distance driven between them (and their headings

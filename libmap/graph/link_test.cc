@@ -339,14 +339,11 @@ Floor MakeFloor() {
   }
   f.pristine = cache / "pristine.db";
 
-  // Key images and their ground truth, read from a scratch copy (opening a map may write).
-  const fs::path scratch = cache.string() + "_read_" + std::to_string(::getpid()) + ".db";
-  if (Status st = CopyMap(f.pristine, scratch); !st.ok()) {
-    f.error = st.ToString();
-    return f;
-  }
+  // Key images and their ground truth.
   {
-    auto store = MapStore::Open(scratch);
+    OpenOptions ro;
+    ro.read_only = true;
+    auto store = MapStore::Open(f.pristine, ro);
     if (!store.ok()) {
       f.error = store.status().ToString();
       return f;
@@ -390,9 +387,6 @@ Floor MakeFloor() {
       f.runs.push_back(std::move(run));
     }
   }
-  std::error_code ec;
-  for (const char* suffix : {"", "-wal", "-shm"}) fs::remove(scratch.string() + suffix, ec);
-
   // Truth stretches, for every pair of runs A <= B by name.
   std::vector<int> order(f.runs.size());
   for (size_t r = 0; r < order.size(); ++r) order[r] = int(r);
@@ -407,6 +401,8 @@ Floor MakeFloor() {
   for (const auto& s : f.stretches) std::printf("[floor]   %s\n", StretchText(f, s).c_str());
   std::fflush(stdout);
   f.setup_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("[floor] set-up %.0f s\n", f.setup_seconds);
+  std::fflush(stdout);
   f.ok = true;
   return f;
 }
