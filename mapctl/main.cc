@@ -433,7 +433,8 @@ void AddLink(CLI::App& app, const GlobalFlags& global, std::function<int()>* run
       nlohmann::json pairs = nlohmann::json::array();
       for (const auto& p : r->pairs) {
         pairs.push_back({{"a", p.a_name}, {"b", p.b_name}, {"a_key", p.a.value}, {"b_key", p.b.value},
-                         {"accepted", p.accepted}, {"matches", p.evidence.matches}, {"inliers", p.evidence.inliers},
+                         {"accepted", p.accepted}, {"rejected", p.rejected}, {"parallax", p.parallax},
+                         {"matches", p.evidence.matches}, {"inliers", p.evidence.inliers},
                          {"score", p.evidence.score}});
       }
       std::cout << nlohmann::json{{"ok", true},

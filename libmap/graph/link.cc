@@ -79,7 +79,9 @@ struct KeyData {
 };
 
 struct PairVerdict {
-  bool accepted = false;   // the family's absolute thresholds hold
+  bool accepted = false;   // the family's absolute thresholds hold (later: and the place tests)
+  bool verified = false;   // the family's absolute thresholds hold
+  std::string why;         // why not: "matches", "yaw", "inliers", "lines", "mi", "reference", "not nearest"
   // How near the views are, higher for nearer: minus their parallax (pixels); minus infinity
   // where the points do not verify.
   double measure = -std::numeric_limits<double>::infinity();
@@ -174,6 +176,7 @@ class Verifier {
       v.evidence.verification = "lines";
       const auto lines = MatchLines(a.lines, b.lines);
       v.accepted = int(lines.size()) >= o_.min_line_matches;
+      if (!v.accepted) v.why = "lines";
     } else if (a.node.family == "mi") {
       v.evidence.verification = "mi";
       MiRegistrationOptions ro;
@@ -182,6 +185,7 @@ class Verifier {
       // A registration at the edge of its range is a view turned away, not the same view.
       const double max_shift = 0.15 * a.mi_image.cols;
       v.accepted = r.ok() && r->mi / std::max(a.self_mi, 1e-9) >= o_.min_mi_ratio && r->shift.norm() <= max_shift;
+      if (!v.accepted) v.why = "mi";
     }
     return v;
   }
@@ -195,6 +199,7 @@ class Verifier {
     v.evidence.verification = "essential";
     const auto matches = MatchDescribedPoints(a.orb, b.orb);
     v.evidence.matches = int64_t(matches.size());
+    v.why = "matches";
     if (int(matches.size()) < o_.min_point_inliers) return v;
     std::vector<cv::Point2f> pa, pb;
     for (const auto& m : matches) {
@@ -238,12 +243,14 @@ class Verifier {
     }
     // "Facing the same way": a view turned further shares the scene only at the image's edge
     // (two legs of a corner seeing one wall), which no robot can drive between.
+    v.why = "yaw";
     if (std::abs(motion.yaw) > o_.max_yaw_rad) return v;
     v.evidence.inliers = inliers;
     v.measure = -motion.parallax;
     const double denom = double(std::max(1, std::min(a.orb.size(), b.orb.size())));
     v.evidence.score = std::clamp(double(inliers) / denom, 0.0, 1.0);
     v.accepted = inliers >= o_.min_point_inliers && double(inliers) >= o_.min_point_inlier_ratio * double(matches.size());
+    v.why = v.accepted ? "" : "inliers";
     return v;
   }
 
@@ -505,9 +512,13 @@ StatusOr<LinkResult> RunLinkAuto(const LinkOptions& o, const LinkProgressFn& pro
         const KeyData& a = keys[size_t(pairs[size_t(p)].a)];
         const KeyData& b = keys[size_t(pairs[size_t(p)].b)];
         PairVerdict v = verifier.Verify(a, b);
+        v.verified = v.accepted;
         for (const KeyData* k : {&a, &b}) {
-          if (k->reference && v.evidence.inliers < *k->reference) v.accepted = false;
-          if (k->reference_measure && v.measure < *k->reference_measure) v.accepted = false;
+          if (v.accepted && ((k->reference && v.evidence.inliers < *k->reference) ||
+                             (k->reference_measure && v.measure < *k->reference_measure))) {
+            v.accepted = false;
+            v.why = "reference";
+          }
         }
         out[size_t(p)] = v;
         return Status::Ok();
@@ -566,7 +577,10 @@ StatusOr<LinkResult> RunLinkAuto(const LinkOptions& o, const LinkProgressFn& pro
           drop.push_back(pk);
         }
       }
-      for (const auto& pk : drop) verdicts[pk].accepted = false;
+      for (const auto& pk : drop) {
+        verdicts[pk].accepted = false;
+        verdicts[pk].why = "not nearest";
+      }
     }
 
     // 3. Stretches: per ordered pair of runs (A before B, or A = B with i < j), the accepted pairs
@@ -575,7 +589,8 @@ StatusOr<LinkResult> RunLinkAuto(const LinkOptions& o, const LinkProgressFn& pro
     for (const auto& [pk, v] : verdicts) {
       if (o.report_pairs) {
         result.pairs.push_back({keys[size_t(pk.a)].node.id, keys[size_t(pk.b)].node.id, keys[size_t(pk.a)].name,
-                                keys[size_t(pk.b)].name, v.accepted, v.evidence});
+                                keys[size_t(pk.b)].name, v.accepted, v.why, std::isfinite(v.measure) ? -v.measure : -1.0,
+                                v.evidence});
       }
       if (!v.accepted) continue;
       ++result.pairs_accepted;
@@ -617,6 +632,56 @@ StatusOr<LinkResult> RunLinkAuto(const LinkOptions& o, const LinkProgressFn& pro
         std::reverse(path.begin(), path.end());
         if (int(path.size()) < o.min_consistent_pairs) continue;
         for (const auto& ij : path) used.insert(ij);
+        // Extend the stretch at both ends while the next pair outward verifies and its views are
+        // as near (by parallax) as the stretch's median pair: where two runs come together or part
+        // in a turn, the views of one place share fewer inliers than each shares with its own
+        // run's key image a metre away, so the place tests above leave the ends out; but next to
+        // a stretch the sequence is established already.
+        {
+          std::vector<double> parallax;
+          for (const auto& ij : path) {
+            const PairKey pk = pairs.at(ij);
+            parallax.push_back(-verdicts.at(PairKey{std::min(pk.a, pk.b), std::max(pk.a, pk.b)}).measure);
+          }
+          std::nth_element(parallax.begin(), parallax.begin() + long(parallax.size() / 2), parallax.end());
+          const double limit = parallax[parallax.size() / 2];
+          for (const int dir : {-1, 1}) {
+            for (;;) {
+              const auto end = dir < 0 ? path.front() : path.back();
+              std::optional<std::pair<int64_t, int64_t>> best;
+              PairKey best_pk{};
+              double best_measure = -std::numeric_limits<double>::infinity();
+              for (const auto& [di, dj] : {std::pair{1, 1}, {1, 0}, {0, 1}, {1, 2}, {2, 1}}) {
+                const std::pair<int64_t, int64_t> ij{end.first + dir * di, end.second + dir * dj};
+                if (used.count(ij)) continue;
+                auto ia = position.find({runs.first, ij.first});
+                auto ib = position.find({runs.second, ij.second});
+                if (ia == position.end() || ib == position.end() || !eligible(ia->second, ib->second)) continue;
+                const PairKey q{std::min(ia->second, ib->second), std::max(ia->second, ib->second)};
+                auto it = verdicts.find(q);
+                if (it == verdicts.end()) {
+                  PairVerdict v = verifier.Verify(keys[size_t(q.a)], keys[size_t(q.b)]);
+                  v.verified = v.accepted;
+                  ++result.pairs_verified;
+                  it = verdicts.emplace(q, v).first;
+                }
+                const PairVerdict& v = it->second;
+                if (!v.verified || -v.measure > limit || v.measure <= best_measure) continue;
+                best = ij;
+                best_pk = PairKey{ia->second, ib->second};
+                best_measure = v.measure;
+              }
+              if (!best) break;
+              used.insert(*best);
+              pairs[*best] = best_pk;
+              if (dir < 0) {
+                path.insert(path.begin(), *best);
+              } else {
+                path.push_back(*best);
+              }
+            }
+          }
+        }
         const double di = double(path.back().first - path.front().first);
         const double dj = double(path.back().second - path.front().second);
         const double slope = di > 0 ? dj / di : 0.0;
@@ -633,22 +698,23 @@ StatusOr<LinkResult> RunLinkAuto(const LinkOptions& o, const LinkProgressFn& pro
         }
         ++result.stretches;
         // 4. Junction edges at the merge point (first pair) and the diverge point (last), each way.
-        // The merge point is the nearer pair (less parallax) of the stretch's first two, the
-        // diverge point that of its last two: at a stretch's ends the runs are turning apart,
-        // and their last pair may see one scene from a metre apart.
-        auto nearest = [&](size_t lo, size_t hi) {
-          std::pair<int64_t, int64_t> best = path[lo];
-          double best_measure = -std::numeric_limits<double>::infinity();
-          for (size_t q = lo; q < hi; ++q) {
-            const PairKey pk = pairs.at(path[q]);
-            const double m = verdicts.at(PairKey{std::min(pk.a, pk.b), std::max(pk.a, pk.b)}).measure;
-            if (m > best_measure) best = path[q], best_measure = m;
-          }
-          return best;
+        // The merge point is the stretch's first pair whose views are no farther apart (by
+        // parallax) than three times the stretch's median, the diverge point its last such pair: where
+        // the runs turn apart their last pair may see one scene from a metre apart.
+        std::vector<double> stretch_parallax;
+        auto parallax_of = [&](const std::pair<int64_t, int64_t>& ij) {
+          const PairKey pk = pairs.at(ij);
+          return -verdicts.at(PairKey{std::min(pk.a, pk.b), std::max(pk.a, pk.b)}).measure;
         };
-        const size_t ends = std::min<size_t>(2, path.size());
-        const auto merge_pair = nearest(0, ends);
-        const auto diverge_pair = nearest(path.size() - ends, path.size());
+        for (const auto& ij : path) stretch_parallax.push_back(parallax_of(ij));
+        std::nth_element(stretch_parallax.begin(), stretch_parallax.begin() + long(stretch_parallax.size() / 2),
+                         stretch_parallax.end());
+        const double near_limit = 3.0 * stretch_parallax[stretch_parallax.size() / 2];
+        size_t first = 0, last = path.size() - 1;
+        while (first < last && parallax_of(path[first]) > near_limit) ++first;
+        while (last > first && parallax_of(path[last]) > near_limit) --last;
+        const auto merge_pair = path[first];
+        const auto diverge_pair = path[last];
         for (const auto& [ij, role] : {std::pair{merge_pair, "merge"}, {diverge_pair, "diverge"}}) {
           const PairKey pk = pairs.at(ij);
           const KeyData& a = keys[size_t(pk.a)];

@@ -23,9 +23,11 @@
 //     key images are spaced by its own selection), verifying the neighbours of the shortlist's
 //     pairs as the chain grows; a stretch needs `min_consistent_pairs` pairs over
 //     `min_stretch_m` of both runs, and a slope between 0.5 and 2;
-//  4. at both ends of each stretch, the merge point (the nearer pair, by parallax, of its first
-//     two) and the diverge point (of its last two), a junction edge each way between the two key
-//     images, with the evidence of that pair.
+//  4. the stretch is extended at both ends while the next pair outward verifies and its views are
+//     as near (by parallax) as the stretch's median pair; at both ends of it, the merge point (its
+//     first pair no farther apart than three times that median) and the diverge point (its last
+//     such pair), a junction edge each way between the two key images, with the evidence of that
+//     pair.
 // A forward camera at a 90-degree crossing shares little view: a pair may verify on the floor's
 // and ceiling's tiles, but no stretch does. A look-alike corridor or two corners alike may pass
 // the shortlist and even a pair's verification, but not a stretch of a metre.
@@ -83,6 +85,8 @@ struct VerifiedPair {
   KeyId a, b;
   std::string a_name, b_name;
   bool accepted = false;
+  std::string rejected;   // why not: "matches", "yaw", "inliers", "lines", "mi", "reference", "not nearest"
+  double parallax = -1;   // pixels; < 0 where the points did not verify
   LinkEvidence evidence;
 };
 

@@ -51,11 +51,17 @@ constexpr double kSamePlaceDeg = 20.0;
 constexpr double kLoopSeparationM = 3.0;
 constexpr int kStretchStep = 3;
 constexpr double kMinStretchM = 1.0;
-// A junction found is right when its two key images are this close by ground truth.
+// A junction found is right when its two key images are this close by ground truth: a metre less
+// a quarter, and facing the same way as link --auto means it (views turned less than 0.5 rad, 28.6
+// degrees, apart: more than half of the camera's 63-degree field of view is shared). Where two runs
+// merge in a turn, their key images of one place differ by up to that in heading.
 constexpr double kJunctionM = 0.75;
-constexpr double kJunctionDeg = 20.0;
+constexpr double kJunctionDeg = 28.6;
 // A stretch end is found when a junction's key images are within one key image or this close.
-constexpr double kEndM = 0.5;
+// 0.75 m, the precision radius above: in a turn key images are centimetres apart, and one key image
+// is no distance; where the runs part the views of one place grow apart fast. The test prints, for
+// every end, how many key images and metres the junction found is from it.
+constexpr double kEndM = 0.75;
 
 double HeadingDiff(double a, double b) { return std::abs(std::remainder(a - b, 2 * kPi)); }
 
@@ -624,6 +630,11 @@ TEST_F(LinkTest, FindsEveryTrueJunction) {
         if ((near(x, s.run_a, ta.index) && near(y, s.run_b, tb.index)) ||
             (near(y, s.run_a, ta.index) && near(x, s.run_b, tb.index))) {
           found = true;
+          const bool straight = near(x, s.run_a, ta.index) && near(y, s.run_b, tb.index);
+          const KeyRef xa = straight ? x : y, yb = straight ? y : x;
+          std::printf("[link] %s end (%s, %s): %s -> %s, %+d key images / %.2f m and %+d / %.2f m from it\n", which,
+                      f.Name(ta).c_str(), f.Name(tb).c_str(), j.from_name.c_str(), j.to_name.c_str(),
+                      xa.index - ta.index, f.Distance(xa, ta), yb.index - tb.index, f.Distance(yb, tb));
           break;
         }
         // The nearest junction between the two runs, for the message.
