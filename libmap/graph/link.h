@@ -17,12 +17,13 @@
 //  3. sequence consistency, as SeqSLAM and DLoopDetector reject look-alike places: verified pairs
 //     are first thinned to local maxima (for each key image, the nearest of the other run's key
 //     images within 2 place_radius_m, both ways; nearest by the views' parallax: the median
-//     motion of the inliers once the rotation the essential matrix gives is taken out), that
-//     also share at least as many inliers as each key image shares with its own run's key image
-//     `place_radius_m` away; they are then chained through steps of 0 to 3 key indices on both runs (each run's
-//     key images are spaced by its own selection), verifying the neighbours of the shortlist's
-//     pairs as the chain grows; a stretch needs `min_consistent_pairs` pairs over
-//     `min_stretch_m` of both runs, and a slope between 0.5 and 2;
+//     motion of the inliers once the rotation the essential matrix gives is taken out), whose
+//     inliers and parallax are also at least as good as each key image's with its own run's key
+//     image `place_radius_m` away; they are then chained through steps of 0 to 3 key indices on
+//     both runs (each run's key images are spaced by its own selection), verifying the
+//     neighbours of the shortlist's pairs as the chain grows; a stretch needs
+//     `min_consistent_pairs` pairs over `min_stretch_m` of both runs, and a slope between 0.5
+//     and 2;
 //  4. the stretch is extended at both ends while the next pair outward verifies and its views are
 //     as near (by parallax) as the stretch's median pair; at both ends of it, the merge point (its
 //     first pair no farther apart than three times that median) and the diverge point (its last
@@ -60,8 +61,8 @@ struct LinkOptions {
   // Key images of one run less than this far apart along it (metres of odometry; key images where
   // the run has none) are neighbours, not a loop.
   double loop_min_separation_m = 3.0;
-  // A pair is one place only where it shares at least as many inliers as each of its key images
-  // shares with its own run's key image this far away (metres along the run).
+  // A pair is one place only where it shares at least as many inliers, with no more parallax, as
+  // each of its key images with its own run's key image this far away (metres along the run).
   double place_radius_m = 1.0;
   // Within one run, a loop closes only where the run's own odometry puts the two key images within
   // place_radius_m plus this fraction of the distance driven between them (and their headings
