@@ -116,6 +116,72 @@ Status ParallelFor(int64_t n, int threads, const std::function<Status(int64_t)>&
   return first;
 }
 
+// The camera of a run's key images: its calibration, or (as select-keys assumes) f = the image
+// width with the principal point at the centre.
+Camera CameraOf(const SequenceInfo& q) {
+  if (q.camera) return *q.camera;
+  Camera c;
+  c.width = q.width;
+  c.height = q.height;
+  c.fx = c.fy = q.width;
+  c.cx = 0.5 * (q.width - 1);
+  c.cy = 0.5 * (q.height - 1);
+  return c;
+}
+
+// Key id -> the mean cost of the sequence edges touching it (its run's local key spacing, metres).
+std::map<int64_t, double> SequenceSpacing(const std::vector<EdgeRecord>& edges) {
+  std::map<int64_t, std::pair<double, int>> sum;
+  for (const auto& e : edges) {
+    if (e.kind != "sequence") continue;
+    for (const KeyId k : {e.from, e.to}) {
+      sum[k.value].first += e.cost;
+      sum[k.value].second += 1;
+    }
+  }
+  std::map<int64_t, double> out;
+  for (const auto& [k, s] : sum) out[k] = s.first / s.second;
+  return out;
+}
+
+// What verification needs of `d` (its node set): the decoded key image's thumbnail, and the
+// family's features, read from the store where they are stored (ORB points for lines + points,
+// LBD lines for lines) and computed otherwise (ORB points for lines and MI, MI's reduced image).
+Status LoadKeyData(MapStore& store, KeyData* d) {
+  const std::string& family = d->node.family;
+  const std::string where = store.path().string() + ": key image " + d->name;
+  VMAP_ASSIGN_OR_RETURN(const std::string bytes, store.ReadKeyImage(d->node.id));
+  auto img = DecodeImage(bytes);
+  if (!img.ok()) return img.status().WithContext(where);
+  cv::Mat gray = img->pixels;
+  if (gray.channels() == 3) cv::cvtColor(gray, gray, cv::COLOR_BGR2GRAY);
+  else if (gray.channels() == 4) cv::cvtColor(gray, gray, cv::COLOR_BGRA2GRAY);
+  d->thumbnail = ShortlistDescriptor(gray);
+  if (family != "lines+points") d->orb = DetectOrb(gray, kOrbPoints);
+  if (family == "mi") {
+    cv::resize(gray, d->mi_image, cv::Size(gray.cols / kMiDownscale, gray.rows / kMiDownscale), 0, 0, cv::INTER_AREA);
+    auto self = MutualInformation(d->mi_image, d->mi_image);
+    if (!self.ok()) return self.status().WithContext(where);
+    d->self_mi = *self;
+    return Status::Ok();
+  }
+  VMAP_ASSIGN_OR_RETURN(const auto features, store.GetFeatures(d->node.id));
+  for (const auto& f : features) {
+    if (family == "lines+points" && f.kind == "orb") {
+      auto orb = OrbFromFeatures(f, d->node.id);
+      if (!orb.ok()) return orb.status().WithContext(store.path().string());
+      d->orb = std::move(*orb);
+    } else if (family == "lines" && f.kind == "lines") {
+      auto l = LinesFromFeatures(f, gray.cols, gray.rows, d->node.id);
+      if (!l.ok()) return l.status().WithContext(store.path().string());
+      d->lines = std::move(*l);
+    }
+  }
+  if (family == "lines+points" && d->orb.size() == 0) d->orb = DetectOrb(gray, kOrbPoints);
+  if (family == "lines" && d->lines.size() == 0 && d->lines.descriptors.empty()) d->lines.descriptors = cv::Mat(0, 32, CV_8U);
+  return Status::Ok();
+}
+
 // What the essential matrix says of two views: the rotation about the camera's vertical axis
 // between them (cv::recoverPose picks the decomposition that puts the inliers in front of both
 // cameras), and their parallax: the median, over the inliers, of how far a point of b moved from
@@ -284,19 +350,14 @@ StatusOr<LinkResult> RunLinkAuto(const LinkOptions& o, const LinkProgressFn& pro
   for (const auto& q : sequences) seq_by_id[q.id.value] = &q;
   std::set<std::pair<int64_t, int64_t>> rejected, manual;
   for (const auto& [f, t] : rejected_list) rejected.insert({f.value, t.value});
-  std::map<int64_t, std::pair<double, int>> spacing;  // key -> (sum of sequence edge costs, count)
   std::map<std::pair<int64_t, int64_t>, double> seq_cost;  // (from, to) -> sequence edge cost
+  std::vector<EdgeRecord> edge_records;
   for (const auto& l : links) {
+    edge_records.push_back(l.edge);
     if (l.edge.kind == "sequence") seq_cost[{l.edge.from.value, l.edge.to.value}] = l.edge.cost;
     if (l.edge.kind == "manual") manual.insert({l.edge.from.value, l.edge.to.value});
-    if (l.edge.kind == "sequence") {
-      for (const KeyId k : {l.edge.from, l.edge.to}) {
-        auto& s = spacing[k.value];
-        s.first += l.edge.cost;
-        s.second += 1;
-      }
-    }
   }
+  const std::map<int64_t, double> spacing = SequenceSpacing(edge_records);
 
   LinkResult result;
   // Key images by family, each family's ordered by (sequence, key index).
@@ -356,58 +417,13 @@ StatusOr<LinkResult> RunLinkAuto(const LinkOptions& o, const LinkProgressFn& pro
       }
       for (auto& d : keys) d.odometry = odometry[d.node.id.value];
     }
-    std::map<int64_t, Camera> cameras;
-    for (const auto& [id, q] : seq_by_id) {
-      if (q->camera) {
-        cameras[id] = *q->camera;
-      } else {
-        Camera c;
-        c.width = q->width;
-        c.height = q->height;
-        c.fx = c.fy = q->width;
-        c.cx = (q->width - 1) / 2.0;
-        c.cy = (q->height - 1) / 2.0;
-        cameras[id] = c;
-      }
-    }
     VMAP_RETURN_IF_ERROR(ParallelFor(int64_t(keys.size()), o.threads, [&](int64_t i) -> Status {
       KeyData& d = keys[size_t(i)];
-      MapStore& reader = reader_for_thread();
       const SequenceInfo* q = seq_by_id.at(d.node.sequence.value);
       d.name = q->name + ":" + std::to_string(d.node.key_index);
-      d.camera = cameras.at(d.node.sequence.value);
-      if (auto it = spacing.find(d.node.id.value); it != spacing.end() && it->second.second > 0) {
-        d.spacing = it->second.first / it->second.second;
-      }
-      VMAP_ASSIGN_OR_RETURN(const std::string bytes, reader.ReadKeyImage(d.node.id));
-      auto img = DecodeImage(bytes);
-      if (!img.ok()) return img.status().WithContext(o.map_path.string() + ": key image " + d.name);
-      cv::Mat gray = img->pixels;
-      if (gray.channels() == 3) cv::cvtColor(gray, gray, cv::COLOR_BGR2GRAY);
-      else if (gray.channels() == 4) cv::cvtColor(gray, gray, cv::COLOR_BGRA2GRAY);
-      d.thumbnail = ShortlistDescriptor(gray);
-      if (family != "lines+points") d.orb = DetectOrb(gray, kOrbPoints);
-      if (family == "mi") {
-        cv::resize(gray, d.mi_image, cv::Size(gray.cols / kMiDownscale, gray.rows / kMiDownscale), 0, 0, cv::INTER_AREA);
-        auto self = MutualInformation(d.mi_image, d.mi_image);
-        if (!self.ok()) return self.status();
-        d.self_mi = *self;
-      } else {
-        VMAP_ASSIGN_OR_RETURN(const auto features, reader.GetFeatures(d.node.id));
-        for (const auto& f : features) {
-          if (family == "lines+points" && f.kind == "orb") {
-            auto orb = OrbFromFeatures(f, d.node.id);
-            if (!orb.ok()) return orb.status().WithContext(o.map_path.string());
-            d.orb = std::move(*orb);
-          } else if (family == "lines" && f.kind == "lines") {
-            auto l = LinesFromFeatures(f, gray.cols, gray.rows, d.node.id);
-            if (!l.ok()) return l.status().WithContext(o.map_path.string());
-            d.lines = std::move(*l);
-          }
-        }
-        if (family == "lines+points" && d.orb.size() == 0) d.orb = DetectOrb(gray, kOrbPoints);
-        if (family == "lines" && d.lines.size() == 0 && d.lines.descriptors.empty()) d.lines.descriptors = cv::Mat(0, 32, CV_8U);
-      }
+      d.camera = CameraOf(*q);
+      if (auto it = spacing.find(d.node.id.value); it != spacing.end()) d.spacing = it->second;
+      VMAP_RETURN_IF_ERROR(LoadKeyData(reader_for_thread(), &d));
       tick();
       return Status::Ok();
     }, cancel));
@@ -835,40 +851,17 @@ StatusOr<ManualLinkResult> RunLinkManual(const ManualLinkOptions& o) {
   KeyData data[2];
   VMAP_ASSIGN_OR_RETURN(const auto sequences, store->ListSequences());
   VMAP_ASSIGN_OR_RETURN(const auto all_edges, store->ListEdges());
+  const std::map<int64_t, double> spacing = SequenceSpacing(all_edges);
   for (int s = 0; s < 2; ++s) {
     const GraphNode& n = *graph.Find(s == 0 ? p.from : p.to);
     KeyData& d = data[s];
     d.node = {n.key, n.sequence, n.key_index, n.family};
+    d.name = graph.NameOf(n.key);
     for (const auto& q : sequences) {
-      if (q.id != n.sequence) continue;
-      if (q.camera) d.camera = *q.camera;
-      else d.camera = Camera{q.width, q.height, double(q.width), double(q.width), (q.width - 1) / 2.0, (q.height - 1) / 2.0, {}, ""};
+      if (q.id == n.sequence) d.camera = CameraOf(q);
     }
-    double sum = 0;
-    int count = 0;
-    for (const auto& e : all_edges) {
-      if (e.kind == "sequence" && (e.from == n.key || e.to == n.key)) sum += e.cost, ++count;
-    }
-    if (count > 0) d.spacing = sum / count;
-    VMAP_ASSIGN_OR_RETURN(const std::string bytes, store->ReadKeyImage(n.key));
-    VMAP_ASSIGN_OR_RETURN(auto img, DecodeImage(bytes));
-    cv::Mat gray = img.pixels;
-    if (gray.channels() != 1) cv::cvtColor(gray, gray, gray.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
-    if (n.family != "lines+points") d.orb = DetectOrb(gray, kOrbPoints);
-    if (n.family == "mi") {
-      cv::resize(gray, d.mi_image, cv::Size(gray.cols / kMiDownscale, gray.rows / kMiDownscale), 0, 0, cv::INTER_AREA);
-      VMAP_ASSIGN_OR_RETURN(d.self_mi, MutualInformation(d.mi_image, d.mi_image));
-    } else {
-      VMAP_ASSIGN_OR_RETURN(const auto features, store->GetFeatures(n.key));
-      for (const auto& f : features) {
-        if (f.kind == "orb") {
-          VMAP_ASSIGN_OR_RETURN(d.orb, OrbFromFeatures(f, n.key));
-        } else if (f.kind == "lines") {
-          VMAP_ASSIGN_OR_RETURN(d.lines, LinesFromFeatures(f, gray.cols, gray.rows, n.key));
-        }
-      }
-      if (n.family == "lines+points" && d.orb.size() == 0) d.orb = DetectOrb(gray, kOrbPoints);
-    }
+    if (auto it = spacing.find(n.key.value); it != spacing.end()) d.spacing = it->second;
+    VMAP_RETURN_IF_ERROR(LoadKeyData(*store, &d));
   }
   PairVerdict v = verifier.Verify(data[0], data[1]);
   v.evidence.method = "manual";

@@ -136,12 +136,9 @@ StatusOr<std::shared_ptr<const NavRoute>> LoadNavRoute(MapStore& store, const st
     }
     if (points || (route->family == KeyFamily::kMi && options.mi_points)) {
       if (by_kind.count("orb") && by_kind["orb"]->descriptors) {
-        VMAP_ASSIGN_OR_RETURN(k.orb.points, PointsFromFeatures(*by_kind["orb"], id));
-        VMAP_ASSIGN_OR_RETURN(cv::Mat d, MatFromMatrixBlob(*by_kind["orb"]->descriptors));
-        if (d.rows != k.orb.size() || (d.rows > 0 && (d.cols != 32 || d.type() != CV_8U))) {
-          return Corruption(store.path().string() + ": key image " + std::to_string(id.value) + ": 'orb' descriptors do not match its points");
-        }
-        k.orb.descriptors = d.clone();
+        auto orb = OrbFromFeatures(*by_kind["orb"], id);
+        if (!orb.ok()) return orb.status().WithContext(store.path().string());
+        k.orb = std::move(*orb);
       } else {
         k.orb = DetectOrb(img, options.max_orb);
       }
