@@ -13,7 +13,7 @@ install(TARGETS navd RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # status/stop against an operator socket served by the test.
 # navd run --robot repeats a simulator teach run's route (vmap_teach_fixture) with the fake robot;
 # mapctl inspect lists the run.
-vmap_add_test(navd_robot_test SOURCES navd_robot_test.cc
+vmap_add_test(navd_robot_test LABELS closed-loop SOURCES navd_robot_test.cc
   LIBS vmap_daemon vmap_arcos_fake vmap_ops vmap_io vmap_teach_fixture opencv_imgcodecs opencv_imgproc
        nlohmann_json::nlohmann_json)
 if(TARGET navd_robot_test)
@@ -21,3 +21,13 @@ if(TARGET navd_robot_test)
   target_compile_definitions(navd_robot_test PRIVATE NAVD_PATH="$<TARGET_FILE:navd>"
                              MAPCTL_PATH="$<TARGET_FILE:mapctl>")
 endif()
+
+# navd/navd.example.yaml and the key reference in docs/configuration.md (between its CONFIG KEYS
+# markers) are generated from the key table (libmap/daemon/config_keys.cc); config_test checks
+# them. After a change to the table: cmake --build BUILD --target navd-config-docs
+add_custom_target(navd-config-docs
+  COMMAND ${CMAKE_COMMAND} -DNAVD=$<TARGET_FILE:navd> -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+          -P ${PROJECT_SOURCE_DIR}/cmake/NavdConfigDocs.cmake
+  DEPENDS navd
+  COMMENT "navd config --example and --reference into navd/navd.example.yaml and docs/configuration.md"
+  VERBATIM)

@@ -8,7 +8,6 @@
 #include <cmath>
 #include <csignal>
 #include <cstdio>
-#include <functional>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <string_view>
@@ -41,77 +40,48 @@ std::vector<std::pair<std::string, std::string>> SharedRecordOptions() {
           {"--fps", "camera-fps"}, {"--speed", "teach-speed"}, {"--max-seconds", "max-seconds"}};
 }
 
-void AddConfigOptions(CLI::App* app, DaemonCli& cli,
-                      const std::function<bool(const std::string& key)>& wanted) {
-  for (const vmap::ConfigKey& key : vmap::NavdConfigKeys()) {
-    if (!wanted(key.name) || app->get_option_no_throw("--" + key.name) != nullptr) continue;
+// --tuning SECTION.KEY=VALUE, repeatable: the tuning keys (navd.yaml's `tuning:` section).
+void AddTuningOption(CLI::App* app, DaemonCli& cli) {
+  app->add_option_function<std::vector<std::string>>(
+         "--tuning",
+         [&cli](const std::vector<std::string>& values) {
+           for (const std::string& v : values) {
+             if (auto kv = vmap::ParseTuningOption(v); kv.ok()) cli.overrides.push_back(*kv);
+           }
+         },
+         "A tuned constant of the method, SECTION.KEY=VALUE (repeatable), e.g. "
+         "switching.switch-frames=3; `navd config --reference` lists them (navd.yaml: tuning: "
+         "{SECTION: {KEY: VALUE}})")
+      ->allow_extra_args(false)
+      ->check(CLI::Validator(
+          [](std::string& v) {
+            auto kv = vmap::ParseTuningOption(v);
+            return kv.ok() ? std::string() : kv.status().message();
+          },
+          "SECTION.KEY=VALUE"));
+}
+
+// One option per setting `command` reads (from the key table, with its help and default), except
+// those in `skip` (set by another option of the command) or already added; and --tuning where
+// the command reads tuning keys.
+void AddConfigOptions(CLI::App* app, DaemonCli& cli, vmap::NavdCommand command,
+                      const std::set<std::string>& skip = {}) {
+  for (const vmap::ConfigKey& key : vmap::CommandLineKeys(command)) {
+    if (skip.count(key.name) > 0 || app->get_option_no_throw("--" + key.name) != nullptr) continue;
     const std::string name = key.name;
+    CLI::Option* o = nullptr;
     if (key.is_flag) {
-      app->add_flag_callback(
+      o = app->add_flag_callback(
           "--" + name, [&cli, name] { cli.overrides.emplace_back(name, "true"); }, key.help);
     } else {
-      app->add_option_function<std::string>(
+      o = app->add_option_function<std::string>(
           "--" + name, [&cli, name](const std::string& v) { cli.overrides.emplace_back(name, v); },
           key.help);
+      const std::string d = key.Default();
+      o->default_str(d.empty() ? "\"\"" : d);
     }
   }
-}
-void AddConfigOptions(CLI::App* app, DaemonCli& cli, const std::set<std::string>& skip) {
-  AddConfigOptions(app, cli, [&skip](const std::string& key) { return skip.count(key) == 0; });
-}
-
-// The navigation keys `navd run` and `navd replay` share.
-const char* const kNavigationKeys[] = {"db",
-                                       "route",
-                                       "features",
-                                       "law",
-                                       "least-squares-weights",
-                                       "lines-law",
-                                       "points-law",
-                                       "robust-mi",
-                                       "robust-mi-initial",
-                                       "mi-initial-points",
-                                       "expansion-gain",
-                                       "mi-expansion-gain",
-                                       "mi-place-both-keys",
-                                       "corner-place",
-                                       "corner-pair-epipolar-px",
-                                       "predict-key-rotation",
-                                       "view-key-rotation",
-                                       "turned-first-track",
-                                       "weighted-turned-first-track",
-                                       "nn-line-cap",
-                                       "weighted-nn-line-cap",
-                                       "corner-place-min-corners",
-                                       "place-recover-votes",
-                                       "least-squares-lead-lines-only",
-                                       "carry-early-switch",
-                                       "feedforward-past-filter",
-                                       "weighted-expansion-veto",
-                                       "lead-compensation",
-                                       "lead-aim",
-                                       "lead-compensation-lines",
-                                       "lead-aim-lines",
-                                       "lead-compensation-mi",
-                                       "lead-aim-mi",
-                                       "lead-compensation-mi-halfway",
-                                       "cruise-speed",
-                                       "turn-speed",
-                                       "servo-gain",
-                                       "servo-max-omega",
-                                       "lost-seconds",
-                                       "relocalize-seconds",
-                                       "view-ahead-window"};
-
-// The keys only `navd run` uses: the navigation keys and the robot run's own.
-std::set<std::string> RunOnlyKeys() {
-  std::set<std::string> keys(std::begin(kNavigationKeys), std::end(kNavigationKeys));
-  keys.insert({"camera-lost-ms", "serve"});
-  return keys;
-}
-// ... and the keys only `navd record --robot` uses.
-std::set<std::string> RecordOnlyKeys() {
-  return {"out", "force", "teach-speed", "teach-turn-rate", "joystick"};
+  if (vmap::TakesTuning(command)) AddTuningOption(app, cli);
 }
 
 bool FlagGiven(const CLI::App& app, const std::string& name) {
@@ -142,10 +112,9 @@ void AddRecordRobotOptions(CLI::App* record, DaemonCli& cli) {
         "camera URL, "
         "v4l2:/dev/video0[@640x480], cv:SOURCE, video:FILE or dir:FOLDER[@FPS]");
   }
-  std::set<std::string> skip = RunOnlyKeys();  // not used by a recording
-  skip.insert("socket");
+  std::set<std::string> skip;  // set through the options shared with `record --sim`
   for (const auto& [option, key] : SharedRecordOptions()) skip.insert(key);
-  AddConfigOptions(record, cli, skip);
+  AddConfigOptions(record, cli, vmap::NavdCommand::kRecord, skip);
   CLI::Option* robot = record->get_option_no_throw("--robot");
   if (CLI::Option* sim = record->get_option_no_throw("--sim"); sim && robot) robot->excludes(sim);
 }
@@ -154,9 +123,7 @@ void AddDaemonCommands(CLI::App& app, DaemonCli& cli) {
   auto add = [&](const char* name, const char* help) {
     CLI::App* sub = app.add_subcommand(name, help);
     sub->add_option("--config", cli.config_file, "navd.yaml (for its socket key)");
-    sub->add_option_function<std::string>(
-        "--socket", [&cli](const std::string& v) { cli.overrides.emplace_back("socket", v); },
-        std::string("Operator socket (default ") + vmap::kDefaultSocketPath + ")");
+    AddConfigOptions(sub, cli, vmap::NavdCommand::kOperator);
     sub->add_flag("--json", cli.json, "Print navd's reply as JSON");
     return sub;
   };
@@ -250,11 +217,6 @@ int RunRecordRobotCommand(DaemonCli& cli) {
 // ---- navd run, navd replay, navd bench-sim ----
 
 namespace {
-
-// The navigation keys `navd replay` shares with `navd run`.
-bool ReplayKey(const std::string& key) {
-  return std::find(std::begin(kNavigationKeys), std::end(kNavigationKeys), key) != std::end(kNavigationKeys);
-}
 
 // Options of `run` that only mean something in the simulator.
 const char* const kSimOnlyRunOptions[] = {"--start-at",  "--start-pose",  "--seed",  "--light",
@@ -656,9 +618,7 @@ void AddNavigationCommands(CLI::App& app, DaemonCli& cli) {
                   "--sim: write the run (summary and every frame) to this JSON file");
   run->add_flag("--json", r.json, "Print the summary as JSON on stdout");
   run->add_flag("-q,--quiet", r.quiet, "No progress or summary");
-  AddConfigOptions(run, cli, [](const std::string& key) {
-    return RecordOnlyKeys().count(key) == 0 && key != "camera-fps";
-  });
+  AddConfigOptions(run, cli, vmap::NavdCommand::kRun, {"camera-fps"});  // --fps sets camera-fps
   for (const char* name : {"--robot", "--camera"}) {
     if (CLI::Option* o = run->get_option_no_throw(name)) o->excludes(sim);
   }
@@ -685,7 +645,7 @@ void AddNavigationCommands(CLI::App& app, DaemonCli& cli) {
   replay->add_option("--fps", p.fps, "Frame i is at i / fps seconds")->capture_default_str();
   replay->add_flag("--json", p.json, "Print {frames: [...], summary: {...}} as JSON on stdout");
   replay->add_flag("-q,--quiet", p.quiet, "No progress");
-  AddConfigOptions(replay, cli, ReplayKey);
+  AddConfigOptions(replay, cli, vmap::NavdCommand::kReplay);
 
   BenchCli& b = cli.bench_cli;
   CLI::App* bench = app.add_subcommand(
@@ -726,10 +686,9 @@ void AddNavigationCommands(CLI::App& app, DaemonCli& cli) {
   bench->add_option("--config", cli.config_file,
                     "navd.yaml with navigation defaults for the options below (its db, route, features and law "
                     "are not used: the bench sets them per row)");
-  // The navigation settings of every run (not the map, route, family or law: the bench sets them).
-  AddConfigOptions(bench, cli, [](const std::string& key) {
-    return ReplayKey(key) && key != "db" && key != "route" && key != "features" && key != "law";
-  });
+  // The navigation settings and tuning of every run (not the map, route, family or law: the
+  // bench sets them per row).
+  AddConfigOptions(bench, cli, vmap::NavdCommand::kBenchSim);
 }
 
 bool NavigationCommandParsed(const DaemonCli& cli) {
@@ -794,6 +753,43 @@ int RunDaemonCommand(DaemonCli& cli) {
     std::printf("navd: %s sent\n", name);
   }
   return ok ? 0 : 1;
+}
+
+// ---- navd config ----
+
+void AddConfigCommand(CLI::App& app, DaemonCli& cli) {
+  CLI::App* config = app.add_subcommand(
+      "config",
+      "Print navd.yaml's keys: the reference (--reference, markdown, as in docs/configuration.md), "
+      "the example file (--example, navd/navd.example.yaml), or else the configuration --config "
+      "FILE and --tuning resolve to, as navd.yaml text");
+  cli.config = config;
+  CLI::Option* reference = config->add_flag("--reference", cli.config_reference,
+                                            "Print the reference of every key (markdown)");
+  CLI::Option* example = config->add_flag("--example", cli.config_example,
+                                          "Print the example navd.yaml (the defaults)");
+  reference->excludes(example);
+  CLI::Option* file =
+      config->add_option("--config", cli.config_file, "navd.yaml to check and print");
+  file->excludes(reference)->excludes(example);
+  AddTuningOption(config, cli);
+}
+
+bool ConfigCommandParsed(const DaemonCli& cli) { return cli.config && cli.config->parsed(); }
+
+int RunConfigCommand(DaemonCli& cli) {
+  if (cli.config_reference) {
+    std::fputs(vmap::NavdConfigReference().c_str(), stdout);
+    return 0;
+  }
+  if (cli.config_example) {
+    std::fputs(vmap::NavdConfigExample().c_str(), stdout);
+    return 0;
+  }
+  auto config = Resolve(cli);
+  if (!config.ok()) return Fail("config", config.status());
+  std::fputs(vmap::FormatNavdConfig(*config).c_str(), stdout);
+  return 0;
 }
 
 }  // namespace navd

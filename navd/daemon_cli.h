@@ -10,6 +10,10 @@
 //   navd replay --db MAP.db --route NAME --images DIR [--odometry CSV] [--json]
 //   navd bench-sim [--work DIR] [--max-seconds S] [--seeds 1,2,...] [--reuse-teach] [--json]
 //                  [--config navd.yaml] [the navigation keys]
+//   navd config --reference | --example | [--config navd.yaml] [--tuning SECTION.KEY=VALUE ...]
+// The configuration options come from navd.yaml's key table (libmap/daemon/config.h): each
+// command takes --KEY VALUE for the settings it reads, and run, replay and bench-sim take
+// --tuning SECTION.KEY=VALUE (repeatable) for the tuning keys.
 // `record` shares --camera, --out, --force, --fps, --speed and --max-seconds with `record --sim`:
 // with --sim they keep their simulator meaning, with --robot --camera is the camera URL, --fps
 // the camera-fps key and --speed the teach-speed key.
@@ -70,6 +74,9 @@ struct DaemonCli {
   CLI::App* run = nullptr;
   CLI::App* replay = nullptr;
   CLI::App* bench_sim = nullptr;
+  CLI::App* config = nullptr;
+  bool config_reference = false;  // navd config --reference
+  bool config_example = false;    // navd config --example
   bool json = false;  // client commands: print the reply as JSON
   RunCli run_cli;
   ReplayCli replay_cli;
@@ -90,6 +97,11 @@ void AddNavigationCommands(CLI::App& app, DaemonCli& cli);
 // True when one of them was parsed; runs it and returns the exit code.
 bool NavigationCommandParsed(const DaemonCli& cli);
 int RunNavigationCommand(DaemonCli& cli);
+
+// Adds `config` (the reference, the example file, a file's resolved configuration).
+void AddConfigCommand(CLI::App& app, DaemonCli& cli);
+bool ConfigCommandParsed(const DaemonCli& cli);
+int RunConfigCommand(DaemonCli& cli);
 
 // True when one of the client commands was parsed.
 bool DaemonCommandParsed(const DaemonCli& cli);

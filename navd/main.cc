@@ -109,6 +109,7 @@ int main(int argc, char** argv) {
   navd::AddRecordRobotOptions(record, daemon_cli);
   navd::AddDaemonCommands(app, daemon_cli);
   navd::AddNavigationCommands(app, daemon_cli);
+  navd::AddConfigCommand(app, daemon_cli);
 
   try {
     app.parse(argc, argv);
@@ -137,6 +138,7 @@ int main(int argc, char** argv) {
   }
   if (navd::DaemonCommandParsed(daemon_cli)) return navd::RunDaemonCommand(daemon_cli);
   if (navd::NavigationCommandParsed(daemon_cli)) return navd::RunNavigationCommand(daemon_cli);
+  if (navd::ConfigCommandParsed(daemon_cli)) return navd::RunConfigCommand(daemon_cli);
   std::fputs(app.help().c_str(), stdout);
   return 0;
 }

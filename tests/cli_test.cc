@@ -385,7 +385,7 @@ TEST_F(CliTest, NavdNavigationCommandsDescribeTheirOptions) {
   r = RunCommand(dir_, {NAVD_PATH, "bench-sim", "--help"});
   EXPECT_EQ(r.exit_code, 0);
   for (const char* s : {"--work", "--max-seconds", "--json", "--seeds", "--occluders", "--reuse-teach", "--config",
-                        "--servo-gain", "--points-law"})
+                        "--servo-gain", "--tuning"})
     EXPECT_NE(r.out.find(s), std::string::npos) << s;
   // The bench sets the map, route, family and law per row.
   for (const char* s : {"--db ", "--route ", "--features ", "--law "}) EXPECT_EQ(r.out.find(s), std::string::npos) << s;
@@ -396,6 +396,28 @@ TEST_F(CliTest, NavdNavigationCommandsDescribeTheirOptions) {
   EXPECT_NE(r.err.find("--occluders"), std::string::npos) << r.err;
   r = RunCommand(dir_, {NAVD_PATH, "record", "--help"});
   EXPECT_EQ(r.out.find("--cruise-speed"), std::string::npos);  // a run's key, not a recording's
+  EXPECT_EQ(r.out.find("--tuning"), std::string::npos);
+  // The tuning keys go through --tuning SECTION.KEY=VALUE only; the old per-knob options are gone.
+  r = RunCommand(dir_, {NAVD_PATH, "run", "--help"});
+  for (const char* s : {"--tuning", "--servo-max-omega-rate", "--servo-filter-seconds"})
+    EXPECT_NE(r.out.find(s), std::string::npos) << s;
+  for (const char* s : {"--expansion-gain", "--lead-compensation", "--points-law", "--view-ahead-window"})
+    EXPECT_EQ(r.out.find(s), std::string::npos) << s;
+  r = RunCommand(dir_, {NAVD_PATH, "run", "--sim", "w.yaml", "--tuning", "switching.nope=1"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("tuning.switching: unknown key 'nope'"), std::string::npos) << r.err;
+  r = RunCommand(dir_, {NAVD_PATH, "run", "--sim", "w.yaml", "--expansion-gain", "0.3"});
+  EXPECT_EQ(r.exit_code, 2);
+  // navd config prints the reference, the example file, and a file's resolved configuration.
+  r = RunCommand(dir_, {NAVD_PATH, "config", "--reference"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("## Tuning"), std::string::npos);
+  r = RunCommand(dir_, {NAVD_PATH, "config", "--example"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, Slurp(fs::path(VMAP_SOURCE_DIR) / "navd" / "navd.example.yaml"));
+  r = RunCommand(dir_, {NAVD_PATH, "config", "--tuning", "switching.switch-frames=3"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("    switch-frames: 3\n"), std::string::npos) << r.out;
   r = RunCommand(dir_, {NAVD_PATH, "run", "--sim", "w.yaml", "--robot", "none"});
   EXPECT_EQ(r.exit_code, 2);
   r = RunCommand(dir_, {NAVD_PATH, "run", "--sim", "w.yaml", "--start-at", "1", "--start-pose", "0,0,0"});

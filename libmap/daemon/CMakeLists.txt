@@ -4,7 +4,7 @@
 # that find_package(vmap) needs no spdlog).
 # nav_run: `navd run` with a robot, the Navigator (libmap/navigation) between camera and robot.
 vmap_add_module(daemon
-  SOURCES safety.cc config.cc operator_socket.cc teleop.cc robot_factory.cc map_camera.cc record_robot.cc
+  SOURCES safety.cc config.cc config_keys.cc operator_socket.cc teleop.cc robot_factory.cc map_camera.cc record_robot.cc
           drive_guard.cc run_log.cc nav_run.cc
   HEADERS log.h safety.h config.h operator_socket.h teleop.h robot_factory.h map_camera.h record_robot.h
           drive_guard.h run_log.h nav_run.h
@@ -21,7 +21,7 @@ vmap_add_test(vmap_daemon_record_test SOURCES record_robot_test.cc
 
 # The navigation loop of navd run against the fake ARCOS robot: a silent camera or robot, the
 # operator's pause / resume / stop, the run record (the map: the shared simulator teach fixture).
-vmap_add_test(vmap_daemon_nav_test SOURCES nav_run_test.cc
+vmap_add_test(vmap_daemon_nav_test LABELS closed-loop SOURCES nav_run_test.cc
   LIBS vmap_daemon vmap_arcos_fake vmap_teach_fixture opencv_imgcodecs nlohmann_json::nlohmann_json)
 
 # spdlog for navd (stderr, journald priorities); test-free glue, not installed, not in vmap::map.

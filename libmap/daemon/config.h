@@ -1,10 +1,14 @@
-// navd's configuration (issue 7): one NavdConfig filled from defaults, then a `navd.yaml` file,
-// then the command line, in that order, so the command line always wins. Every command-line
-// option of navd's robot commands is a key of the table NavdConfigKeys(): the file uses the
-// option's long name (`camera-timeout-ms: 200`; `camera_timeout_ms` is accepted too), and navd
-// adds one command-line option per key from the same table. Errors name the file and line
-// ("navd.yaml:7: stop-distance: expected a number, got 'near'"); unknown keys are errors.
-// Thread safety: value types and pure functions.
+// navd's configuration (issues 7, 41): one NavdConfig filled from defaults, then a `navd.yaml`
+// file, then the command line, in that order, so the command line always wins. One table,
+// NavdConfigKeys(), holds every key: the file parser, navd's command-line options and their help,
+// the reference (`navd config --reference`, docs/configuration.md) and the example file
+// (`navd config --example`, navd/navd.example.yaml) all come from it. A setting (NavSettings and
+// the rest of NavdConfig) is a top-level key (`camera-timeout-ms: 200`; `camera_timeout_ms` is the
+// same key) and an option --camera-timeout-ms of the commands that read it; a tuning key (a
+// NavTuning constant) is only written nested under `tuning:` (`tuning: {switching:
+// {switch-frames: 2}}`) or given as `--tuning switching.switch-frames=2`. Errors name the file and
+// line ("navd.yaml:7: stop-distance: expected a number, got 'near'"); unknown keys are errors, and
+// the keys of earlier versions say where they went. Thread safety: value types and pure functions.
 #pragma once
 
 #include <filesystem>
@@ -34,8 +38,8 @@ struct NavdConfig {
   // The map and the route (navd run).
   std::string db;
   std::string route;  // empty: navd run waits for the operator's `run ROUTE`
-  // Navigation (navd run): the family to navigate with (nullopt = the one the route was mapped
-  // with) and the Navigator's localization, control-law and velocity options.
+  // Navigation (navd run, replay, bench-sim): the family to navigate with (nullopt = the one the
+  // route was mapped with) and the Navigator's settings and tuning (nav_options.h).
   std::optional<KeyFamily> features;
   NavigatorOptions navigator;
   // A run ends (failed) when the camera has delivered nothing for this long; the robot is held
@@ -61,25 +65,83 @@ struct NavdConfig {
   Status Validate() const;
 };
 
-struct ConfigKey {
-  std::string name;      // the long option name and the YAML key: "camera-timeout-ms"
-  std::string help;      // one line, with units
-  bool is_flag = false;  // a command-line flag without value (true when given)
-  // Parses `value` into the config; the message says what was expected (no origin).
-  std::function<Status(NavdConfig&, const std::string& value)> set;
-  // The current value as text (for `navd config`-style dumps and the example file).
-  std::function<std::string(const NavdConfig&)> get;
+// The navd commands that read keys.
+enum class NavdCommand {
+  kRun,       // navd run (--sim and --robot)
+  kReplay,    // navd replay
+  kBenchSim,  // navd bench-sim
+  kRecord,    // navd record --robot
+  kOperator,  // navd status | pause | resume | stop
+};
+const char* NavdCommandName(NavdCommand command);  // "run", ..., "status/pause/resume/stop"
+
+enum class ConfigKeyKind {
+  kSetting,  // a top-level navd.yaml key and the option --NAME of the commands that read it
+  kTuning,   // only under `tuning: SECTION:` in navd.yaml and as --tuning SECTION.NAME=VALUE
 };
 
-// Every key, in the order of the example file.
+struct ConfigKey {
+  ConfigKeyKind kind = ConfigKeyKind::kSetting;
+  // kSetting: the heading it is listed under ("safety"); kTuning: its section under `tuning:`
+  // ("switching", "lines-points-weighted"). One of NavdConfigSections().
+  std::string section;
+  std::string name;  // "camera-timeout-ms"; tuning keys: "switch-frames" (the field's name)
+  std::string help;  // one sentence, with units
+  std::vector<NavdCommand> commands;  // the commands that read it
+  bool is_flag = false;               // settings: an option without value (true when given)
+  std::vector<std::string> choices;   // the names an enum key takes; empty for other keys
+  // Parses `value` into the config; the message says what was expected (no origin, no key).
+  std::function<Status(NavdConfig&, const std::string& value)> set;
+  // The current value as text, which `set` parses back to the same value.
+  std::function<std::string(const NavdConfig&)> get;
+
+  // "camera-timeout-ms"; tuning keys "tuning.switching.switch-frames".
+  std::string Path() const;
+  // The value in a default-constructed NavdConfig.
+  std::string Default() const;
+  bool UsedBy(NavdCommand command) const;
+};
+
+// A heading of the reference and the example file: a group of settings, or a tuning section.
+struct ConfigSection {
+  ConfigKeyKind kind = ConfigKeyKind::kSetting;
+  std::string name;   // ConfigKey::section
+  std::string title;  // "Safety"
+  std::string about;  // a sentence or two for the reference (may be empty)
+};
+
+// Every heading, in the order of the example file.
+std::vector<ConfigSection> NavdConfigSections();
+// Every key, in the order of the example file (by section).
 std::vector<ConfigKey> NavdConfigKeys();
 
-// Sets one key ("_" and "-" are the same); `origin` prefixes errors ("navd.yaml:7", "--fps").
+// A key of an earlier navd.yaml: `now` names the tuning keys it became ("lines.place-gain"), or is
+// empty where its experiment was removed. Such a key in a file or on the command line is an error
+// that says so.
+struct RetiredConfigKey {
+  std::string name;
+  std::vector<std::string> now;
+};
+std::vector<RetiredConfigKey> RetiredNavdConfigKeys();
+
+// The settings `command` takes as --NAME options (tuning keys go through --tuning).
+std::vector<ConfigKey> CommandLineKeys(NavdCommand command);
+// True where `command` reads tuning keys (and so takes --tuning).
+bool TakesTuning(NavdCommand command);
+// The text of one --tuning option, "SECTION.NAME=VALUE" ("tuning." in front is allowed), as the
+// (key, value) that SetConfigValue and ResolveNavdConfig take: ("tuning.switching.switch-frames",
+// "3"). InvalidArgument where the form is wrong or the key is not a tuning key (the message names
+// no origin; the value is parsed later, by SetConfigValue).
+StatusOr<std::pair<std::string, std::string>> ParseTuningOption(const std::string& text);
+
+// Sets one key ("_" and "-" are the same): a setting's name or a tuning key's Path();
+// `origin` prefixes errors ("navd.yaml:7", "--fps").
 Status SetConfigValue(NavdConfig& config, const std::string& key, const std::string& value,
                       const std::string& origin);
 
-// Applies a navd.yaml file on top of `config`. The file is a mapping of keys to scalars (a list
-// for front-sonars); an empty file is fine.
+// Applies a navd.yaml file on top of `config`. The file is a mapping of settings to scalars (a
+// list for front-sonars) and an optional `tuning:` mapping of sections to mappings of tuning keys
+// to scalars; an empty file is fine.
 Status ApplyConfigFile(NavdConfig& config, const std::filesystem::path& path);
 Status ApplyConfigText(NavdConfig& config, const std::string& text, const std::string& origin);
 
@@ -89,7 +151,14 @@ StatusOr<NavdConfig> ResolveNavdConfig(
     const std::filesystem::path& file,
     const std::vector<std::pair<std::string, std::string>>& command_line);
 
-// The configuration as navd.yaml text, every key with its help as a comment.
+// The configuration as navd.yaml text, every key with its help as a comment, the tuning keys in
+// their `tuning:` section.
 std::string FormatNavdConfig(const NavdConfig& config);
+// navd/navd.example.yaml: the settings with their defaults and the `tuning:` section, with its
+// defaults, commented out.
+std::string NavdConfigExample();
+// The markdown reference of docs/configuration.md (between its CONFIG KEYS markers): a table per
+// section, key, default, (commands,) meaning.
+std::string NavdConfigReference();
 
 }  // namespace vmap

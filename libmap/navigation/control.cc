@@ -324,7 +324,7 @@ Status VelocityOptions::Validate() const {
   return Status::Ok();
 }
 
-std::pair<double, double> VelocityShaper::Shape(double omega, double dt, double feedforward) {
+std::pair<double, double> VelocityShaper::Shape(double omega, double dt) {
   if (!std::isfinite(omega)) omega = 0;
   omega = std::clamp(omega, -o_.max_omega, o_.max_omega);
   if (dt > 0 && o_.filter_tau > 0) {
@@ -334,7 +334,6 @@ std::pair<double, double> VelocityShaper::Shape(double omega, double dt, double 
   } else {
     filtered_ = omega;
   }
-  if (feedforward != 0) omega = std::clamp(omega + feedforward, -o_.max_omega, o_.max_omega);
   if (dt > 0) {
     const double step = o_.max_omega_rate * dt;
     omega = std::clamp(omega, last_omega_ - step, last_omega_ + step);

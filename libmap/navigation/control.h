@@ -76,10 +76,7 @@ enum class LeastSquaresWeights {
   // family's rows divided by its residual scale sigma (LawTerm::scale): each family's omega
   // weighed by its information n J^2 / sigma^2. A family whose features agree on one rotation
   // weighs more than one whose features scatter (corners over a wide range of depths, outliers
-  // of the centroid form). Full size, 48 least-squares runs over walker seeds 1-4 (with
-  // NavigatorOptions::least_squares_lead_on_lines_place off): 1 over 5 cm (10.4), mean 2.4 cm,
-  // against 8 (up to 14.0 cm), mean 3.8 with kJacobian and the look-ahead taken out on the lines'
-  // place only (the defaults before).
+  // of the centroid form); see docs/navigation-journal.md for the runs that chose it.
   kPrecision,
 };
 
@@ -96,8 +93,8 @@ struct LawWeights {
   // times an I_N line (0 = no bound, the thesis's sharing). Each side's weight (h1, h2) is shared
   // among its lines, so where I_NN has few lines each weighs more than an I_N line, and a few
   // noisy ones swing the fit (the full-size room's key image 33: 14-23 lines to I_N, 3-5 to I_NN,
-  // each of those weighing 1.2-3.3 times an I_N line). Off here; the lines + points weighted law
-  // sets it to 2 (NavigatorOptions::weighted_nn_line_cap).
+  // each of those weighing 1.2-3.3 times an I_N line). Off here; the navigator sets it from its
+  // profile (NavProfile::nn_line_cap).
   double nn_line_cap = 0;
   // The points' law (7.6): the centroid of the corners' errors (kCentroid, the thesis's) or the
   // lines' robust form on them (kRobust: per corner, outliers rejected).
@@ -173,22 +170,14 @@ struct VelocityOptions {
   // to frame, and the simulator runs failed in such corners without it (room, lines: lost at the
   // second turn unfiltered; 9 cm lateral p95 with 0.3 s).
   double filter_tau = 0.3;
-  // The path's curvature fed forward (NavigatorOptions::curvature_feedforward) is added after the
-  // low-pass filter instead of before it (still clamped and rate-limited): it is the taught path's,
-  // not a measurement, and filtered it comes late where the route turns sharply. Off by default:
-  // it fixed the four full-size lines + points rows over 5 cm in room_corridor's sharp turn and
-  // the room's curve (seeds 2-4; 10.4 -> 1.96 cm), but put two other seed-2 rows over (1.4 ->
-  // 7.35, 4.0 -> 8.8); see docs/navigation-journal.md, "Since 22 December 06:50".
-  bool feedforward_past_filter = false;
   Status Validate() const;
 };
 class VelocityShaper {
  public:
   explicit VelocityShaper(const VelocityOptions& options) : o_(options) {}
-  // `omega` from the law, `dt` s since the previous command (<= 0: first command); `feedforward`
-  // is added after the filter (see VelocityOptions::feedforward_past_filter).
+  // `omega` from the law, `dt` s since the previous command (<= 0: first command).
   // Returns (v, omega) to command.
-  std::pair<double, double> Shape(double omega, double dt, double feedforward = 0.0);
+  std::pair<double, double> Shape(double omega, double dt);
   // The robot stopped (lost, paused): the next command ramps from zero.
   void Reset() { last_omega_ = 0.0; filtered_ = 0.0; }
 

@@ -319,25 +319,6 @@ TEST(MiLaw, NewtonStepPerKeyImage) {
   EXPECT_GT(g->omega, 0);
 }
 
-// The feed-forward given apart skips the low-pass filter (VelocityOptions::feedforward_past_filter)
-// but not the limits; the law's omega is filtered as before.
-TEST(VelocityShaper, FeedforwardAfterTheFilter) {
-  VelocityOptions o;
-  o.filter_tau = 0.3;
-  o.max_omega_rate = 10;
-  VelocityShaper before(o), after(o);
-  before.Shape(0, 0);
-  after.Shape(0, 0);
-  const double dt = 0.2, a = dt / (o.filter_tau + dt);
-  EXPECT_NEAR(before.Shape(0.2, dt).second, a * 0.2, 1e-12);       // filtered
-  EXPECT_NEAR(after.Shape(0.0, dt, 0.2).second, 0.2, 1e-12);       // at once
-  EXPECT_NEAR(after.Shape(0.1, dt, 0.2).second, a * 0.1 + 0.2, 1e-12);  // the law still filtered
-  EXPECT_NEAR(after.Shape(0.0, dt, 5.0).second, o.max_omega, 1e-12);    // clamped
-  VelocityShaper rate(VelocityOptions{});
-  rate.Shape(0, 0);
-  EXPECT_NEAR(rate.Shape(0.0, 0.1, 0.5).second, VelocityOptions{}.max_omega_rate * 0.1, 1e-12);  // rate-limited
-}
-
 TEST(VelocityShaper, TurnSpeedLimitsAndRate) {
   VelocityOptions o;
   o.filter_tau = 0;

@@ -67,16 +67,13 @@ struct NavRouteOptions {
   // current one) are scaled so that their BrightLevel is 255 (NormalizeMiGain), which takes out a
   // global light gain before MI's fixed bins (5.7). Initial localization scores the images as
   // they are: on teach frames (the same light) the scaled images localized one frame of 14 two
-  // key images off. Measured on the full-size MI runs (13 December, light 0.7 and 1.3 from two
-  // starts in three worlds; see docs/navigation-journal.md). A stretch of both ends (an offset
-  // too), and the current image put on each key image's grey scale (the ratio of their
-  // BrightLevels), were worse in CI's closed-loop cases (room_corridor seed 22: 21 cm where this
-  // gives 4.5 cm).
+  // key images off. The alternatives tried (a stretch of both ends, the current image put on each
+  // key image's grey scale) and their runs are in docs/navigation-journal.md.
   bool mi_gain_normalize = true;
   int max_corners = 300;            // FAST corners per key image tracked at navigation time
   int max_orb = 1000;               // ORB points per key image for initial localization
   // MI: each key image's ORB points as well (the stored ones, else detected here), for initial
-  // localization by points (LocalizationOptions::mi_initial_points; RouteOptionsFor in
+  // localization by points (LocalizationTuning::mi_initial_points; RouteOptionsFor in
   // navigator.h leaves them out where that option is off).
   bool mi_points = true;
   Status Validate() const;

@@ -143,12 +143,10 @@ TEST_P(NavigatorFamilies, InitialLocalizationFindsTheSegment) {
 
 // A shortlist that misses: every key image's global descriptor is swapped for the one half the
 // route away, so the shortlist of 2 holds only key images far from the view. Its best shares few
-// features (lines + points) or has a low MI; with shortlist_min_matches (shortlist_min_mi) every
-// key image is then scored and the right one found.
+// features; with shortlist_min_matches every key image is then scored and the right one found.
 TEST_P(NavigatorFamilies, InitialLocalizationScoresTheWholeRouteWhenTheShortlistMisses) {
   const KeyFamily family = GetParam();
-  if (family == KeyFamily::kLines) GTEST_SKIP() << "the lines + points case covers the feature count";
-  const bool mi = family == KeyFamily::kMi;
+  if (family != KeyFamily::kLinesPoints) GTEST_SKIP() << "the lines + points case covers the feature count";
   const auto t = testing::MakeTeachMap(ShortRoom(), family);
   const auto loaded = Load(t.map);
   ASSERT_TRUE(loaded);
@@ -159,14 +157,11 @@ TEST_P(NavigatorFamilies, InitialLocalizationScoresTheWholeRouteWhenTheShortlist
   int misled = 0, found = 0, whole = 0, tried = 0;
   double least_right = 1e9, most_misled = 0;
   NavigatorOptions off;
-  off.localization.mi_initial_points = false;  // MI's own scores (MiLocalizesByPoints... covers points)
-  off.localization.shortlist = 2;
-  off.localization.shortlist_min_matches = 0;
-  off.localization.shortlist_min_mi = 0;
+  off.tuning.localization.shortlist = 2;
+  off.tuning.localization.shortlist_min_matches = 0;
   NavigatorOptions on_short = off;
-  on_short.localization.shortlist_min_matches = NavigatorOptions().localization.shortlist_min_matches;  // 40
-  on_short.localization.shortlist_min_mi = 0.8;  // off by default (see LocalizationOptions)
-  const double threshold = mi ? on_short.localization.shortlist_min_mi : on_short.localization.shortlist_min_matches;
+  on_short.tuning.localization.shortlist_min_matches = NavigatorOptions().tuning.localization.shortlist_min_matches;
+  const double threshold = on_short.tuning.localization.shortlist_min_matches;
   // Localize does not change a navigator's state: one of each serves every frame.
   auto a = Navigator::Create(swapped, off);
   auto b = Navigator::Create(swapped, on_short);
@@ -201,7 +196,7 @@ TEST_P(NavigatorFamilies, InitialLocalizationScoresTheWholeRouteWhenTheShortlist
   EXPECT_LT(most_misled, threshold);
 }
 
-// MI routes localize by the key images' ORB points (LocalizationOptions::mi_initial_points):
+// MI routes localize by the key images' ORB points (LocalizationTuning::mi_initial_points):
 // a walker hides part of the view. With the left 40 % of each view covered by a dark figure,
 // every frame between two key images still localizes to them (or a neighbouring pair) by points;
 // the key image's own view localizes to it; a view with nothing to match (uniform) is scored by
@@ -211,7 +206,7 @@ TEST(Navigator, MiLocalizesByPointsAndByMiWhereThePointsShareTooFew) {
   const auto route = Load(t.map);
   ASSERT_TRUE(route);
   NavigatorOptions by_points, by_mi;
-  by_mi.localization.mi_initial_points = false;
+  by_mi.tuning.localization.mi_initial_points = false;
   auto points = Navigator::Create(route, by_points);
   auto mi = Navigator::Create(route, by_mi);
   ASSERT_TRUE(points.ok() && mi.ok());
@@ -260,9 +255,9 @@ TEST(Navigator, RouteOptionsLoadMiPointsOnlyWhereLocalizationUsesThem) {
   ro.max_orb = 321;
   NavigatorOptions o;
   EXPECT_TRUE(RouteOptionsFor(ro, o).mi_points);
-  o.localization.mi_initial_points = false;
+  o.tuning.localization.mi_initial_points = false;
   EXPECT_FALSE(RouteOptionsFor(ro, o).mi_points);
-  o.localization.mi_initial_points = true;
+  o.tuning.localization.mi_initial_points = true;
   ro.mi_points = false;  // the caller's own choice stands
   EXPECT_FALSE(RouteOptionsFor(ro, o).mi_points);
   const NavRouteOptions out = RouteOptionsFor(ro, o);
@@ -505,7 +500,7 @@ TEST(Navigator, MiSwitchesWaitForTheOdometry) {
   ASSERT_TRUE(route);
   ASSERT_GE(route->keys.size(), 5u);
   NavigatorOptions options;
-  options.localization.expansion_gain = 0;
+  options.tuning.mi.place_gain = 0;
   auto nav = Navigator::Create(route, options);
   ASSERT_TRUE(nav.ok());
   // Teach frames with their odometry until the first switch (the gate is not armed after the
@@ -611,14 +606,14 @@ TEST(Navigator, LinesPointsEdgeFractionFollowsTheTeachFrames) {
 }
 
 // A pair of corners of I_P and I_N met in the view counts for the corners' place only where it
-// fits the edge's epipolar geometry (LocalizationOptions::corner_pair_epipolar_px). On the teach
+// fits the edge's epipolar geometry (PlaceTuning::corner_pair_epipolar_px). On the teach
 // frames, without the view's light change, the true pairs fit it: within 4 px the place is
 // measured about as often as without the check, and as well; no pair fits within 0.01 px, and
 // only the lines measure it then.
 TEST(Navigator, LinesPointsCornerPairsFitTheEdgesEpipolarGeometry) {
   auto errors = [](double px) {
     NavigatorOptions o;
-    o.localization.corner_pair_epipolar_px = px;
+    o.tuning.place.corner_pair_epipolar_px = px;
     return EdgeFractionErrors(KeyFamily::kLinesPoints, ShortRoomAtCiRate(), false, o);
   };
   const std::vector<double> off = errors(0.0), within4 = errors(4.0), within001 = errors(0.01);
@@ -629,26 +624,6 @@ TEST(Navigator, LinesPointsCornerPairsFitTheEdgesEpipolarGeometry) {
   ASSERT_FALSE(within4.empty());
   EXPECT_LT(within4[within4.size() / 2], 0.02);
   EXPECT_LT(within001.size(), off.size() / 4);
-}
-
-// The corners' place from pairs of fewer scene points than corner_place_min_corners is not
-// taken. On the teach frames the pairs are many: 6 keeps the measures (103 of 103, as well);
-// with 1000 only the lines measure the place.
-TEST(Navigator, LinesPointsCornerPlaceNeedsEnoughCorners) {
-  auto errors = [](int n) {
-    NavigatorOptions o;
-    o.localization.corner_place_min_corners = n;
-    return EdgeFractionErrors(KeyFamily::kLinesPoints, ShortRoomAtCiRate(), false, o);
-  };
-  const std::vector<double> any = errors(0), six = errors(6), many = errors(1000);
-  std::printf("place measures: %zu from any corners, %zu from 6 or more (median %.4f m), %zu from 1000\n", any.size(),
-              six.size(), six.empty() ? -1.0 : six[six.size() / 2], many.size());
-  ASSERT_GE(any.size(), 20u);
-  EXPECT_LE(six.size(), any.size());
-  EXPECT_GT(six.size(), many.size());
-  ASSERT_FALSE(six.empty());
-  EXPECT_LT(six[six.size() / 2], 0.02);
-  EXPECT_LT(many.size(), any.size() / 4);
 }
 
 // The place the navigator keeps against the teach frames' truth after the odometry slips: from
@@ -695,7 +670,7 @@ std::vector<double> PlaceErrorsAfterASlip(const NavigatorOptions& o, double slip
 TEST(Navigator, LinesPointsPlaceRecoversFromAnOdometrySlip) {
   auto late_errors = [](int votes) {
     NavigatorOptions o;
-    o.localization.place_recover_votes = votes;
+    o.tuning.place.place_recover_votes = votes;
     int64_t slip_at = 0;
     std::vector<double> e = PlaceErrorsAfterASlip(o, 0.25, slip_at);
     EXPECT_GT(e.size(), 40u);
@@ -720,8 +695,7 @@ TEST(Navigator, LinesPointsPlaceRecoversFromAnOdometrySlip) {
 // The points' law (7.6) on the teach frames of the room's first turn against the true rotation
 // it should turn by, w_N (theta_N - theta) + w_NN (theta_NN - theta) (lambda 1, the teach run's
 // headings): |omega_points - that| per frame where the rotation is over 0.06 rad, sorted.
-std::vector<double> PointsLawErrorsInTurns(bool predict_key_rotation, bool view_key_rotation = false,
-                                           double turned_first_track_rad = 0) {
+std::vector<double> PointsLawErrorsInTurns(double turned_first_track_rad) {
   const testing::TeachSpec spec = ShortRoomAtCiRate();
   std::vector<double> error;
   const auto t = testing::MakeTeachMap(spec, KeyFamily::kLinesPoints);
@@ -729,9 +703,7 @@ std::vector<double> PointsLawErrorsInTurns(bool predict_key_rotation, bool view_
   EXPECT_TRUE(route);
   if (!route) return error;
   NavigatorOptions o;
-  o.localization.predict_key_rotation = predict_key_rotation;
-  o.localization.view_key_rotation = view_key_rotation;
-  o.weighted_turned_first_track_rad = turned_first_track_rad;  // the law is the weighted one
+  o.tuning.lines_points_weighted.turned_first_track_rad = turned_first_track_rad;  // the law is the weighted one
   auto nav = Navigator::Create(route, o);
   EXPECT_TRUE(nav.ok());
   if (!nav.ok()) return error;
@@ -752,49 +724,38 @@ std::vector<double> PointsLawErrorsInTurns(bool predict_key_rotation, bool view_
 // Lines + points: from no motion KLT loses the corners of a key image turned from the view
 // further than its pyramid reaches and keeps some stuck at no motion, which the essential
 // matrix's RANSAC cannot tell from a pure translation: in turns the points' law sees little of
-// the rotation (on the first frame after a switch it reads about 0). Started where the taught
-// rotation puts them (predict_key_rotation), or the rotation the images' shift shows
-// (view_key_rotation), more of the tracks follow the turn; so they do where the first track is
-// made from both and each corner keeps the better match (the weighted law's default,
-// NavigatorOptions::weighted_turned_first_track_rad).
-TEST(Navigator, LinesPointsKeyRotationPredictionLetsThePointsLawSeeTurns) {
-  const std::vector<double> off = PointsLawErrorsInTurns(false), on = PointsLawErrorsInTurns(true);
-  const std::vector<double> view = PointsLawErrorsInTurns(false, true);
+// the rotation (on the first frame after a switch it reads about 0). Where the first track is made
+// from no motion and from where the images' shift puts the corners, each corner keeping the
+// better match (the weighted law's NavProfile::turned_first_track_rad), more of the tracks follow
+// the turn.
+TEST(Navigator, LinesPointsTurnedFirstTracksLetThePointsLawSeeTurns) {
+  const std::vector<double> off = PointsLawErrorsInTurns(0);
   const std::vector<double> turned =
-      PointsLawErrorsInTurns(false, false, NavigatorOptions{}.weighted_turned_first_track_rad);
+      PointsLawErrorsInTurns(NavigatorOptions{}.tuning.lines_points_weighted.turned_first_track_rad);
   const auto within = [](const std::vector<double>& e) {
     return double(std::count_if(e.begin(), e.end(), [](double x) { return x < 0.03; })) / double(std::max<size_t>(e.size(), 1));
   };
-  const auto median = [](const std::vector<double>& e) { return e.empty() ? -1.0 : e[e.size() / 2]; };
   const auto mean = [](const std::vector<double>& e) {
     return e.empty() ? -1.0 : std::accumulate(e.begin(), e.end(), 0.0) / double(e.size());
   };
-  std::printf("points' law in turns within 0.03 rad/s of the rotation: %.2f of %zu frames from no motion (median "
-              "off by %.4f), %.2f of %zu with the taught rotation (%.4f), %.2f of %zu with the images' shift (%.4f), "
-              "%.2f of %zu from both, the better match kept (%.4f; mean %.4f, from no motion %.4f)\n",
-              within(off), off.size(), median(off), within(on), on.size(), median(on), within(view), view.size(),
-              median(view), within(turned), turned.size(), median(turned), mean(turned), mean(off));
+  std::printf("points' law in turns within 0.03 rad/s of the rotation: %.2f of %zu frames from no motion (mean off "
+              "by %.4f), %.2f of %zu from both, the better match kept (mean %.4f)\n",
+              within(off), off.size(), mean(off), within(turned), turned.size(), mean(turned));
   ASSERT_GE(off.size(), 10u);
-  ASSERT_GE(on.size(), 10u);
-  ASSERT_GE(view.size(), 10u);
   EXPECT_LT(within(off), 0.15);
-  EXPECT_GT(within(on), 0.3);
-  EXPECT_LT(median(on), median(off));
-  EXPECT_GT(within(view), 0.3);
-  EXPECT_LT(median(view), median(off));
   // From both, half of the frames are within 0.03 rad/s and the others as far off as from no
-  // motion (0.07-0.11 rad/s): the median is not lower, the mean is.
+  // motion (0.07-0.11 rad/s): the mean is lower.
   ASSERT_GE(turned.size(), 10u);
   EXPECT_GT(within(turned), 0.3);
   EXPECT_LT(mean(turned), mean(off));
 }
 
 // MI maps keep no lines: the zoom of the view towards I_P and I_N (RegisterMiZoom; by default,
-// LocalizationOptions::mi_place_both_keys) or towards I_N against the zoom of the edge itself,
+// PlaceTuning::mi_place_both_keys) or towards I_N against the zoom of the edge itself,
 // on the edges where it is measured (straight ones) and kept (the gate).
 TEST(Navigator, MiEdgeFractionFollowsTheTeachFrames) {
   NavigatorOptions next_only;
-  next_only.localization.mi_place_both_keys = false;
+  next_only.tuning.place.mi_place_both_keys = false;
   const std::vector<double> both = EdgeFractionErrors(KeyFamily::kMi);
   const std::vector<double> next = EdgeFractionErrors(KeyFamily::kMi, ShortRoom(), false, next_only);
   // The sorted errors' element at q of their count (the indices the test held before both estimates).
@@ -916,7 +877,7 @@ TEST(Navigator, MiFinishesTheLastMetreOnOdometryWhenTheViewSaysNothing) {
   // Lost after 0.4 s of collapse: shorter than the time between two switches on the short room's
   // last edges (each switch restarts the count), as on the full-size corridor's 0.48 m edges.
   NavigatorOptions options;
-  options.localization.lost_seconds = 0.4;
+  options.settings.lost_seconds = 0.4;
   auto nav = Navigator::Create(route, options);
   ASSERT_TRUE(nav.ok());
   const int64_t last = route->keys.back().frame_index;
@@ -993,12 +954,12 @@ void ExpectFurtherIntoTheTurn(const NavigatorOptions& a, const NavigatorOptions&
 // the edge is known).
 TEST(Navigator, LeadCompensationTakesOutTheLawsLookAheadInTurns) {
   NavigatorOptions off, on;
-  off.lead_lines = {0.0, 0.0};
-  on.lead_lines = {1.0, 0.0};
+  off.tuning.lines.lead = {0.0, 0.0};
+  on.tuning.lines.lead = {1.0, 0.0};
   ExpectFurtherIntoTheTurn(on, off);
 }
 
-// MI takes its law's look-ahead out (NavigatorOptions::lead_mi) only where the view registers
+// MI takes its law's look-ahead out (NavProfile::lead of the MI profile) only where the view registers
 // with I_N (normalized MI 0.5 or more) and the place is known: over the short room's teach
 // frames, with the left 60 % of every other view hidden (MI falls below 0.5 there), the lead is
 // taken out on some frames and never where MI with I_N is below 0.5.
@@ -1007,8 +968,8 @@ TEST(Navigator, MiTakesItsLookAheadOutOnlyWhereTheViewRegisters) {
   const auto route = Load(t.map);
   ASSERT_TRUE(route);
   NavigatorOptions o;
-  o.lead_mi = {0.5, 0.0};
-  o.lead_mi_halfway = 0;  // the place not known: Navigator.MiTakesItsLookAheadOutWhereItsPlaceIsNotKnown
+  o.tuning.mi.lead = {0.5, 0.0};
+  o.tuning.mi.lead_halfway = 0;  // the place not known: Navigator.MiTakesItsLookAheadOutWhereItsPlaceIsNotKnown
   auto nav = Navigator::Create(route, o);
   ASSERT_TRUE(nav.ok());
   int with_lead = 0, low_known = 0;
@@ -1036,9 +997,9 @@ TEST(Navigator, MiTakesItsLookAheadOutOnlyWhereTheViewRegisters) {
   EXPECT_GT(low_known, 5);
 }
 
-// Where MI's place is not known, NavigatorOptions::lead_mi_halfway takes its law's look-ahead out
+// Where MI's place is not known, NavProfile::lead_halfway (MI) takes its law's look-ahead out
 // at the place its rule implies (half the edge plus the odometry since the switch). Over the
-// short room's MI teach frames with the zoom's place off (expansion_gain 0: the place is never
+// short room's MI teach frames with the zoom's place off (place_gain 0: the place is never
 // known), the law with it turns less into the turn on most turning frames it changes (34 of 53:
 // where the implied place is past I_N's near a turn's end, the taught heading there is past I_N's
 // and the look-ahead is the other way). It changes only frames in turns (the curvature the
@@ -1046,9 +1007,9 @@ TEST(Navigator, MiTakesItsLookAheadOutOnlyWhereTheViewRegisters) {
 // registers with I_N (normalized MI 0.5 or more), and none on the straights.
 TEST(Navigator, MiTakesItsLookAheadOutWhereItsPlaceIsNotKnown) {
   NavigatorOptions off, on;
-  off.localization.expansion_gain = on.localization.expansion_gain = 0;
-  off.lead_mi_halfway = 0;
-  on.lead_mi_halfway = 0.5;
+  off.tuning.mi.place_gain = on.tuning.mi.place_gain = 0;
+  off.tuning.mi.lead_halfway = 0;
+  on.tuning.mi.lead_halfway = 0.5;
   const auto [turning, into_turn] = IntoTheTurn(on, off, KeyFamily::kMi);
   std::printf("the law without it turns further into the turn on %d of %d turning frames\n", into_turn, turning);
   ASSERT_GE(turning, 10);
@@ -1090,8 +1051,8 @@ TEST(Navigator, MiTakesItsLookAheadOutWhereItsPlaceIsNotKnown) {
 // turns further into the turn on nearly every turning frame.
 TEST(Navigator, LeadAimTurnsWithThePathAhead) {
   NavigatorOptions here, ahead;
-  here.lead_lines = {1.0, 0.0};
-  ahead.lead_lines = {1.0, 0.1};
+  here.tuning.lines.lead = {1.0, 0.0};
+  ahead.tuning.lines.lead = {1.0, 0.1};
   ExpectFurtherIntoTheTurn(here, ahead);
 }
 
@@ -1104,7 +1065,7 @@ TEST(Navigator, StepReportsTheLawsTermsAndThePlace) {
   const auto route = Load(t.map);
   ASSERT_TRUE(route);
   NavigatorOptions o;
-  o.law = CombineLaw::kWeighted;
+  o.settings.law = CombineLaw::kWeighted;
   auto nav = Navigator::Create(route, o);
   ASSERT_TRUE(nav.ok());
   int both = 0, with_lead = 0, known = 0, moved = 0, measured = 0;
@@ -1163,15 +1124,15 @@ std::vector<std::pair<std::string, int>> SwitchRules(const NavigatorOptions& o) 
 }
 
 // Where the place along the edge is known, an image rule waits while the place is more than
-// (1 - veto) of the edge and 3 cm short of I_N. Lines + points weighted takes its own veto
-// (NavigatorOptions::weighted_expansion_veto): over the teach frames, with it at 1 the image
-// rules are held back on frames where with it at 0 (no veto) they hold; least squares keeps
-// LocalizationOptions::expansion_veto whatever the weighted veto is.
+// (1 - veto) of the edge and 3 cm short of I_N. Each (family, law) profile has its own veto
+// (NavProfile::expansion_veto): over the teach frames, with the weighted law's at 1 the image
+// rules are held back on frames where with it at 0 (no veto) they hold; least squares keeps its
+// own whatever the weighted law's is.
 TEST(Navigator, TheWeightedLawTakesItsOwnVeto) {
   NavigatorOptions strict, none;
-  strict.law = none.law = CombineLaw::kWeighted;
-  strict.weighted_expansion_veto = 1.0;
-  none.weighted_expansion_veto = 0.0;
+  strict.settings.law = none.settings.law = CombineLaw::kWeighted;
+  strict.tuning.lines_points_weighted.expansion_veto = 1.0;
+  none.tuning.lines_points_weighted.expansion_veto = 0.0;
   const auto s = SwitchRules(strict);
   const auto n = SwitchRules(none);
   ASSERT_GT(s.size(), 100u);
@@ -1182,7 +1143,7 @@ TEST(Navigator, TheWeightedLawTakesItsOwnVeto) {
     held += image_rule && s[i].first.empty() && s[i].second == n[i].second;
   }
   EXPECT_GT(held, 0);
-  strict.law = none.law = CombineLaw::kLeastSquares;
+  strict.settings.law = none.settings.law = CombineLaw::kLeastSquares;
   EXPECT_EQ(SwitchRules(strict), SwitchRules(none));
 }
 
@@ -1224,8 +1185,8 @@ TEST(Navigator, KeyImagesOfAPlainWallDoNotMakeABlankViewLost) {
   EXPECT_FALSE(lost_within(plain));
 }
 
-// The place-along-the-edge options out of range are refused, naming the option.
-TEST(Navigator, RefusesExpansionOptionsOutOfRange) {
+// Options out of range are refused, naming the option (and the profile).
+TEST(Navigator, RefusesOptionsOutOfRange) {
   EXPECT_TRUE(NavigatorOptions{}.Validate().ok());
   auto refused = [](const NavigatorOptions& o, const std::string& name) {
     const Status s = o.Validate();
@@ -1233,65 +1194,68 @@ TEST(Navigator, RefusesExpansionOptionsOutOfRange) {
     EXPECT_NE(s.message().find(name), std::string::npos) << s.message();
   };
   NavigatorOptions o;
-  o.lead_lines.fraction = 1.5;
-  refused(o, "lead_lines.fraction");
+  o.tuning.lines.lead.fraction = 1.5;
+  refused(o, "lines.lead.fraction");
   o = {};
-  o.lead_lines_points.aim_m = -0.1;
-  refused(o, "lead_lines_points.aim_m");
+  o.tuning.lines_points_least_squares.lead.aim_m = -0.1;
+  refused(o, "lines_points_least_squares.lead.aim_m");
   o = {};
-  o.localization.expansion_gain = -0.1;
-  refused(o, "expansion_gain");
+  o.tuning.mi.place_gain = -0.1;
+  refused(o, "mi.place_gain");
   o = {};
-  o.localization.expansion_veto = 2;
-  refused(o, "expansion_veto");
+  o.tuning.lines.expansion_veto = 2;
+  refused(o, "lines.expansion_veto");
   o = {};
-  o.weighted_expansion_veto = -0.1;
-  refused(o, "weighted_expansion_veto");
+  o.tuning.lines_points_weighted.expansion_veto = -0.1;
+  refused(o, "lines_points_weighted.expansion_veto");
   o = {};
-  o.localization.expansion_trust_m = -1;
-  refused(o, "expansion_trust_m");
+  o.tuning.lines.place_trust_m = -1;
+  refused(o, "place_trust_m");
   o = {};
-  o.localization.mi_higher_floor = 1.2;
+  o.tuning.switching.mi_higher_floor = 1.2;
   refused(o, "mi_higher_floor");
   o = {};
-  o.localization.corner_pair_epipolar_px = -1;
+  o.tuning.place.corner_pair_epipolar_px = -1;
   refused(o, "corner_pair_epipolar_px");
   o = {};
-  o.localization.corner_place_min_corners = -1;
-  refused(o, "corner_place_min_corners");
-  o = {};
-  o.localization.place_recover_votes = -1;
+  o.tuning.place.place_recover_votes = -1;
   refused(o, "place_recover_votes");
   o = {};
-  o.localization.mi_expansion_gain = 0;
-  refused(o, "mi_expansion_gain");
+  o.tuning.mi.lead_halfway = -0.5;
+  refused(o, "mi.lead_halfway");
   o = {};
-  o.lead_mi_halfway = -0.5;
-  refused(o, "lead_mi_halfway");
-  o = {};
-  o.localization.view_rotation_min_response = 1;
+  o.tuning.place.view_rotation_min_response = 1;
   refused(o, "view_rotation_min_response");
   o = {};
-  o.localization.turned_first_track_rad = -0.1;
+  o.tuning.lines_points_least_squares.turned_first_track_rad = -0.1;
   refused(o, "turned_first_track_rad");
   o = {};
-  o.weighted_turned_first_track_rad = std::nan("");
-  refused(o, "weighted_turned_first_track_rad");
+  o.tuning.lines_points_weighted.turned_first_track_rad = std::nan("");
+  refused(o, "lines_points_weighted.turned_first_track_rad");
   o = {};
-  o.weighted_nn_line_cap = -1;
-  refused(o, "weighted_nn_line_cap");
+  o.tuning.lines_points_weighted.nn_line_cap = -1;
+  refused(o, "lines_points_weighted.nn_line_cap");
   o = {};
-  o.weights.nn_line_cap = std::nan("");
-  refused(o, "nn_line_cap");
+  o.tuning.lines.nn_line_cap = std::nan("");
+  refused(o, "lines.nn_line_cap");
   o = {};
-  o.localization.view_ahead_window = -1;
+  o.tuning.progress.view_ahead_window = -1;
   refused(o, "view_ahead_window");
   o = {};
-  o.localization.view_ahead_fraction = 1.5;
+  o.tuning.progress.view_ahead_fraction = 1.5;
   refused(o, "view_ahead_fraction");
   o = {};
-  o.localization.view_ahead_ratio = 0.5;
+  o.tuning.progress.view_ahead_ratio = 0.5;
   refused(o, "view_ahead_ratio");
+  o = {};
+  o.settings.gain = 0;
+  refused(o, "gain");
+  o = {};
+  o.settings.lost_seconds = 0;
+  refused(o, "lost_seconds");
+  o = {};
+  o.settings.max_omega = std::nan("");
+  refused(o, "max_omega");
 }
 
 TEST(Navigator, RefusesAWrongSizedImageAndAMissingRoute) {

@@ -198,7 +198,7 @@ Follow FollowOf(const ReplayResult& r, const std::vector<int64_t>& keys, const s
 // Frames far apart and no odometry (a recording replayed at a quarter of its teach rate; the
 // lines map's key images are 4-11 frames apart, 6 at the median): the image rules switch one key
 // image per switch_frames frames, slower than the views pass the key images, and only the
-// view-ahead rule (LocalizationOptions::view_ahead_window) keeps up. (The lines + points map of
+// view-ahead rule (ProgressTuning::view_ahead_window) keeps up. (The lines + points map of
 // these 80 frames has 8 key images, 12 frames apart: replayed at every 4th frame the image rules
 // keep up, at every 10th there are 8 frames to replay. The office test below replays it.)
 TEST(ReplayTeachLines, FramesFarApartWithoutOdometryFollowTheKeyImages) {
@@ -221,13 +221,13 @@ TEST(ReplayTeachLines, FramesFarApartWithoutOdometryFollowTheKeyImages) {
     o.route = "teach";
     o.images_dir = dir;
     o.fps = 7.5 / every;
-    o.navigator.localization.view_ahead_window = window;
+    o.navigator.tuning.progress.view_ahead_window = window;
     auto r = RunReplay(o);
     EXPECT_TRUE(r.ok()) << r.status().ToString();
     return r.ok() ? *r : ReplayResult{};
   };
   auto teach_frame = [&](int64_t i) { return double(i * every); };
-  const ReplayResult on = replay(LocalizationOptions{}.view_ahead_window);
+  const ReplayResult on = replay(ProgressTuning{}.view_ahead_window);
   const ReplayResult off = replay(0);
   ASSERT_EQ(on.frames.size(), size_t((kMapFrames + every - 1) / every));
   const Follow a = FollowOf(on, keys, teach_frame), b = FollowOf(off, keys, teach_frame);

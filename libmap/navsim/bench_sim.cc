@@ -305,7 +305,7 @@ StatusOr<nlohmann::json> RunBenchSim(const BenchSimOptions& o, const BenchSimPro
             so.route = "teach";
             so.world_file = world_file;
             so.navigator = o.navigator;
-            so.navigator.law = law.law;
+            so.navigator.settings.law = law.law;
             if (fraction > 0) so.start_at = fraction * maps.path_length_m;
             so.seed = seed;
             so.light_gain = condition.light_gain;

@@ -128,7 +128,7 @@ void BM_NavigatorStep(benchmark::State& state) {
     return;
   }
   NavigatorOptions options;
-  options.law = law;
+  options.settings.law = law;
   std::vector<double> ms;
   double wall = 0, cpu = 0;
   int switches = 0;

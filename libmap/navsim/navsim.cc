@@ -432,9 +432,10 @@ StatusOr<SimRunSummary> RunNavSim(const SimRunOptions& o, const SimRunProgressFn
   summary.world = world.name;
   summary.route = route->name;
   summary.features = KeyFamilyName(route->family);
-  summary.law = CombineLawName(o.navigator.law);
+  summary.law = CombineLawName(o.navigator.settings.law);
   const double max_seconds =
-      o.max_seconds > 0 ? o.max_seconds : std::max(60.0, 3.0 * taught_length / o.navigator.velocity.v_turn);
+      o.max_seconds > 0 ? o.max_seconds
+                        : std::max(60.0, 3.0 * taught_length / o.navigator.settings.turn_speed);
   const uint64_t noise_seed = sim::HashMix(o.seed ^ 0x4E415653494Dull);  // not the teach run's noise
   const double half_fov = std::atan2(0.5 * route->camera.width, route->camera.fx);
   std::vector<double> lateral, ms, place;

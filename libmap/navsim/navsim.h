@@ -28,7 +28,7 @@ struct SimRunOptions {
   std::string route;
   std::filesystem::path world_file;
   NavRouteOptions route_options;       // route_options.family: --features (default: mapped family)
-  NavigatorOptions navigator;          // --law goes to navigator.law
+  NavigatorOptions navigator;          // --law goes to navigator.settings.law
   std::optional<double> start_at;      // m along the taught path (ground truth) to start from
   std::optional<Pose2> start_pose;     // world frame; exclusive with start_at; neither: the teach start
   uint64_t seed = 0;                   // odometry, image noise, occluder placement
@@ -202,7 +202,7 @@ struct BenchSimOptions {
   // otherwise they are made again. Maps made by an older vmap whose key selection differs are
   // not detected: leave this off after such a change.
   bool reuse_teach = false;
-  NavigatorOptions navigator;        // navigator.law is overridden per row
+  NavigatorOptions navigator;        // navigator.settings.law is overridden per row
   Status Validate() const;
 };
 

@@ -397,7 +397,7 @@ TEST_P(ClosedLoop, RepeatsTheTaughtPath) {
   o.map_path = map->map;
   o.route = "teach";
   o.world_file = WorldFile(c.world);
-  o.navigator.law = c.law;
+  o.navigator.settings.law = c.law;
   if (c.start_fraction > 0) o.start_at = c.start_fraction * maps.path_length_m;
   o.seed = c.seed;
   o.light_gain = c.light_gain;
@@ -405,7 +405,7 @@ TEST_P(ClosedLoop, RepeatsTheTaughtPath) {
   o.fps = kTeachFps;
   // Time enough to drive the rest of the path at the turning speed; a run going astray ends
   // there instead of at RunNavSim's default (3 times that).
-  o.max_seconds = (1.0 - c.start_fraction) * maps.path_length_m / o.navigator.velocity.v_turn + 20.0;
+  o.max_seconds = (1.0 - c.start_fraction) * maps.path_length_m / o.navigator.settings.turn_speed + 20.0;
   o.report_path = dir / "RUN.json";
   auto r = RunNavSim(o);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
@@ -493,28 +493,10 @@ INSTANTIATE_TEST_SUITE_P(
                       LoopCase{"room_corridor", KeyFamily::kMi, CombineLaw::kWeighted, 0.3, 1.3, 22}),
     CaseName);
 
-// Known failures: none since 2026-12-21 17:00. The last, room lines + points weighted seed 34
-// (30 %, light 0.7), ran 5.5 cm wide until the weighted law's stricter veto
-// (NavigatorOptions::weighted_expansion_veto; 0.8 cm now, in Worlds above). A case that misses
-// the target is kept here, not loosened, with its figures (run with
-// --gtest_also_run_disabled_tests), in an INSTANTIATE_TEST_SUITE_P(DISABLED_KnownFailures,
-// ClosedLoop, ...). Measured on this machine, p95 of the lateral error: in `room` lines + points
-// weighted passes on all five seeds (2, 31, 32, 33, 34: 2.0, 1.5, 1.2, 2.4, 0.8 cm, in CI, on
-// 24 December 16:05 with an I_NN line bounded to twice an I_N line's weight in its lines term,
-// NavigatorOptions::weighted_nn_line_cap; 2.6, 1.5, 1.2, 2.4, 0.8 before it, on 24 December
-// 13:00 with its corners first tracked from the view's turn as well,
-// NavigatorOptions::weighted_turned_first_track_rad; 3.0, 4.0, 3.1, 3.7, 3.5 before it, on
-// 21 December 21:50 with corner pairs checked against the edge's epipolar geometry; 2.6, 3.1,
-// 3.1, 3.2, 2.9 before it; with the 0.75 veto 2.6, 4.1, 4.3, 3.2, 5.5; the same on 23 December
-// 23:20), least squares on all five (2.7-4.5 cm, in CI, on 23 December 23:20, the same without
-// LocalizationOptions::place_recover_votes; 1.2-2.6 on 21 December 21:50, 1.3-2.7 before). MI in
-// `room` passes on all five seeds, 4 and 31-34 (2.4, 4.2, 4.6, 5.4, 5.1 cm, on 24 December 10:00
-// with the zoom's place taken towards both key images, LocalizationOptions::mi_place_both_keys;
-// 2.4, 3.6, 4.0, 5.4, 4.9 without it; seed 4 was lost until "MI higher" needed MI with I_NN of
-// 0.225, 13 December 23:55). room_corridor MI passes on all seven seeds (12, 21, 22, 31-34: 3.7,
-// 8.7, 5.2, 3.4, 1.4, 2.9, 6.4 cm; 3.6, 8.7, 4.9, 2.5, 1.4, 2.9, 6.1 without it). Corridor MI
-// passes on seeds 8 and 22 (0.7, 1.8 cm, the same without it). The history of these figures is
-// in docs/navigation-journal.md.
+// Known failures: none. A case that misses the target is kept here, not loosened, with its
+// figures (run with --gtest_also_run_disabled_tests), in an
+// INSTANTIATE_TEST_SUITE_P(DISABLED_KnownFailures, ClosedLoop, ...). The cases' figures are in
+// docs/results.md, their history in docs/navigation-journal.md.
 
 // More seeds for evaluating a change of the navigation core (not run in CI; about 6 minutes on two
 // cores with GTEST_TOTAL_SHARDS=2): the two worlds with turns, every family and law, seeds 31-34,

@@ -1,0 +1,38 @@
+# Run as: cmake -DNAVD=path/to/navd -DSOURCE_DIR=repo -P NavdConfigDocs.cmake (the target
+# navd-config-docs). Writes `navd config --example` to navd/navd.example.yaml and `navd config
+# --reference` between the CONFIG KEYS markers of docs/configuration.md, leaving the rest of that
+# file as it is (where the markers are missing they are appended, with the reference). config_test
+# checks that both files are this output.
+execute_process(COMMAND ${NAVD} config --example OUTPUT_VARIABLE example RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "${NAVD} config --example failed (${rc})")
+endif()
+file(WRITE ${SOURCE_DIR}/navd/navd.example.yaml "${example}")
+
+execute_process(COMMAND ${NAVD} config --reference OUTPUT_VARIABLE reference RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "${NAVD} config --reference failed (${rc})")
+endif()
+set(doc_file ${SOURCE_DIR}/docs/configuration.md)
+set(begin "<!-- BEGIN CONFIG KEYS -->\n")
+set(end "<!-- END CONFIG KEYS -->")
+set(doc "")
+if(EXISTS ${doc_file})
+  file(READ ${doc_file} doc)
+endif()
+string(FIND "${doc}" "${begin}" b)
+set(e -1)
+if(NOT b EQUAL -1)
+  string(LENGTH "${begin}" n)
+  math(EXPR start "${b} + ${n}")
+  string(SUBSTRING "${doc}" 0 ${start} head)
+  string(SUBSTRING "${doc}" ${start} -1 rest)
+  string(FIND "${rest}" "${end}" e)
+endif()
+if(e EQUAL -1)
+  string(APPEND doc "\n${begin}${reference}${end}\n")
+else()
+  string(SUBSTRING "${rest}" ${e} -1 tail)
+  set(doc "${head}${reference}${tail}")
+endif()
+file(WRITE ${doc_file} "${doc}")
