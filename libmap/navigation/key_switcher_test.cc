@@ -46,12 +46,6 @@ ViewMeasure Two(int nn, int n, int p) {
   m.two_p = p;
   return m;
 }
-ViewMeasure Mi(double n, double nn) {
-  ViewMeasure m;
-  m.mi_n = n;
-  m.mi_nn = nn;
-  return m;
-}
 
 TEST(KeySwitcherTest, ThreeViewNeedsMarginAndMinimum) {
   Fixture f;
@@ -105,13 +99,13 @@ TEST(KeySwitcherTest, AheadReplacesThreeViewWhereThePoseIsKnown) {
 TEST(KeySwitcherTest, MiHigherWithItsFloor) {
   Fixture f(KeyFamily::kMi);
   ASSERT_DOUBLE_EQ(f.tuning.switching.mi_higher_floor, 0.225);
-  EXPECT_EQ(f.sw.Criterion(Mi(0.4, 0.5), 1), SwitchRule::kMiHigher);
-  EXPECT_EQ(f.sw.Criterion(Mi(0.5, 0.4), 1), SwitchRule::kNone);
-  EXPECT_EQ(f.sw.Criterion(Mi(0.2, 0.23), 1), SwitchRule::kMiHigher);
-  EXPECT_EQ(f.sw.Criterion(Mi(0.18, 0.22), 1), SwitchRule::kNone);  // I_NN under the floor: noise
-  EXPECT_EQ(f.sw.Criterion(Mi(0.4, 0.5), 4), SwitchRule::kNone);    // no I_NN
+  EXPECT_EQ(f.sw.Criterion(units::MiMeasure(0.4, 0.5), 1), SwitchRule::kMiHigher);
+  EXPECT_EQ(f.sw.Criterion(units::MiMeasure(0.5, 0.4), 1), SwitchRule::kNone);
+  EXPECT_EQ(f.sw.Criterion(units::MiMeasure(0.2, 0.23), 1), SwitchRule::kMiHigher);
+  EXPECT_EQ(f.sw.Criterion(units::MiMeasure(0.18, 0.22), 1), SwitchRule::kNone);  // I_NN under the floor: noise
+  EXPECT_EQ(f.sw.Criterion(units::MiMeasure(0.4, 0.5), 4), SwitchRule::kNone);    // no I_NN
   // MI ignores the line counts.
-  ViewMeasure m = Mi(0.5, 0.4);
+  ViewMeasure m = units::MiMeasure(0.5, 0.4);
   m.three_next = 100;
   m.two_nn = 100;
   EXPECT_EQ(f.sw.Criterion(m, 1), SwitchRule::kNone);
@@ -119,22 +113,22 @@ TEST(KeySwitcherTest, MiHigherWithItsFloor) {
 
 TEST(KeySwitcherTest, MiLowNotTwiceInARow) {
   Fixture f(KeyFamily::kMi);
-  EXPECT_EQ(f.sw.Criterion(Mi(0.1, 0.12), 1), SwitchRule::kMiLow);   // both under epsilon 0.15
-  EXPECT_EQ(f.sw.Criterion(Mi(0.16, 0.12), 1), SwitchRule::kNone);
-  EXPECT_EQ(f.sw.Criterion(Mi(0.1, 0.16), 1), SwitchRule::kNone);
+  EXPECT_EQ(f.sw.Criterion(units::MiMeasure(0.1, 0.12), 1), SwitchRule::kMiLow);   // both under epsilon 0.15
+  EXPECT_EQ(f.sw.Criterion(units::MiMeasure(0.16, 0.12), 1), SwitchRule::kNone);
+  EXPECT_EQ(f.sw.Criterion(units::MiMeasure(0.1, 0.16), 1), SwitchRule::kNone);
   f.sw.Switched(SwitchRule::kMiLow);
   f.sw.Entered(true);
-  EXPECT_EQ(f.sw.Criterion(Mi(0.1, 0.12), 2), SwitchRule::kNone);  // right after one: lost, not further
-  EXPECT_EQ(f.sw.Criterion(Mi(0.3, 0.4), 2), SwitchRule::kMiHigher);
+  EXPECT_EQ(f.sw.Criterion(units::MiMeasure(0.1, 0.12), 2), SwitchRule::kNone);  // right after one: lost, not further
+  EXPECT_EQ(f.sw.Criterion(units::MiMeasure(0.3, 0.4), 2), SwitchRule::kMiHigher);
   f.sw.Switched(SwitchRule::kMiHigher);  // another rule's switch allows it again
   f.sw.Entered(true);
-  EXPECT_EQ(f.sw.Criterion(Mi(0.1, 0.12), 3), SwitchRule::kMiLow);
+  EXPECT_EQ(f.sw.Criterion(units::MiMeasure(0.1, 0.12), 3), SwitchRule::kMiLow);
   f.sw.Switched(SwitchRule::kMiLow);
   f.sw.Entered(false);  // a localization does too
-  EXPECT_EQ(f.sw.Criterion(Mi(0.1, 0.12), 3), SwitchRule::kMiLow);
+  EXPECT_EQ(f.sw.Criterion(units::MiMeasure(0.1, 0.12), 3), SwitchRule::kMiLow);
   // Other families never have it.
   Fixture l(KeyFamily::kLines);
-  EXPECT_EQ(l.sw.Criterion(Mi(0.0, 0.0), 1), SwitchRule::kNone);
+  EXPECT_EQ(l.sw.Criterion(units::MiMeasure(0.0, 0.0), 1), SwitchRule::kNone);
 }
 
 TEST(KeySwitcherTest, VetoWhileTheKnownPlaceIsShortOfN) {

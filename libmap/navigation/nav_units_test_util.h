@@ -9,6 +9,7 @@
 
 #include "libmap/navigation/nav_options.h"
 #include "libmap/navigation/nav_route.h"
+#include "libmap/navigation/view_measure.h"
 
 namespace vmap::units {
 
@@ -63,6 +64,14 @@ inline void SetKeyFeatures(NavRoute& r, int k, int lines, int corners = 0) {
   NavKey& key = r.keys[size_t(k)];
   key.lines.segments.assign(size_t(lines), LineSegment2{});
   key.corners.assign(size_t(corners), cv::Point2f(0, 0));
+}
+
+// A view measure with only MI with I_N and I_NN set.
+inline ViewMeasure MiMeasure(double n, double nn) {
+  ViewMeasure m;
+  m.mi_n = n;
+  m.mi_nn = nn;
+  return m;
 }
 
 }  // namespace vmap::units

@@ -29,12 +29,6 @@ ViewMeasure Shared(int n, int nn) {
   m.two_nn = nn;
   return m;
 }
-ViewMeasure Mi(double n, double nn) {
-  ViewMeasure m;
-  m.mi_n = n;
-  m.mi_nn = nn;
-  return m;
-}
 
 TEST(RouteProgressTest, CollapsedLinesBarIsLostMaxShared) {
   Fixture f;
@@ -77,15 +71,15 @@ TEST(RouteProgressTest, CollapsedMiRatio) {
   ASSERT_DOUBLE_EQ(f.tuning.progress.lost_mi_ratio, 0.1);
   RouteProgress rp(f.route, f.tuning);
   f.place.Enter(1, false);
-  EXPECT_TRUE(rp.Collapsed(Mi(0.05, 0.09), f.place));
-  EXPECT_FALSE(rp.Collapsed(Mi(0.11, 0.05), f.place));
-  EXPECT_FALSE(rp.Collapsed(Mi(0.05, 0.11), f.place));
+  EXPECT_TRUE(rp.Collapsed(units::MiMeasure(0.05, 0.09), f.place));
+  EXPECT_FALSE(rp.Collapsed(units::MiMeasure(0.11, 0.05), f.place));
+  EXPECT_FALSE(rp.Collapsed(units::MiMeasure(0.05, 0.11), f.place));
   // MI ignores the shared line counts.
-  ViewMeasure m = Mi(0.5, 0.5);
+  ViewMeasure m = units::MiMeasure(0.5, 0.5);
   EXPECT_FALSE(rp.Collapsed(m, f.place));
   // On the last edge there is no I_NN: I_N alone.
   f.place.Enter(f.last_edge(), false);
-  EXPECT_TRUE(rp.Collapsed(Mi(0.05, 0.9), f.place));
+  EXPECT_TRUE(rp.Collapsed(units::MiMeasure(0.05, 0.9), f.place));
 }
 
 TEST(RouteProgressTest, NoCollapseInTheBlindFinish) {
@@ -187,8 +181,8 @@ TEST(RouteProgressTest, AtEndByTheView) {
   m.place.Enter(m.last_edge(), false);
   rm.Entered(m.last_edge(), false);
   ASSERT_FALSE(m.place.Known());
-  EXPECT_FALSE(rm.AtEnd(Mi(0.89, 0.0), m.place, false, false, true, true, 0.0));
-  EXPECT_TRUE(rm.AtEnd(Mi(0.9, 0.0), m.place, false, false, true, true, 0.0));
+  EXPECT_FALSE(rm.AtEnd(units::MiMeasure(0.89, 0.0), m.place, false, false, true, true, 0.0));
+  EXPECT_TRUE(rm.AtEnd(units::MiMeasure(0.9, 0.0), m.place, false, false, true, true, 0.0));
 }
 
 TEST(RouteProgressTest, AtEndWithoutOdometry) {
@@ -222,10 +216,10 @@ TEST(RouteProgressTest, AtEndMiKnownPlaceSaysWhen) {
   f.place.Advance(1.2);  // in the last metre: MI's place is known (the blind finish)
   ASSERT_TRUE(f.place.Known());
   // Known: the place says, not MI's ratio (above 1 in low light) nor the odometry count.
-  EXPECT_FALSE(rp.AtEnd(Mi(1.2, 0.0), f.place, false, false, true, true, 1.2));
-  EXPECT_FALSE(rp.AtEnd(Mi(1.2, 0.0), f.place, false, false, true, true, 1.0));  // 2.2 m counted
+  EXPECT_FALSE(rp.AtEnd(units::MiMeasure(1.2, 0.0), f.place, false, false, true, true, 1.2));
+  EXPECT_FALSE(rp.AtEnd(units::MiMeasure(1.2, 0.0), f.place, false, false, true, true, 1.0));  // 2.2 m counted
   f.place.Advance(0.85);
-  EXPECT_TRUE(rp.AtEnd(Mi(0.0, 0.0), f.place, false, false, true, true, 0.85));
+  EXPECT_TRUE(rp.AtEnd(units::MiMeasure(0.0, 0.0), f.place, false, false, true, true, 0.85));
 }
 
 TEST(RouteProgressTest, ViewAheadDueVotes) {
@@ -254,10 +248,10 @@ TEST(RouteProgressTest, ViewAheadDueVotes) {
   // MI: normalized MI under 0.25 with both.
   Fixture m(KeyFamily::kMi);
   RouteProgress rm(m.route, m.tuning);
-  EXPECT_FALSE(rm.ViewAheadDue(Mi(0.2, 0.24), 1, false));
-  EXPECT_TRUE(rm.ViewAheadDue(Mi(0.2, 0.24), 1, false));
-  EXPECT_FALSE(rm.ViewAheadDue(Mi(0.2, 0.26), 1, false));
-  EXPECT_FALSE(rm.ViewAheadDue(Mi(0.2, 0.24), 1, false));
+  EXPECT_FALSE(rm.ViewAheadDue(units::MiMeasure(0.2, 0.24), 1, false));
+  EXPECT_TRUE(rm.ViewAheadDue(units::MiMeasure(0.2, 0.24), 1, false));
+  EXPECT_FALSE(rm.ViewAheadDue(units::MiMeasure(0.2, 0.26), 1, false));
+  EXPECT_FALSE(rm.ViewAheadDue(units::MiMeasure(0.2, 0.24), 1, false));
 }
 
 }  // namespace
