@@ -50,18 +50,29 @@ if(VMAP_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
 endif()
 
-# vmap_add_test(NAME SOURCES... LIBS...): a GoogleTest executable registered with CTest.
+# vmap_add_test(NAME [LABELS unit|closed-loop|slow] SOURCES... LIBS...): a GoogleTest executable
+# registered with CTest, its tests labelled (default unit). unit: seconds, no simulator closed
+# loop (what `cmake --build build --target quick` runs); closed-loop: runs the simulator's closed
+# loop or renders teach runs; slow: anything else that takes more than ~20 s.
+set(VMAP_TEST_LABELS unit closed-loop slow)
 function(vmap_add_test name)
   if(NOT VMAP_BUILD_TESTS)
     return()
   endif()
-  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(T "" "LABELS" "SOURCES;LIBS" ${ARGN})
+  if(NOT T_LABELS)
+    set(T_LABELS unit)
+  endif()
+  if(NOT T_LABELS IN_LIST VMAP_TEST_LABELS)
+    message(FATAL_ERROR "vmap_add_test(${name}): LABELS must be one of ${VMAP_TEST_LABELS}")
+  endif()
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main vmap_warnings)
   target_compile_definitions(${name} PRIVATE
     VMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     VMAP_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS ${T_LABELS})
+  set_property(GLOBAL APPEND PROPERTY VMAP_TESTS_${T_LABELS} ${name})
 endfunction()
 
 add_subdirectory(libmap)
@@ -69,6 +80,15 @@ add_subdirectory(mapctl)
 add_subdirectory(navd)
 if(VMAP_BUILD_TESTS)
   add_subdirectory(tests)
+  # quick: builds the unit tests only and runs them (ctest -L unit), a couple of minutes at most.
+  get_property(vmap_unit_tests GLOBAL PROPERTY VMAP_TESTS_unit)
+  cmake_host_system_information(RESULT vmap_cores QUERY NUMBER_OF_LOGICAL_CORES)
+  add_custom_target(quick
+    COMMAND ${CMAKE_CTEST_COMMAND} --output-on-failure -L "^unit$" -j ${vmap_cores} --timeout 300
+    WORKING_DIRECTORY ${PROJECT_BINARY_DIR}
+    USES_TERMINAL VERBATIM
+    COMMENT "Running the unit tests (ctest -L unit)")
+  add_dependencies(quick ${vmap_unit_tests})
 endif()
 
 # libmap as an installable CMake package: find_package(vmap) gives vmap::map.

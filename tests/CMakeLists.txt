@@ -8,7 +8,8 @@ vmap_add_test(vmap_ops_test
   LIBS vmap_ops vmap_io vmap_test_support opencv_videoio SQLite::SQLite3)
 
 
-vmap_add_test(vmap_cli_test
+# closed-loop: navd run --sim, bench-sim and the graph commands on simulator teach runs.
+vmap_add_test(vmap_cli_test LABELS closed-loop
   SOURCES cli_test.cc
   LIBS vmap_core vmap_store vmap_test_support nlohmann_json::nlohmann_json)
 add_dependencies(vmap_cli_test mapctl navd)
@@ -17,4 +18,5 @@ target_compile_definitions(vmap_cli_test PRIVATE
 
 # The installed CMake package works for a program outside the tree.
 add_test(NAME package_consumer COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package/run.sh ${PROJECT_BINARY_DIR})
-set_tests_properties(package_consumer PROPERTIES TIMEOUT 300)
+# slow: installs the whole build, which the quick target does not build.
+set_tests_properties(package_consumer PROPERTIES TIMEOUT 300 LABELS slow)

@@ -17,7 +17,7 @@ namespace vmap {
 namespace {
 
 namespace fs = std::filesystem;
-using Clock = std::chrono::steady_clock;
+using SteadyTime = std::chrono::steady_clock;
 
 constexpr const char* kForms =
     "expected v4l2:/dev/videoN[@WxH], cv:SOURCE, video:FILE, dir:FOLDER[@FPS] or sim";
@@ -39,44 +39,48 @@ bool ParseDouble(std::string_view text, double* out) {
   return ec == std::errc() && ptr == text.data() + text.size() && std::isfinite(*out);
 }
 
-double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
+double Seconds(TimeSource::Duration d) { return std::chrono::duration<double>(d).count(); }
 
 // Paces a replay: frame k is due one period after frame k-1 was handed out, never earlier, and a
 // late consumer gets the next frame at once (no bursts to catch up).
 class Pacer {
  public:
-  explicit Pacer(double fps)
-      : period_(fps > 0 ? std::chrono::duration_cast<Clock::duration>(
+  Pacer(double fps, TimeSource& clock)
+      : period_(fps > 0 ? std::chrono::duration_cast<TimeSource::Duration>(
                               std::chrono::duration<double>(1.0 / fps))
-                        : Clock::duration::zero()) {}
+                        : TimeSource::Duration::zero()),
+        clock_(clock) {}
   // Sleeps until the next frame is due, or until `deadline` when that comes first (false).
-  bool WaitUntilDue(Clock::time_point deadline) const {
+  bool WaitUntilDue(TimeSource::TimePoint deadline) const {
     if (next_due_ > deadline) {
-      std::this_thread::sleep_until(deadline);
+      clock_.SleepUntil(deadline);
       return false;
     }
-    std::this_thread::sleep_until(next_due_);
+    clock_.SleepUntil(next_due_);
     return true;
   }
   // `at`: when the frame was handed out (its timestamp). The next one is due a period later, so
   // that no two timestamps lie closer than a period (due one period after the previous *due*
   // time, a frame released late by the scheduler was followed by one on time: 44 ms apart at
   // 20 frames/s on a loaded machine).
-  void Delivered(Clock::time_point at) { next_due_ = at + period_; }
-  void Start() { next_due_ = Clock::now(); }
+  void Delivered(TimeSource::TimePoint at) { next_due_ = at + period_; }
+  void Start() { next_due_ = clock_.Now(); }
 
  private:
-  Clock::duration period_;
-  Clock::time_point next_due_{};
+  TimeSource::Duration period_;
+  TimeSource& clock_;
+  TimeSource::TimePoint next_due_{};
 };
 
 class DirSource final : public FrameSource {
  public:
-  DirSource(std::string folder, std::vector<fs::path> files, cv::Size size, double fps, bool loop)
+  DirSource(std::string folder, std::vector<fs::path> files, cv::Size size, double fps, bool loop,
+            TimeSource& clock)
       : folder_(std::move(folder)),
         files_(std::move(files)),
         size_(size),
-        pacer_(fps),
+        clock_(clock),
+        pacer_(fps, clock),
         loop_(loop) {}
 
   std::string Name() const override { return "dir:" + folder_; }
@@ -90,14 +94,14 @@ class DirSource final : public FrameSource {
     }
     if (!started_) {
       started_ = true;
-      opened_ = Clock::now();
+      opened_ = clock_.Now();
       pacer_.Start();
     }
-    if (!pacer_.WaitUntilDue(Clock::now() + std::chrono::milliseconds(std::max(0, timeout_ms)))) {
+    if (!pacer_.WaitUntilDue(clock_.Now() + std::chrono::milliseconds(std::max(0, timeout_ms)))) {
       out.status = GrabStatus::kTimeout;
       return out;
     }
-    const auto released = Clock::now();
+    const auto released = clock_.Now();
     if (next_ >= files_.size()) next_ = 0;  // loop
     const fs::path& file = files_[next_];
     cv::Mat image = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
@@ -123,26 +127,28 @@ class DirSource final : public FrameSource {
   const std::string folder_;
   const std::vector<fs::path> files_;
   const cv::Size size_;
+  TimeSource& clock_;
   Pacer pacer_;
   const bool loop_;
   bool started_ = false;
   bool closed_ = false;
   size_t next_ = 0;
   int64_t delivered_ = 0;
-  Clock::time_point opened_{};
+  TimeSource::TimePoint opened_{};
 };
 
 // An OpenCV VideoCapture read by a capture thread of its own, so that a blocked or dead device
-// never blocks the caller past its timeout. Live cameras drop the oldest buffered frame; files
+// never blocks the caller past its timeout. On the machine's clock: its waits are on a device,
+// a decoder and a queue between threads. Live cameras drop the oldest buffered frame; files
 // are read ahead a few frames and paced in Grab.
 class CaptureSource final : public FrameSource {
  public:
   CaptureSource(std::string name, cv::VideoCapture capture, bool live, double fps, int queue)
       : name_(std::move(name)),
         live_(live),
-        pacer_(live ? 0.0 : fps),
+        pacer_(live ? 0.0 : fps, SteadyClock::Instance()),
         queue_(static_cast<size_t>(std::max(1, queue))),
-        opened_(Clock::now()) {
+        opened_(SteadyTime::now()) {
     size_ = cv::Size(static_cast<int>(capture.get(cv::CAP_PROP_FRAME_WIDTH)),
                      static_cast<int>(capture.get(cv::CAP_PROP_FRAME_HEIGHT)));
     thread_ = std::thread([this, cap = std::move(capture)]() mutable { Run(cap); });
@@ -162,7 +168,7 @@ class CaptureSource final : public FrameSource {
       started_ = true;
       pacer_.Start();
     }
-    const auto deadline = Clock::now() + std::chrono::milliseconds(std::max(0, timeout_ms));
+    const auto deadline = SteadyTime::now() + std::chrono::milliseconds(std::max(0, timeout_ms));
     if (!live_) {
       if (!pacer_.WaitUntilDue(deadline)) return out;  // kTimeout
     }
@@ -186,7 +192,7 @@ class CaptureSource final : public FrameSource {
       out.status = GrabStatus::kEndOfStream;
       return out;
     }
-    const auto released = Clock::now();
+    const auto released = SteadyTime::now();
     if (!live_) pacer_.Delivered(released);
     out.status = GrabStatus::kFrame;
     out.frame = std::move(item.frame);
@@ -213,18 +219,18 @@ class CaptureSource final : public FrameSource {
     // A live camera that delivers nothing for this long is reported as broken (the caller's
     // own, shorter timeout stops the robot long before).
     constexpr auto kDeadDevice = std::chrono::seconds(3);
-    auto last_ok = Clock::now();
+    auto last_ok = SteadyTime::now();
     while (!stop_.load()) {
       Item item;
       cv::Mat image;
       const bool ok = capture.read(image) && !image.empty();
       if (ok) {
-        last_ok = Clock::now();
+        last_ok = SteadyTime::now();
         item.frame.image = std::move(image);
         item.frame.timestamp = Seconds(last_ok - opened_);
       } else if (!live_) {
         item.end = true;
-      } else if (Clock::now() - last_ok < kDeadDevice) {
+      } else if (SteadyTime::now() - last_ok < kDeadDevice) {
         continue;
       } else {
         item.status = IoError(name_ + ": the camera delivers no more frames");
@@ -244,7 +250,7 @@ class CaptureSource final : public FrameSource {
   const bool live_;
   Pacer pacer_;               // caller thread
   BoundedQueue<Item> queue_;  // capture thread -> caller
-  const Clock::time_point opened_;
+  const SteadyTime::time_point opened_;
   cv::Size size_;
   std::atomic<bool> stop_{false};
   std::thread thread_;     // started in the constructor, joined in Close()
@@ -374,7 +380,7 @@ Status CameraOptions::Validate() const {
 }
 
 StatusOr<std::unique_ptr<FrameSource>> OpenDirSource(const std::string& folder, double fps,
-                                                     bool loop) {
+                                                     bool loop, TimeSource* clock) {
   std::error_code ec;
   if (!fs::exists(folder, ec)) return NotFound("camera dir:" + folder + ": no such folder");
   if (!fs::is_directory(folder, ec))
@@ -387,8 +393,8 @@ StatusOr<std::unique_ptr<FrameSource>> OpenDirSource(const std::string& folder, 
                     ": no images (png, jpg, pgm, ppm, bmp, tif) in the folder");
   const cv::Mat first = cv::imread(files.front().string(), cv::IMREAD_UNCHANGED);
   if (first.empty()) return IoError(files.front().string() + ": cannot read the image");
-  return std::unique_ptr<FrameSource>(
-      std::make_unique<DirSource>(folder, std::move(files), first.size(), fps, loop));
+  return std::unique_ptr<FrameSource>(std::make_unique<DirSource>(
+      folder, std::move(files), first.size(), fps, loop, ClockOrSteady(clock)));
 }
 
 StatusOr<std::unique_ptr<FrameSource>> OpenCamera(const CameraUrl& url,
@@ -404,7 +410,7 @@ StatusOr<std::unique_ptr<FrameSource>> OpenCamera(const CameraUrl& url,
     case CameraUrl::Kind::kDir: {
       double fps = url.fps > 0 ? url.fps : options.fps;
       if (fps == 0.0) fps = kDefaultDirFps;
-      return OpenDirSource(url.target, fps, options.loop);
+      return OpenDirSource(url.target, fps, options.loop, options.clock);
     }
     case CameraUrl::Kind::kV4l2:
       return OpenCapture(url, options, "camera v4l2:" + url.target);

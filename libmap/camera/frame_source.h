@@ -7,7 +7,8 @@
 //   dir:FOLDER[@FPS]             the PNG/JPEG images of FOLDER in natural order ("2" < "10")
 //   sim                          the simulated camera (needs CameraOptions::sim_factory)
 // Timestamps are seconds on the steady clock since the source was opened (dir: since its first
-// grab).
+// grab); dir: sources read and wait on CameraOptions::clock, so tests can replay them on a
+// ManualClock.
 // Thread safety: a FrameSource is used by one thread (live sources capture on a thread of their
 // own, which they start at open and join in Close/the destructor).
 #pragma once
@@ -19,6 +20,7 @@
 #include <string>
 #include <string_view>
 
+#include "libmap/core/clock.h"
 #include "libmap/core/status.h"
 #include "libmap/core/types.h"
 
@@ -85,6 +87,9 @@ struct CameraOptions {
   int live_queue = 2;
   // The hook for `sim`: navd installs one that builds the simulator's camera.
   SimCameraFactory sim_factory;
+  // dir: sources: the clock that paces the replay and stamps the frames. Not owned, outlives the
+  // source; null: the machine's clock.
+  TimeSource* clock = nullptr;
 
   Status Validate() const;
 };
@@ -97,9 +102,10 @@ StatusOr<std::unique_ptr<FrameSource>> OpenCamera(std::string_view url,
                                                   const CameraOptions& options = {});
 
 // The dir: replay source directly (tests and `navd replay` use it without a URL); fps <= 0 =
-// as fast as the caller grabs.
+// as fast as the caller grabs. `clock` as CameraOptions::clock.
 StatusOr<std::unique_ptr<FrameSource>> OpenDirSource(const std::string& folder, double fps,
-                                                     bool loop = false);
+                                                     bool loop = false,
+                                                     TimeSource* clock = nullptr);
 
 // Refuses a calibration that is not the map's camera: the image size must be equal and the
 // intrinsics agree within 0.5 px (fx, fy, cx, cy) and 1e-4 per distortion coefficient (missing

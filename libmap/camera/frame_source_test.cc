@@ -1,4 +1,6 @@
 // Frame sources: URL parsing, dir: replay order and rate, errors a user sees, calibration checks.
+// The replay rate is checked on a simulated clock (ManualClock kWhenIdle: the source's sleeps move
+// it), so the times are exact on any machine.
 #include "libmap/camera/frame_source.h"
 
 #include <gtest/gtest.h>
@@ -13,7 +15,7 @@ namespace vmap {
 namespace {
 
 namespace fs = std::filesystem;
-using Clock = std::chrono::steady_clock;
+using std::chrono::milliseconds;
 
 class FrameSourceTest : public ::testing::Test {
  protected:
@@ -107,39 +109,63 @@ TEST_F(FrameSourceTest, DirReplaysInNaturalOrderThenEnds) {
 
 TEST_F(FrameSourceTest, DirReplaysAtTheGivenRate) {
   for (int i = 0; i < 5; ++i) WriteImage(std::to_string(i) + ".png", i);
-  auto source = OpenCamera("dir:" + dir_.string() + "@20", {});  // 50 ms per frame
+  ManualClock clock(ManualClock::Mode::kWhenIdle);
+  CameraOptions options;
+  options.clock = &clock;
+  auto source = OpenCamera("dir:" + dir_.string() + "@20", options);  // 50 ms per frame
   ASSERT_TRUE(source.ok()) << source.status().ToString();
   std::vector<double> stamps;
-  const auto t0 = Clock::now();
+  const auto t0 = clock.Now();
   for (int i = 0; i < 5; ++i) {
     auto g = (*source)->Grab(1000);
     ASSERT_TRUE(g.ok());
     ASSERT_EQ(g->status, GrabStatus::kFrame);
     stamps.push_back(g->frame.timestamp);
   }
-  const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
-  EXPECT_GE(wall, 0.19);  // 4 periods after the first frame
-  EXPECT_LT(wall, 1.0);
-  for (size_t i = 1; i < stamps.size(); ++i) EXPECT_GE(stamps[i] - stamps[i - 1], 0.045) << i;
+  EXPECT_EQ(clock.Now() - t0, milliseconds(200));  // 4 periods after the first frame
+  for (size_t i = 0; i < stamps.size(); ++i) EXPECT_NEAR(stamps[i], 0.05 * i, 1e-9) << i;
+
+  // A consumer that comes late gets the next frame at once, and the one after a full period
+  // later: no burst to catch up.
+  WriteImage("5.png", 5);
+  WriteImage("6.png", 6);
+  source = OpenCamera("dir:" + dir_.string() + "@20", options);
+  ASSERT_TRUE(source.ok());
+  const auto t1 = clock.Now();
+  ASSERT_EQ((*source)->Grab(0)->status, GrabStatus::kFrame);
+  clock.SleepFor(milliseconds(130));  // the consumer is busy for 2.6 periods
+  auto late = (*source)->Grab(1000);
+  ASSERT_TRUE(late.ok());
+  EXPECT_EQ(clock.Now() - t1, milliseconds(130));
+  EXPECT_NEAR(late->frame.timestamp, 0.13, 1e-9);
+  auto next = (*source)->Grab(1000);
+  ASSERT_TRUE(next.ok());
+  EXPECT_NEAR(next->frame.timestamp, 0.18, 1e-9);
 }
 
 TEST_F(FrameSourceTest, DirGrabTimesOutBeforeTheNextFrameIsDue) {
   WriteImage("a.png", 1);
   WriteImage("b.png", 2);
-  auto source = OpenCamera("dir:" + dir_.string() + "@2", {});  // 500 ms per frame
+  ManualClock clock(ManualClock::Mode::kWhenIdle);
+  CameraOptions options;
+  options.clock = &clock;
+  auto source = OpenCamera("dir:" + dir_.string() + "@2", options);  // 500 ms per frame
   ASSERT_TRUE(source.ok());
+  const auto t0 = clock.Now();
   auto g = (*source)->Grab(0);
   ASSERT_TRUE(g.ok());
   EXPECT_EQ(g->status, GrabStatus::kFrame);  // the first frame is due at once
-  const auto t0 = Clock::now();
+  EXPECT_EQ(clock.Now(), t0);
   g = (*source)->Grab(50);
   ASSERT_TRUE(g.ok());
   EXPECT_EQ(g->status, GrabStatus::kTimeout);
-  EXPECT_LT(Clock::now() - t0, std::chrono::milliseconds(400));
+  EXPECT_EQ(clock.Now() - t0, milliseconds(50));  // the whole timeout, no more
   g = (*source)->Grab(1000);
   ASSERT_TRUE(g.ok());
   EXPECT_EQ(g->status, GrabStatus::kFrame);
   EXPECT_EQ(g->frame.image.at<uint8_t>(0, 0), 2);
+  EXPECT_EQ(clock.Now() - t0, milliseconds(500));  // due one period after the first
+  EXPECT_NEAR(g->frame.timestamp, 0.5, 1e-9);
 }
 
 TEST_F(FrameSourceTest, DirLoopsWhenAsked) {

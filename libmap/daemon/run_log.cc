@@ -10,8 +10,8 @@ namespace {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 
-std::string UtcNow(const char* format) {
-  const std::time_t t = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+std::string Utc(TimeSource::WallTime when, const char* format) {
+  const std::time_t t = std::chrono::system_clock::to_time_t(when);
   std::tm tm{};
   gmtime_r(&t, &tm);
   char buf[32];
@@ -31,31 +31,34 @@ std::string SafeName(const std::string& route) {
 
 }  // namespace
 
-StatusOr<std::unique_ptr<RunLogWriter>> RunLogWriter::Create(const RunStartInfo& info) {
+StatusOr<std::unique_ptr<RunLogWriter>> RunLogWriter::Create(const RunStartInfo& info,
+                                                             TimeSource* clock) {
+  TimeSource& time = ClockOrSteady(clock);
+  const TimeSource::WallTime started = time.WallNow();  // one reading: name and started_at agree
   const fs::path dir = RunsDirFor(info.map_path);
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) return IoError(dir.string() + ": cannot create the runs folder: " + ec.message());
-  const std::string stem = UtcNow("%Y%m%dT%H%M%SZ") + "-" + SafeName(info.route);
+  const std::string stem = Utc(started, "%Y%m%dT%H%M%SZ") + "-" + SafeName(info.route);
   fs::path path = dir / (stem + ".jsonl");
   for (int i = 2; fs::exists(path, ec); ++i)
     path = dir / (stem + "-" + std::to_string(i) + ".jsonl");
   std::ofstream out(path, std::ios::out | std::ios::trunc);
   if (!out) return IoError(path.string() + ": cannot create the run file");
-  auto writer = std::unique_ptr<RunLogWriter>(new RunLogWriter(path, std::move(out)));
+  auto writer = std::unique_ptr<RunLogWriter>(new RunLogWriter(path, std::move(out), time));
   const json start = {{"type", "start"},
                       {"version", 1},
                       {"route", info.route},
                       {"map", info.map_path.string()},
                       {"robot", info.robot},
                       {"camera", info.camera},
-                      {"started_at", UtcNow("%Y-%m-%dT%H:%M:%SZ")}};
+                      {"started_at", Utc(started, "%Y-%m-%dT%H:%M:%SZ")}};
   VMAP_RETURN_IF_ERROR(writer->WriteLine(start.dump()));
   return writer;
 }
 
-RunLogWriter::RunLogWriter(fs::path path, std::ofstream out)
-    : path_(std::move(path)), out_(std::move(out)) {}
+RunLogWriter::RunLogWriter(fs::path path, std::ofstream out, TimeSource& clock)
+    : path_(std::move(path)), out_(std::move(out)), clock_(clock) {}
 
 RunLogWriter::~RunLogWriter() = default;
 
@@ -97,7 +100,7 @@ Status RunLogWriter::Stop(const StopEvent& stop) {
 Status RunLogWriter::End(const std::string& result, const std::string& reason, double distance_m) {
   if (ended_) return FailedPrecondition(path_.string() + ": the run has already ended");
   ended_ = true;
-  const json j = {{"type", "end"},     {"ended_at", UtcNow("%Y-%m-%dT%H:%M:%SZ")},
+  const json j = {{"type", "end"},     {"ended_at", Utc(clock_.WallNow(), "%Y-%m-%dT%H:%M:%SZ")},
                   {"result", result},  {"reason", reason},
                   {"frames", frames_}, {"distance_m", distance_m}};
   return WriteLine(j.dump());

@@ -11,7 +11,8 @@
 //   {"type":"end","ended_at":ISO,"result":"success"|"failed"|"stopped","reason":..,
 //    "frames":n,"distance_m":d}
 // Every line is flushed when written, so a crashed run keeps its log; a file without an end line
-// lists as result "interrupted". `t` is seconds since the run started. ListRuns
+// lists as result "interrupted". `t` is seconds since the run started (given by the caller); START,
+// started_at and ended_at are read from the writer's clock (the machine's by default). ListRuns
 // (libmap/ops/inspect.h, for `mapctl inspect`) reads them back.
 // Thread safety: a RunLogWriter is used by one thread.
 #pragma once
@@ -24,6 +25,7 @@
 #include <string>
 #include <vector>
 
+#include "libmap/core/clock.h"
 #include "libmap/core/status.h"
 #include "libmap/core/types.h"
 #include "libmap/daemon/safety.h"
@@ -54,8 +56,11 @@ struct RunFrameLog {
 
 class RunLogWriter {
  public:
-  // Creates MAP.db.runs/ when missing and the run's file (never overwrites one).
-  static StatusOr<std::unique_ptr<RunLogWriter>> Create(const RunStartInfo& info);
+  // Creates MAP.db.runs/ when missing and the run's file (never overwrites one: a second run
+  // that starts in the same second of the same route gets START-ROUTE-2.jsonl). `clock`: not
+  // owned, outlives the writer; null: the machine's clock.
+  static StatusOr<std::unique_ptr<RunLogWriter>> Create(const RunStartInfo& info,
+                                                        TimeSource* clock = nullptr);
   ~RunLogWriter();  // a writer destroyed without End leaves an "interrupted" run
   RunLogWriter(const RunLogWriter&) = delete;
   RunLogWriter& operator=(const RunLogWriter&) = delete;
@@ -67,11 +72,12 @@ class RunLogWriter {
   const std::filesystem::path& path() const { return path_; }
 
  private:
-  RunLogWriter(std::filesystem::path path, std::ofstream out);
+  RunLogWriter(std::filesystem::path path, std::ofstream out, TimeSource& clock);
   Status WriteLine(const std::string& line);
 
   const std::filesystem::path path_;
   std::ofstream out_;
+  TimeSource& clock_;
   int64_t frames_ = 0;
   bool ended_ = false;
 };

@@ -87,5 +87,29 @@ TEST_F(RunLogTest, RunsAreWrittenBesideTheMapAndListed) {
       << broken.status().message();
 }
 
+TEST_F(RunLogTest, NamesAndTimesComeFromTheClock) {
+  ManualClock clock;
+  clock.SetWallNow(std::chrono::system_clock::from_time_t(1797113114));  // 2026-12-12T22:05:14Z
+  auto first = RunLogWriter::Create({map_, "corridor", "r", "c"}, &clock);
+  ASSERT_TRUE(first.ok()) << first.status().ToString();
+  EXPECT_EQ((*first)->path().filename(), "20261212T220514Z-corridor.jsonl");
+  clock.AdvanceBy(std::chrono::milliseconds(900));  // the same second: a new name, not overwritten
+  auto second = RunLogWriter::Create({map_, "corridor", "r", "c"}, &clock);
+  ASSERT_TRUE(second.ok()) << second.status().ToString();
+  EXPECT_EQ((*second)->path().filename(), "20261212T220514Z-corridor-2.jsonl");
+  clock.AdvanceBy(std::chrono::seconds(90));
+  ASSERT_TRUE((*first)->End("success", "end_of_route", 1.0).ok());
+
+  std::ifstream in((*first)->path());
+  std::string start, end;
+  std::getline(in, start);
+  std::getline(in, end);
+  EXPECT_EQ(nlohmann::json::parse(start)["started_at"], "2026-12-12T22:05:14Z");
+  EXPECT_EQ(nlohmann::json::parse(end)["ended_at"], "2026-12-12T22:06:44Z");
+  auto runs = ListRuns(map_);
+  ASSERT_TRUE(runs.ok()) << runs.status().ToString();
+  ASSERT_EQ(runs->size(), 2u);
+}
+
 }  // namespace
 }  // namespace vmap

@@ -24,6 +24,6 @@ endif()
 
 # Junctions found on simulated teach runs of data/worlds/floor.yaml, scored against the
 # simulator's ground truth, and the link commands' map-editing rules.
-vmap_add_test(vmap_link_test
+vmap_add_test(vmap_link_test LABELS closed-loop
   SOURCES link_test.cc
   LIBS vmap_graph vmap_sim vmap_ops vmap_mapping vmap_store)

@@ -5,7 +5,8 @@ vmap_add_module(mapping
   PUBLIC_LIBS vmap_store vmap_features vmap_similarity vmap_geometry Threads::Threads
   PRIVATE_LIBS opencv_imgproc)
 
-vmap_add_test(vmap_mapping_test
+# slow: records simulator teach runs (about 2 minutes).
+vmap_add_test(vmap_mapping_test LABELS slow
   SOURCES select_keys_test.cc
   LIBS vmap_mapping vmap_ops vmap_sim)
 

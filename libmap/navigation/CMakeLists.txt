@@ -23,13 +23,13 @@ if(VMAP_BUILD_TESTS)
   target_compile_definitions(vmap_teach_fixture PRIVATE VMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
-vmap_add_test(vmap_navigation_test
+vmap_add_test(vmap_navigation_test LABELS closed-loop
   SOURCES control_test.cc navigator_test.cc
   LIBS vmap_navigation vmap_teach_fixture vmap_sim)
 
 # Open-loop replay (navd replay) on a teach run of the simulator (the fixture is libmap/navsim's)
 # and on the real office sequence of ../shared/data (skipped where it is absent).
-vmap_add_test(vmap_replay_test
+vmap_add_test(vmap_replay_test LABELS closed-loop
   SOURCES replay_test.cc
   LIBS vmap_navigation vmap_ops vmap_navsim_testing opencv_imgcodecs opencv_imgproc)
 

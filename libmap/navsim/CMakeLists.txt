@@ -13,7 +13,7 @@ if(VMAP_BUILD_TESTS)
   target_compile_definitions(vmap_navsim_testing PRIVATE VMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
 
-vmap_add_test(vmap_navsim_test
+vmap_add_test(vmap_navsim_test LABELS closed-loop
   SOURCES navsim_test.cc
   LIBS vmap_navsim vmap_navsim_testing vmap_io)
 

@@ -3,6 +3,7 @@
 #include <arpa/inet.h>
 #include <fcntl.h>
 #include <netinet/in.h>
+#include <netinet/tcp.h>
 #include <poll.h>
 #include <stdlib.h>
 #include <sys/eventfd.h>
@@ -18,7 +19,6 @@
 namespace vmap::arcos::testing {
 namespace {
 
-using Clock = std::chrono::steady_clock;
 using std::chrono::milliseconds;
 
 void PutU16(std::vector<uint8_t>* d, int v) {
@@ -52,7 +52,8 @@ int BindLoopback(int fd) {
   return ntohs(addr.sin_port);
 }
 
-FakeRobot::FakeRobot(Link link, FakeConfig config) : link_(link), config_(std::move(config)) {
+FakeRobot::FakeRobot(Link link, FakeConfig config)
+    : link_(link), config_(std::move(config)), clock_(ClockOrSteady(config_.clock)) {
   wake_fd_ = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
   if (link_ == Link::kPty) {
     const int master = ::posix_openpt(O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
@@ -84,7 +85,7 @@ FakeRobot::FakeRobot(Link link, FakeConfig config) : link_(link), config_(std::m
     open_ = true;
     motors_ = true;
   }
-  thread_ = std::thread([this] { Run(); });
+  thread_ = clock_.StartThread([this] { Run(); });
 }
 
 FakeRobot::~FakeRobot() {
@@ -143,19 +144,21 @@ std::vector<FakeRobot::Received> FakeRobot::received() const {
 }
 
 bool FakeRobot::WaitForClose(int timeout_ms) const {
-  const auto until = Clock::now() + std::chrono::milliseconds(timeout_ms);
+  // Real time: the callers (navd's end-to-end tests) run the fake on the machine's clock.
+  using Real = std::chrono::steady_clock;
+  const auto until = Real::now() + std::chrono::milliseconds(timeout_ms);
   for (;;) {
     {
       std::lock_guard lock(mutex_);
       if (!received_.empty() && received_.back().packet.id == static_cast<uint8_t>(Command::kClose))
         return true;
     }
-    if (Clock::now() >= until) return false;
+    if (Real::now() >= until) return false;
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
 }
 
-Clock::time_point FakeRobot::last_sip_sent() const {
+TimeSource::TimePoint FakeRobot::last_sip_sent() const {
   std::lock_guard lock(mutex_);
   return last_sip_;
 }
@@ -242,11 +245,11 @@ void FakeRobot::SendSip() {
     bytes = std::move(junk);
   }
   SendBytes(bytes);
-  last_sip_ = Clock::now();
+  last_sip_ = clock_.Now();
 }
 
 void FakeRobot::HandlePacket(const Packet& p) {
-  received_.push_back({Clock::now(), sessions_, p});
+  received_.push_back({clock_.Now(), sessions_, p});
   auto arg = [&]() -> int {
     auto v = DecodeIntArgument(p.data);
     return v.ok() ? *v : 0;
@@ -272,7 +275,7 @@ void FakeRobot::HandlePacket(const Packet& p) {
       open_ = true;
       motors_ = false;  // a real robot starts with motors disabled
       vel_ = rvel_ = 0;
-      next_sip_ = Clock::now();
+      next_sip_ = clock_.Now();
     }
     return;
   }
@@ -327,29 +330,26 @@ void FakeRobot::HandlePacket(const Packet& p) {
 }
 
 void FakeRobot::Run() {
-  const auto end_of_life = Clock::now() + std::chrono::seconds(30);  // never outlive a test
+  // Real time: never outlive a test, whatever its clock does.
+  const auto end_of_life = std::chrono::steady_clock::now() + std::chrono::seconds(30);
   std::vector<uint8_t> buf(1024);
   for (;;) {
     int fd = -1;
-    int timeout_ms = 20;
+    TimeSource::TimePoint wake_at = clock_.Now() + milliseconds(20);
     {
       std::lock_guard lock(mutex_);
-      if (stop_ || Clock::now() > end_of_life) return;
+      if (stop_ || std::chrono::steady_clock::now() > end_of_life) return;
       if (drop_) {
         drop_ = false;
         CloseClient();
         open_ = synced_ = motors_ = false;
       }
       fd = client_fd_;
-      if (fd >= 0 && open_ && !silent_) {
-        const auto left =
-            std::chrono::duration_cast<milliseconds>(next_sip_ - Clock::now()).count();
-        timeout_ms = static_cast<int>(std::clamp<int64_t>(left, 0, 20));
-      }
+      if (fd >= 0 && open_ && !silent_) wake_at = std::min(wake_at, next_sip_);
     }
     const bool accepting = fd < 0 && link_ == Link::kTcp;
     pollfd fds[2] = {{wake_fd_, POLLIN, 0}, {accepting ? listen_fd_ : fd, POLLIN, 0}};
-    const int r = ::poll(fds, fds[1].fd >= 0 ? 2 : 1, timeout_ms);
+    const int r = clock_.PollUntil({fds, fds[1].fd >= 0 ? size_t{2} : size_t{1}}, wake_at);
     if (r > 0 && (fds[0].revents & POLLIN)) {
       uint64_t v;
       (void)!::read(wake_fd_, &v, sizeof v);
@@ -359,13 +359,17 @@ void FakeRobot::Run() {
       if (r > 0 && (fds[1].revents & POLLIN)) {
         const int c = ::accept4(listen_fd_, nullptr, nullptr, SOCK_NONBLOCK | SOCK_CLOEXEC);
         if (c >= 0) {
+          // Every packet leaves at once, as from a robot's serial line: Nagle would hold one
+          // back until the driver's delayed ACK (40 ms of real time, however the clock runs).
+          const int one = 1;
+          (void)::setsockopt(c, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
           client_fd_ = c;
           ++sessions_;
           parser_.Reset();
           open_ = config_.start_open && sessions_ == 1;
           synced_ = open_;
           motors_ = open_;
-          next_sip_ = Clock::now();
+          next_sip_ = clock_.Now();
         }
       }
       continue;
@@ -382,10 +386,10 @@ void FakeRobot::Run() {
                link_ == Link::kTcp) {
       CloseClient();
     }
-    if (client_fd_ >= 0 && open_ && !silent_ && Clock::now() >= next_sip_) {
+    if (client_fd_ >= 0 && open_ && !silent_ && clock_.Now() >= next_sip_) {
       SendSip();
       next_sip_ += milliseconds(config_.sip_period_ms);
-      if (next_sip_ < Clock::now()) next_sip_ = Clock::now() + milliseconds(config_.sip_period_ms);
+      if (next_sip_ < clock_.Now()) next_sip_ = clock_.Now() + milliseconds(config_.sip_period_ms);
     }
   }
 }

@@ -3,7 +3,9 @@
 // SYNC0/SYNC1 in wait mode, names itself on SYNC2, streams SIPs after OPEN), integrates the
 // commanded VEL/RVEL/VEL2 into its 15-bit odometry counters, records every packet it receives
 // with its arrival time, and can inject garbage and bad checksums, go silent or drop the link.
-// Every wait is a poll() with a timeout; the thread exits on Stop() or after 30 s at most.
+// Every wait is a poll() with a timeout on FakeConfig::clock (the SIP period, arrival times),
+// so a test can run the fake and the driver on one ManualClock; the thread exits on Stop() or
+// after 30 s of real time at most.
 // Thread safety: all public methods may be called from the test thread while the fake runs.
 #pragma once
 
@@ -14,6 +16,7 @@
 #include <thread>
 #include <vector>
 
+#include "libmap/core/clock.h"
 #include "libmap/robot/arcos_packet.h"
 #include "libmap/robot/arcos_robot.h"
 
@@ -32,13 +35,14 @@ struct FakeConfig {
   int auto_baud = 2;           // CONFIGpac AutoBaud
   uint16_t start_x_raw = 32600;  // close to the 15-bit wrap
   int sonar3_mm = 1234;        // range of front disc 3; the others report 5000
+  TimeSource* clock = nullptr;  // not owned, outlives the fake; null: the machine's clock
 };
 
 class FakeRobot {
  public:
   enum class Link { kPty, kTcp };
   struct Received {
-    std::chrono::steady_clock::time_point when;
+    TimeSource::TimePoint when;  // on FakeConfig::clock
     int session = 0;  // TCP connection number (1-based); always 1 on a pty
     Packet packet;
   };
@@ -63,7 +67,7 @@ class FakeRobot {
   // Waits until the last packet received is CLOSE, at most timeout_ms; false if it never came.
   // A driver's Disconnect() returns once CLOSE is written, before this thread has read it.
   bool WaitForClose(int timeout_ms) const;
-  std::chrono::steady_clock::time_point last_sip_sent() const;
+  TimeSource::TimePoint last_sip_sent() const;  // on FakeConfig::clock
   double x_mm() const;  // the fake's own odometry, mm in its frame
   int sessions() const;
 
@@ -76,6 +80,7 @@ class FakeRobot {
 
   const Link link_;
   const FakeConfig config_;
+  TimeSource& clock_;
   std::string setup_error_;
   std::string pty_path_;
   int port_ = 0;
@@ -97,8 +102,8 @@ class FakeRobot {
   int vel_ = 0, rvel_ = 0;  // mm/s, deg/s
   double x_mm_ = 0, y_mm_ = 0, th_deg_ = 0;
   uint16_t stall_bits_ = 0;
-  std::chrono::steady_clock::time_point last_sip_{};
-  std::chrono::steady_clock::time_point next_sip_{};
+  TimeSource::TimePoint last_sip_{};
+  TimeSource::TimePoint next_sip_{};
   PacketParser parser_;
   std::vector<Received> received_;
 };

@@ -19,7 +19,7 @@ namespace {
 
 using std::chrono::milliseconds;
 
-int64_t MsBetween(std::chrono::steady_clock::time_point a, std::chrono::steady_clock::time_point b) {
+int64_t MsBetween(TimeSource::TimePoint a, TimeSource::TimePoint b) {
   return std::chrono::duration_cast<milliseconds>(b - a).count();
 }
 
@@ -31,8 +31,7 @@ Pose2 Compose(const Pose2& a, const Pose2& b) {
 
 // A gap in our own sending longer than comm_stall_ms may have let the robot's watchdog stop it;
 // it would resume the old setpoint on our next packet (ARCOS.md section 6), so zero it first.
-bool CommStalled(std::chrono::steady_clock::time_point last_send,
-                 std::chrono::steady_clock::time_point now, int comm_stall_ms) {
+bool CommStalled(TimeSource::TimePoint last_send, TimeSource::TimePoint now, int comm_stall_ms) {
   return MsBetween(last_send, now) > comm_stall_ms;
 }
 
@@ -60,7 +59,10 @@ Status ArcosOptions::Validate() const {
 }
 
 ArcosRobot::ArcosRobot(TransportFactory factory, ArcosOptions options)
-    : factory_(std::move(factory)), options_(options) {
+    : factory_(std::move(factory)),
+      options_(options),
+      clock_(ClockOrSteady(options.clock)),
+      epoch_(clock_.Now()) {
   wake_fd_ = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
   state_.sonar_mm.fill(kSonarNoEchoMm);
 }
@@ -108,7 +110,7 @@ ArcosRobot::Stats ArcosRobot::stats() const {
 Status ArcosRobot::SendLocked(const std::vector<uint8_t>& bytes) {
   if (!transport_) return FailedPrecondition("ARCOS robot is not connected");
   VMAP_RETURN_IF_ERROR(transport_->Write(bytes, options_.write_timeout_ms));
-  last_send_ = Clock::now();
+  last_send_ = clock_.Now();
   ++stats_.packets_sent;
   return Status::Ok();
 }
@@ -174,7 +176,7 @@ Status ArcosRobot::SetVelocity(double v, double omega) {
   const int right = static_cast<int>(std::lround(w.right * 1000.0 / factors_.vel2_divisor_mm_s));
 
   Status s;
-  if (CommStalled(last_send_, Clock::now(), options_.comm_stall_ms)) {
+  if (CommStalled(last_send_, clock_.Now(), options_.comm_stall_ms)) {
     ++stats_.stall_zeroings;
     s = SendZeroVelocityLocked();
   }
@@ -258,13 +260,18 @@ void ArcosRobot::StopThread() {
 // ---------------------------------------------------------------------------------------------
 // Connect sequence (caller thread; io_thread_ not running).
 
-StatusOr<std::optional<Packet>> ArcosRobot::ReadPacketUntil(Clock::time_point deadline) {
+StatusOr<std::optional<Packet>> ArcosRobot::ReadPacketUntil(TimePoint deadline) {
   std::array<uint8_t, 512> buf{};
   for (;;) {
     if (auto pk = parser_.Next()) return std::optional<Packet>(std::move(*pk));
-    const int64_t left = MsBetween(Clock::now(), deadline);
-    if (left <= 0) return std::optional<Packet>();
-    VMAP_ASSIGN_OR_RETURN(size_t n, transport_->Read(buf, static_cast<int>(left)));
+    if (MsBetween(clock_.Now(), deadline) <= 0) return std::optional<Packet>();
+    // Wait on the clock, then read what is there (a hang-up reads as the link closing).
+    pollfd p{transport_->fd(), POLLIN, 0};
+    const int r = clock_.PollUntil({&p, 1}, deadline);
+    if (r < 0 && errno == EINTR) continue;
+    if (r < 0) return IoError(transport_->Describe() + ": poll: " + std::strerror(errno));
+    if (r == 0) continue;  // the deadline: checked above
+    VMAP_ASSIGN_OR_RETURN(size_t n, transport_->Read(buf, 0));
     parser_.Feed(std::span<const uint8_t>(buf.data(), n));
   }
 }
@@ -331,7 +338,7 @@ Status ArcosRobot::OpenAndHandshake() {
   if (!s.ok()) return fail(s.WithContext("ARCOS connect to " + where));
 
   // The first SIP sets the odometry baseline and proves the robot is open.
-  const auto deadline = Clock::now() + milliseconds(options_.first_sip_timeout_ms);
+  const auto deadline = clock_.Now() + milliseconds(options_.first_sip_timeout_ms);
   for (;;) {
     auto pk = ReadPacketUntil(deadline);
     if (!pk.ok()) return fail(pk.status().WithContext("ARCOS connect, waiting for the first SIP"));
@@ -343,7 +350,7 @@ Status ArcosRobot::OpenAndHandshake() {
     auto sip = DecodeSip(**pk);
     if (!sip.ok()) continue;  // a damaged SIP: wait for the next one
     std::lock_guard lock(mutex_);
-    HandleSip(*sip, Clock::now());
+    HandleSip(*sip, clock_.Now());
     if (!fault_.ok()) {
       transport_.reset();
       return fault_;
@@ -352,7 +359,7 @@ Status ArcosRobot::OpenAndHandshake() {
     connected_ = true;
     break;
   }
-  io_thread_ = std::thread([this] { IoLoop(); });
+  io_thread_ = clock_.StartThread([this] { IoLoop(); });
   return Status::Ok();
 }
 
@@ -377,15 +384,15 @@ Status ArcosRobot::Sync() {
   int closes = 0;
   std::string last_problem = "no reply";
   const auto give_up =
-      Clock::now() + milliseconds(options_.sync_reply_timeout_ms) * (options_.max_sync_misses + 2);
+      clock_.Now() + milliseconds(options_.sync_reply_timeout_ms) * (options_.max_sync_misses + 2);
   for (;;) {
-    if (misses >= options_.max_sync_misses || Clock::now() >= give_up) {
+    if (misses >= options_.max_sync_misses || clock_.Now() >= give_up) {
       return IoError("no ARCOS handshake with " + where + " after " + std::to_string(misses) +
                      " unanswered SYNC packets (last: " + last_problem +
                      "); is the robot powered, the cable plugged, the baud rate right?");
     }
     VMAP_RETURN_IF_ERROR(send(EncodeNoArg(static_cast<Command>(state))));
-    const auto deadline = Clock::now() + milliseconds(options_.sync_reply_timeout_ms);
+    const auto deadline = clock_.Now() + milliseconds(options_.sync_reply_timeout_ms);
     bool restart = false;
     while (!restart) {
       auto pk = ReadPacketUntil(deadline);
@@ -426,11 +433,11 @@ Status ArcosRobot::Sync() {
         last_problem = "robot was already open";
         VMAP_RETURN_IF_ERROR(send(*EncodeInt(Command::kClose, 1)));
         // Let the SIP stream die down (at most 500 ms), then start over.
-        const auto drain_end = Clock::now() + milliseconds(500);
+        const auto drain_end = clock_.Now() + milliseconds(500);
         for (;;) {
-          const auto quiet = std::min(drain_end, Clock::now() + milliseconds(150));
+          const auto quiet = std::min(drain_end, clock_.Now() + milliseconds(150));
           auto more = ReadPacketUntil(quiet);
-          if (!more.ok() || !more->has_value() || Clock::now() >= drain_end) break;
+          if (!more.ok() || !more->has_value() || clock_.Now() >= drain_end) break;
         }
         parser_.Reset();
         state = 0;
@@ -475,7 +482,7 @@ Status ArcosRobot::SwitchBaud() {
     return SendLocked(bytes);
   };
   VMAP_RETURN_IF_ERROR(send(*EncodeInt(Command::kConfig, 1)));
-  const auto deadline = Clock::now() + milliseconds(options_.config_timeout_ms);
+  const auto deadline = clock_.Now() + milliseconds(options_.config_timeout_ms);
   std::optional<ConfigPac> config;
   while (!config) {
     VMAP_ASSIGN_OR_RETURN(std::optional<Packet> pk, ReadPacketUntil(deadline));
@@ -490,13 +497,13 @@ Status ArcosRobot::SwitchBaud() {
   VMAP_RETURN_IF_ERROR(transport_->Drain());
   // The robot needs a moment to switch its UART (ARIA waits 10 ms each side). One bounded wait,
   // not a polling loop.
-  std::this_thread::sleep_for(milliseconds(10));
+  clock_.SleepFor(milliseconds(10));
   VMAP_RETURN_IF_ERROR(transport_->SetBaud(target));
-  std::this_thread::sleep_for(milliseconds(10));
+  clock_.SleepFor(milliseconds(10));
   parser_.Reset();
   VMAP_RETURN_IF_ERROR(send(EncodeNoArg(Command::kPulse)));
   VMAP_ASSIGN_OR_RETURN(std::optional<Packet> answer,
-                        ReadPacketUntil(Clock::now() + milliseconds(900)));
+                        ReadPacketUntil(clock_.Now() + milliseconds(900)));
   if (answer) return Status::Ok();  // the robot talks at the new rate
   VMAP_RETURN_IF_ERROR(transport_->SetBaud(current));
   parser_.Reset();
@@ -506,7 +513,7 @@ Status ArcosRobot::SwitchBaud() {
 // ---------------------------------------------------------------------------------------------
 // I/O thread.
 
-void ArcosRobot::HandleSip(const Sip& sip, Clock::time_point now) {
+void ArcosRobot::HandleSip(const Sip& sip, TimePoint now) {
   last_sip_ = now;
   ++stats_.sips;
   const Pose2 p = odometry_->Update(sip);
@@ -533,17 +540,17 @@ void ArcosRobot::IoLoop() {
     where = transport_->Describe();
   }
   for (;;) {
-    int timeout_ms = 0;
+    TimePoint wake_at;
     {
       std::lock_guard lock(mutex_);
       if (shutdown_ || !fault_.ok()) return;
-      const auto now = Clock::now();
+      const auto now = clock_.Now();
       const auto next = std::min(last_send_ + milliseconds(options_.refresh_ms),
                                  last_sip_ + milliseconds(options_.sip_timeout_ms));
-      timeout_ms = static_cast<int>(std::clamp<int64_t>(MsBetween(now, next) + 1, 0, 1000));
+      wake_at = std::clamp(next + milliseconds(1), now, now + milliseconds(1000));
     }
     pollfd fds[2] = {{wake_fd_, POLLIN, 0}, {fd, POLLIN, 0}};
-    const int r = ::poll(fds, 2, timeout_ms);
+    const int r = clock_.PollUntil(fds, wake_at);
     if (r < 0 && errno != EINTR) {
       std::lock_guard lock(mutex_);
       FaultLocked(IoError(std::string("poll: ") + std::strerror(errno)));
@@ -571,7 +578,7 @@ void ArcosRobot::IoLoop() {
 
     std::lock_guard lock(mutex_);
     if (shutdown_ || !fault_.ok()) return;
-    const auto now = Clock::now();
+    const auto now = clock_.Now();
     stats_.bad_checksums = parser_.bad_checksums();
     stats_.skipped_bytes = parser_.skipped_bytes();
     for (const Sip& sip : sips) HandleSip(sip, now);

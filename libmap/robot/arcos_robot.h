@@ -20,6 +20,8 @@
 //
 // Units: the Robot interface is SI (m/s, rad/s); on the wire VEL is mm/s, RVEL deg/s (integer,
 // so omega is quantised to 1 deg/s), VEL2 20 mm/s per unit.
+// Time: every interval and deadline above is read from ArcosOptions::clock (the machine's steady
+// clock by default), and the I/O thread waits on it; tests pass a ManualClock.
 // Thread safety: every public method may be called from any thread (one mutex, see below);
 // the Robot contract still expects one driving thread.
 #pragma once
@@ -32,6 +34,7 @@
 #include <string>
 #include <thread>
 
+#include "libmap/core/clock.h"
 #include "libmap/core/status.h"
 #include "libmap/robot/arcos_packet.h"
 #include "libmap/robot/arcos_sip.h"
@@ -58,6 +61,8 @@ struct ArcosOptions {
   int switch_to_baud = 38400;
   int config_timeout_ms = 1000;   // wait for the CONFIGpac before a baud switch
   bool use_vel2 = false;          // independent wheel speeds (VEL2) instead of VEL + RVEL
+  // Not owned; must outlive the robot. Null: the machine's clock (SteadyClock).
+  TimeSource* clock = nullptr;
 
   Status Validate() const;
 };
@@ -102,7 +107,7 @@ class ArcosRobot final : public Robot {
   Stats stats() const;
 
  private:
-  using Clock = std::chrono::steady_clock;
+  using TimePoint = TimeSource::TimePoint;
   ArcosRobot(TransportFactory factory, ArcosOptions options);
 
   // Connect sequence on a fresh link; runs in the caller's thread while no I/O thread exists.
@@ -112,8 +117,8 @@ class ArcosRobot final : public Robot {
   Status CloseAtOtherBauds();
   // Reads until a packet arrives or the deadline passes (nullopt). Caller thread only, before
   // the I/O thread starts.
-  StatusOr<std::optional<Packet>> ReadPacketUntil(Clock::time_point deadline);
-  void HandleSip(const Sip& sip, Clock::time_point now);  // requires mutex_
+  StatusOr<std::optional<Packet>> ReadPacketUntil(TimePoint deadline);
+  void HandleSip(const Sip& sip, TimePoint now);  // requires mutex_
 
   void IoLoop();
   void FaultLocked(Status fault);   // requires mutex_
@@ -126,7 +131,8 @@ class ArcosRobot final : public Robot {
 
   const TransportFactory factory_;
   const ArcosOptions options_;
-  const Clock::time_point epoch_ = Clock::now();  // RobotState::time origin
+  TimeSource& clock_;
+  const TimePoint epoch_;    // RobotState::time origin
   int wake_fd_ = -1;         // eventfd: wakes the I/O thread for shutdown
   std::thread io_thread_;    // started by Connect/Reconnect, joined by StopThread
 
@@ -150,8 +156,8 @@ class ArcosRobot final : public Robot {
   int rvel_deg_s_ = 0;
   int vel2_left_ = 0, vel2_right_ = 0;  // VEL2 units
   bool sent_setpoint_valid_ = false;    // the last sent motion command equals the setpoint
-  Clock::time_point last_send_{};
-  Clock::time_point last_sip_{};
+  TimePoint last_send_{};
+  TimePoint last_sip_{};
   bool was_stalled_ = false;
   RobotState state_;
   Pose2 odometry_offset_;       // pose at the last reconnect, composed with the new odometry

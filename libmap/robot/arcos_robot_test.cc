@@ -1,5 +1,9 @@
 // The ARCOS driver against a fake robot on a pseudo-terminal and on loopback TCP (both run in a
 // thread of the test), and against MobileSim/AMRISim on 127.0.0.1:8101 when one is listening.
+// The driver, the fake and the test share one simulated clock (ManualClock kWhenIdle): time moves
+// only while all three wait on it, so the keep-alive periods, the SIP timeout and the handshake
+// retries are the same on an idle and on a loaded machine, and the waits cost no real time. The
+// bytes themselves go through a real pseudo-terminal or socket.
 #include "libmap/robot/arcos_robot.h"
 
 #include <sys/socket.h>
@@ -13,6 +17,7 @@
 
 #include <gtest/gtest.h>
 
+#include "libmap/core/clock.h"
 #include "libmap/robot/arcos_fake_robot_test_util.h"
 #include "libmap/robot/arcos_url.h"
 
@@ -22,26 +27,38 @@ namespace {
 using testing::BindLoopback;
 using testing::FakeConfig;
 using testing::FakeRobot;
-using Clock = std::chrono::steady_clock;
 using std::chrono::milliseconds;
 using Received = FakeRobot::Received;
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
-ArcosOptions FastOptions() {
+// Short handshake timeouts, on `clock` (the machine's when null).
+ArcosOptions FastOptions(TimeSource* clock = nullptr) {
   ArcosOptions o;
   o.sync_reply_timeout_ms = 300;
   o.max_sync_misses = 3;
   o.first_sip_timeout_ms = 1000;
+  o.clock = clock;
   return o;
 }
 
-// Bounded wait for a condition (test side only; the driver never sleep-polls).
-bool WaitFor(const std::function<bool()>& done, int timeout_ms) {
-  const auto end = Clock::now() + milliseconds(timeout_ms);
-  while (Clock::now() < end) {
+FakeConfig OnClock(TimeSource& clock, FakeConfig config = {}) {
+  config.clock = &clock;
+  return config;
+}
+
+int64_t MsSince(const TimeSource& clock, TimeSource::TimePoint t) {
+  return std::chrono::duration_cast<milliseconds>(clock.Now() - t).count();
+}
+
+// Waits at most timeout_ms of the clock's time for a condition, looking every 5 ms (test side
+// only; the driver never sleep-polls). On the simulated clock a condition that needs no time
+// (bytes on their way) comes true without time moving: the clock waits for them.
+bool WaitFor(TimeSource& clock, const std::function<bool()>& done, int timeout_ms) {
+  const auto end = clock.Now() + milliseconds(timeout_ms);
+  while (clock.Now() < end) {
     if (done()) return true;
-    std::this_thread::sleep_for(milliseconds(5));
+    clock.SleepFor(milliseconds(5));
   }
   return done();
 }
@@ -75,8 +92,8 @@ std::string Describe(const std::vector<Received>& r) {
 
 // Waits until the fake has received the ENABLE 1 that ends the connect sequence of its latest
 // session: the driver has sent it, but the bytes may still be in flight.
-void Settle(const FakeRobot& fake) {
-  const bool seen = WaitFor([&] {
+void Settle(TimeSource& clock, const FakeRobot& fake) {
+  const bool seen = WaitFor(clock, [&] {
     auto r = fake.received();
     for (const auto& x : r) {
       if (x.session == fake.sessions() && IsInt(x.packet, Command::kEnable, 1)) return true;
@@ -89,16 +106,24 @@ void Settle(const FakeRobot& fake) {
 class ArcosFakeRobotTest : public ::testing::TestWithParam<FakeRobot::Link> {
  protected:
   std::unique_ptr<FakeRobot> MakeFake(FakeConfig config = {}) {
-    auto fake = std::make_unique<FakeRobot>(GetParam(), std::move(config));
+    auto fake = std::make_unique<FakeRobot>(GetParam(), OnClock(clock_, std::move(config)));
     EXPECT_TRUE(fake->ok()) << fake->setup_error();
     return fake;
   }
+  ArcosOptions Options() { return FastOptions(&clock_); }
+  bool WaitFor(const std::function<bool()>& done, int timeout_ms) {
+    return arcos::WaitFor(clock_, done, timeout_ms);
+  }
+  void Settle(const FakeRobot& fake) { arcos::Settle(clock_, fake); }
   bool is_serial() const { return GetParam() == FakeRobot::Link::kPty; }
+
+  // Constructed by the test's thread, which takes part; outlives every robot and fake.
+  ManualClock clock_{ManualClock::Mode::kWhenIdle};
 };
 
 TEST_P(ArcosFakeRobotTest, HandshakeOpenEnableAndClose) {
   auto fake = MakeFake();
-  auto robot = ArcosRobot::Connect(fake->factory(), FastOptions());
+  auto robot = ArcosRobot::Connect(fake->factory(), Options());
   ASSERT_TRUE(robot.ok()) << robot.status().ToString();
   Settle(*fake);
   EXPECT_EQ((*robot)->identity().name, "FakeBot");
@@ -164,7 +189,7 @@ TEST_P(ArcosFakeRobotTest, HandshakeOpenEnableAndClose) {
 
 TEST_P(ArcosFakeRobotTest, VelocityCommandsAreEncodedAndClamped) {
   auto fake = MakeFake();
-  auto robot = ArcosRobot::Connect(fake->factory(), FastOptions());
+  auto robot = ArcosRobot::Connect(fake->factory(), Options());
   ASSERT_TRUE(robot.ok()) << robot.status().ToString();
   Settle(*fake);
   const size_t start = fake->received().size();
@@ -187,13 +212,19 @@ TEST_P(ArcosFakeRobotTest, VelocityCommandsAreEncodedAndClamped) {
 
 TEST_P(ArcosFakeRobotTest, KeepAliveEvery500msAndOdometryAcrossTheWrap) {
   auto fake = MakeFake();
-  auto robot = ArcosRobot::Connect(fake->factory(), FastOptions());
+  auto robot = ArcosRobot::Connect(fake->factory(), Options());
   ASSERT_TRUE(robot.ok()) << robot.status().ToString();
   Settle(*fake);
+  const size_t before = fake->received().size();
   ASSERT_TRUE((*robot)->SetVelocity(0.2, 0.0).ok());
+  ASSERT_TRUE(WaitFor([&] {  // SetVelocity's VEL 200 and RVEL 0 have arrived
+    auto r = fake->received();
+    const int vel = Find(r, before, [](const Packet& p) { return IsInt(p, Command::kVel, 200); });
+    return vel >= 0 && r.size() >= static_cast<size_t>(vel) + 2;
+  }, 100));
   const size_t start = fake->received().size();
-  const auto t0 = Clock::now();
-  std::this_thread::sleep_for(milliseconds(1600));  // no calls: the driver alone keeps it alive
+  const auto t0 = clock_.Now();
+  clock_.SleepFor(milliseconds(1600));  // no calls: the driver alone keeps it alive
   auto r = fake->received();
   ASSERT_GT(r.size(), start + 2);
   auto last = r[start - 1].when;
@@ -204,10 +235,9 @@ TEST_P(ArcosFakeRobotTest, KeepAliveEvery500msAndOdometryAcrossTheWrap) {
     last = r[i].when;
     if (IsInt(r[i].packet, Command::kVel, 200)) ++vel200;
   }
-  const auto tail = std::chrono::duration_cast<milliseconds>(Clock::now() - last).count();
-  EXPECT_LT(tail, 500);
+  EXPECT_LT(MsSince(clock_, last), 500);
   EXPECT_GE(vel200, 4);  // the setpoint itself is refreshed (ARIA's state reflection)
-  EXPECT_GT(Clock::now() - t0, milliseconds(1500));
+  EXPECT_EQ(clock_.Now() - t0, milliseconds(1600));
 
   // The fake started at raw x 32600 and drove ~300 mm (~620 units): the counter wrapped.
   auto st = (*robot)->Read();
@@ -226,7 +256,7 @@ TEST_P(ArcosFakeRobotTest, AlreadyOpenRobotIsClosedAndResynced) {
   FakeConfig config;
   config.start_open = true;
   auto fake = MakeFake(config);
-  auto robot = ArcosRobot::Connect(fake->factory(), FastOptions());
+  auto robot = ArcosRobot::Connect(fake->factory(), Options());
   ASSERT_TRUE(robot.ok()) << robot.status().ToString();
   Settle(*fake);
   auto r = fake->received();
@@ -242,7 +272,7 @@ TEST_P(ArcosFakeRobotTest, GarbageAndBadChecksumsAreSkipped) {
   FakeConfig config;
   config.inject_garbage = true;
   auto fake = MakeFake(config);
-  auto robot = ArcosRobot::Connect(fake->factory(), FastOptions());
+  auto robot = ArcosRobot::Connect(fake->factory(), Options());
   ASSERT_TRUE(robot.ok()) << robot.status().ToString();
   Settle(*fake);
   ASSERT_TRUE((*robot)->SetVelocity(0.1, 0.0).ok());
@@ -259,11 +289,11 @@ TEST_P(ArcosFakeRobotTest, GarbageAndBadChecksumsAreSkipped) {
 
 TEST_P(ArcosFakeRobotTest, SilentRobotIsReportedWithinOneSecond) {
   auto fake = MakeFake();
-  auto robot = ArcosRobot::Connect(fake->factory(), FastOptions());
+  auto robot = ArcosRobot::Connect(fake->factory(), Options());
   ASSERT_TRUE(robot.ok()) << robot.status().ToString();
   Settle(*fake);
   ASSERT_TRUE((*robot)->SetVelocity(0.2, 0.0).ok());
-  std::this_thread::sleep_for(milliseconds(200));
+  clock_.SleepFor(milliseconds(200));
   fake->GoSilent();
   const auto last_sip = fake->last_sip_sent();
   Status error;
@@ -274,7 +304,8 @@ TEST_P(ArcosFakeRobotTest, SilentRobotIsReportedWithinOneSecond) {
         return !s.ok();
       },
       1500));
-  const auto detect_ms = std::chrono::duration_cast<milliseconds>(Clock::now() - last_sip).count();
+  const int64_t detect_ms = MsSince(clock_, last_sip);
+  EXPECT_GE(detect_ms, 700);  // sip_timeout_ms after the last SIP, not before
   EXPECT_LT(detect_ms, 1000);
   EXPECT_EQ(error.code(), StatusCode::kIoError);
   EXPECT_NE(error.message().find("no SIP"), std::string::npos) << error.ToString();
@@ -292,11 +323,11 @@ TEST_P(ArcosFakeRobotTest, SilentRobotIsReportedWithinOneSecond) {
 
 TEST_P(ArcosFakeRobotTest, DroppedConnectionIsReported) {
   auto fake = MakeFake();
-  auto robot = ArcosRobot::Connect(fake->factory(), FastOptions());
+  auto robot = ArcosRobot::Connect(fake->factory(), Options());
   ASSERT_TRUE(robot.ok()) << robot.status().ToString();
   Settle(*fake);
   ASSERT_TRUE((*robot)->SetVelocity(0.2, 0.0).ok());
-  const auto t0 = Clock::now();
+  const auto t0 = clock_.Now();
   fake->DropConnection();
   Status error;
   ASSERT_TRUE(WaitFor(
@@ -306,7 +337,7 @@ TEST_P(ArcosFakeRobotTest, DroppedConnectionIsReported) {
         return !s.ok();
       },
       1500));
-  EXPECT_LT(Clock::now() - t0, milliseconds(1000));
+  EXPECT_LT(MsSince(clock_, t0), 1000);
   EXPECT_EQ(error.code(), StatusCode::kIoError);
   EXPECT_NE(error.message().find("closed"), std::string::npos) << error.ToString();
   EXPECT_FALSE((*robot)->SetVelocity(0.2, 0.0).ok());
@@ -318,9 +349,11 @@ TEST_P(ArcosFakeRobotTest, DeadRobotFailsTheHandshakeClearly) {
   FakeConfig config;
   config.answer_sync = false;
   auto fake = MakeFake(config);
-  const auto t0 = Clock::now();
-  auto robot = ArcosRobot::Connect(fake->factory(), FastOptions());
-  EXPECT_LT(Clock::now() - t0, milliseconds(2000));
+  const auto t0 = clock_.Now();
+  auto robot = ArcosRobot::Connect(fake->factory(), Options());
+  // Each of the three SYNC0 waits its full sync_reply_timeout_ms.
+  EXPECT_GE(MsSince(clock_, t0), 900);
+  EXPECT_LT(MsSince(clock_, t0), 2000);
   ASSERT_FALSE(robot.ok());
   EXPECT_EQ(robot.status().code(), StatusCode::kIoError);
   EXPECT_NE(robot.status().message().find("no ARCOS handshake"), std::string::npos);
@@ -349,7 +382,7 @@ TEST_P(ArcosFakeRobotTest, UnknownSubclassIsRefused) {
   FakeConfig config;
   config.subclass = "p3at";
   auto fake = MakeFake(config);
-  auto robot = ArcosRobot::Connect(fake->factory(), FastOptions());
+  auto robot = ArcosRobot::Connect(fake->factory(), Options());
   ASSERT_FALSE(robot.ok());
   EXPECT_EQ(robot.status().code(), StatusCode::kNotSupported);
   auto r = fake->received();
@@ -359,18 +392,18 @@ TEST_P(ArcosFakeRobotTest, UnknownSubclassIsRefused) {
 
 TEST_P(ArcosFakeRobotTest, WheelStallForcesZeroVelocities) {
   auto fake = MakeFake();
-  auto robot = ArcosRobot::Connect(fake->factory(), FastOptions());
+  auto robot = ArcosRobot::Connect(fake->factory(), Options());
   ASSERT_TRUE(robot.ok()) << robot.status().ToString();
   Settle(*fake);
   ASSERT_TRUE((*robot)->SetVelocity(0.3, 0.0).ok());
-  std::this_thread::sleep_for(milliseconds(100));
+  clock_.SleepFor(milliseconds(100));  // before the first refresh (250 ms)
   const size_t start = fake->received().size();
   fake->SetStallBits(0x0001);  // left wheel stall
   ASSERT_TRUE(WaitFor([&] {
     auto r = fake->received();
     return Find(r, start, [](const Packet& p) { return IsInt(p, Command::kVel, 0); }) >= 0;
   }, 500));
-  std::this_thread::sleep_for(milliseconds(600));  // at least two refreshes
+  clock_.SleepFor(milliseconds(600));  // at least two refreshes
   auto r = fake->received();
   for (size_t i = start; i < r.size(); ++i) {
     if (Is(r[i].packet, Command::kVel)) {
@@ -389,17 +422,17 @@ TEST_P(ArcosFakeRobotTest, WheelStallForcesZeroVelocities) {
 TEST_P(ArcosFakeRobotTest, CommStallSendsZeroBeforeTheOldSetpoint) {
   // Force every refresh to look like a stall (refresh 300 ms > comm_stall 100 ms): the stale
   // setpoint must never be re-sent after the gap, zero velocities go out instead.
-  ArcosOptions options = FastOptions();
+  ArcosOptions options = Options();
   options.refresh_ms = 300;
   options.comm_stall_ms = 100;
   auto fake = MakeFake();
   auto robot = ArcosRobot::Connect(fake->factory(), options);
   ASSERT_TRUE(robot.ok()) << robot.status().ToString();
   Settle(*fake);
-  std::this_thread::sleep_for(milliseconds(150));  // past comm_stall since the connect packets
+  clock_.SleepFor(milliseconds(150));  // past comm_stall since the connect packets
   const size_t start = fake->received().size();
   ASSERT_TRUE((*robot)->SetVelocity(0.2, 0.0).ok());
-  std::this_thread::sleep_for(milliseconds(700));
+  clock_.SleepFor(milliseconds(700));
   auto r = fake->received();
   const int first = Find(r, start, [](const Packet& p) { return Is(p, Command::kVel); });
   ASSERT_GE(first, 0);
@@ -414,7 +447,7 @@ TEST_P(ArcosFakeRobotTest, CommStallSendsZeroBeforeTheOldSetpoint) {
 
 TEST_P(ArcosFakeRobotTest, StopDisablesAndSetVelocityReEnables) {
   auto fake = MakeFake();
-  auto robot = ArcosRobot::Connect(fake->factory(), FastOptions());
+  auto robot = ArcosRobot::Connect(fake->factory(), Options());
   ASSERT_TRUE(robot.ok()) << robot.status().ToString();
   Settle(*fake);
   ASSERT_TRUE((*robot)->SetVelocity(0.2, 0.1).ok());  // 0.1 rad/s = RVEL 6
@@ -425,7 +458,7 @@ TEST_P(ArcosFakeRobotTest, StopDisablesAndSetVelocityReEnables) {
   const size_t start = fake->received().size();
   ASSERT_TRUE((*robot)->Stop().ok());
   ASSERT_TRUE((*robot)->Stop().ok());  // repeatable
-  std::this_thread::sleep_for(milliseconds(600));
+  clock_.SleepFor(milliseconds(600));
   auto r = fake->received();
   // Stop's three packets go out together: VEL 0, RVEL 0, ENABLE 0.
   const int disable = Find(r, start, [](const Packet& p) { return IsInt(p, Command::kEnable, 0); });
@@ -450,7 +483,7 @@ TEST_P(ArcosFakeRobotTest, StopDisablesAndSetVelocityReEnables) {
 }
 
 TEST_P(ArcosFakeRobotTest, Vel2Mode) {
-  ArcosOptions options = FastOptions();
+  ArcosOptions options = Options();
   options.use_vel2 = true;
   auto fake = MakeFake();
   auto robot = ArcosRobot::Connect(fake->factory(), options);
@@ -476,21 +509,22 @@ INSTANTIATE_TEST_SUITE_P(Links, ArcosFakeRobotTest,
                          });
 
 TEST(ArcosTcp, ReconnectAfterDropSendsZeroFirstAndKeepsOdometry) {
-  FakeRobot fake(FakeRobot::Link::kTcp, {});
+  ManualClock clock(ManualClock::Mode::kWhenIdle);
+  FakeRobot fake(FakeRobot::Link::kTcp, OnClock(clock));
   ASSERT_TRUE(fake.ok()) << fake.setup_error();
-  auto robot = ArcosRobot::Connect(fake.factory(), FastOptions());
+  auto robot = ArcosRobot::Connect(fake.factory(), FastOptions(&clock));
   ASSERT_TRUE(robot.ok()) << robot.status().ToString();
-  Settle(fake);
+  Settle(clock, fake);
   ASSERT_TRUE((*robot)->SetVelocity(0.3, 0.0).ok());
-  std::this_thread::sleep_for(milliseconds(400));
+  clock.SleepFor(milliseconds(400));
   const double x_before = (*robot)->Read()->odometry.x;
   EXPECT_GT(x_before, 0.05);
   fake.DropConnection();
-  ASSERT_TRUE(WaitFor([&] { return !(*robot)->Read().ok(); }, 1000));
+  ASSERT_TRUE(WaitFor(clock, [&] { return !(*robot)->Read().ok(); }, 1000));
   Status s = (*robot)->Reconnect();
   ASSERT_TRUE(s.ok()) << s.ToString();
   EXPECT_EQ(fake.sessions(), 2);
-  Settle(fake);
+  Settle(clock, fake);
   std::vector<Received> second;
   for (const auto& x : fake.received()) {
     if (x.session == 2) second.push_back(x);
@@ -513,15 +547,16 @@ TEST(ArcosTcp, P3dxShSubclassUsesUnitDistConv) {
   FakeConfig config;
   config.subclass = "p3dx-sh";
   config.start_x_raw = 32700;
-  FakeRobot fake(FakeRobot::Link::kTcp, config);
+  ManualClock clock(ManualClock::Mode::kWhenIdle);
+  FakeRobot fake(FakeRobot::Link::kTcp, OnClock(clock, config));
   ASSERT_TRUE(fake.ok()) << fake.setup_error();
-  auto robot = ArcosRobot::Connect(fake.factory(), FastOptions());
+  auto robot = ArcosRobot::Connect(fake.factory(), FastOptions(&clock));
   ASSERT_TRUE(robot.ok()) << robot.status().ToString();
-  Settle(fake);
+  Settle(clock, fake);
   EXPECT_DOUBLE_EQ((*robot)->factors().dist_mm_per_unit, 1.0);
   const double x0 = fake.x_mm();
   ASSERT_TRUE((*robot)->SetVelocity(0.4, 0.0).ok());
-  std::this_thread::sleep_for(milliseconds(500));
+  clock.SleepFor(milliseconds(500));
   auto st = (*robot)->Read();
   ASSERT_TRUE(st.ok()) << st.status().ToString();
   const double travel_mm = fake.x_mm() - x0;
@@ -533,11 +568,12 @@ TEST(ArcosTcp, SimulatorThatHangsUpOnCloseIsReopened) {
   FakeConfig config;
   config.start_open = true;
   config.close_socket_on_close = true;  // as AMRISim does
-  FakeRobot fake(FakeRobot::Link::kTcp, config);
+  ManualClock clock(ManualClock::Mode::kWhenIdle);
+  FakeRobot fake(FakeRobot::Link::kTcp, OnClock(clock, config));
   ASSERT_TRUE(fake.ok()) << fake.setup_error();
-  auto robot = ArcosRobot::Connect(fake.factory(), FastOptions());
+  auto robot = ArcosRobot::Connect(fake.factory(), FastOptions(&clock));
   ASSERT_TRUE(robot.ok()) << robot.status().ToString();
-  Settle(fake);
+  Settle(clock, fake);
   EXPECT_EQ(fake.sessions(), 2);
   EXPECT_TRUE((*robot)->Read().ok());
 }
@@ -572,16 +608,19 @@ TEST(ArcosUrl, ParsesSerialAndTcpForms) {
 }
 
 TEST(ArcosUrl, OpensTheFakeRobotOverTcp) {
-  FakeRobot fake(FakeRobot::Link::kTcp, {});
+  ManualClock clock(ManualClock::Mode::kWhenIdle);
+  FakeRobot fake(FakeRobot::Link::kTcp, OnClock(clock));
   ASSERT_TRUE(fake.ok()) << fake.setup_error();
-  auto robot = OpenArcosRobot(fake.url(), FastOptions());
+  auto robot = OpenArcosRobot(fake.url(), FastOptions(&clock));
   ASSERT_TRUE(robot.ok()) << robot.status().ToString();
-  Settle(fake);
+  Settle(clock, fake);
   EXPECT_NE((*robot)->Name().find("tcp 127.0.0.1"), std::string::npos);
   EXPECT_TRUE((*robot)->Read().ok());
   EXPECT_TRUE((*robot)->Stop().ok());
 }
 
+// The transport tests below use real sockets and real time: their timeouts only bound how long a
+// failure may take to appear (it appears at once on loopback), so they are generous.
 TEST(ArcosTransport, ClearErrorsForBadLinks) {
   auto not_tty = OpenSerial("/dev/null", 9600);
   EXPECT_EQ(not_tty.status().code(), StatusCode::kInvalidArgument);
@@ -621,13 +660,13 @@ TEST(ArcosTransport, PeerResetReadsAsTheRobotClosingTheLink) {
   ::close(peer);
   uint8_t buffer[64];
   StatusOr<size_t> read = size_t{0};
-  for (int i = 0; i < 20 && read.ok(); ++i) read = (*link)->Read(buffer, 50);
+  for (int i = 0; i < 50 && read.ok(); ++i) read = (*link)->Read(buffer, 100);
   ASSERT_FALSE(read.ok());
   EXPECT_EQ(read.status().code(), StatusCode::kIoError);
   EXPECT_NE(read.status().message().find("closed by the robot"), std::string::npos)
       << read.status().ToString();
   Status write = Status::Ok();
-  for (int i = 0; i < 20 && write.ok(); ++i) write = (*link)->Write(unread, 50);
+  for (int i = 0; i < 50 && write.ok(); ++i) write = (*link)->Write(unread, 100);
   ASSERT_FALSE(write.ok());
   EXPECT_EQ(write.code(), StatusCode::kIoError);
   EXPECT_NE(write.message().find("closed by the robot"), std::string::npos) << write.ToString();
@@ -645,6 +684,7 @@ TEST(ArcosOptions, Validate) {
 }
 
 // Runs against a real MobileSim/AMRISim when one listens on 127.0.0.1:8101; skipped otherwise.
+// Real time: the simulator runs on the machine's clock.
 TEST(ArcosSimulator, MobileSimOn8101WhenPresent) {
   auto probe = ConnectTcp("127.0.0.1", 8101, 200);
   if (!probe.ok()) GTEST_SKIP() << "no MobileSim/AMRISim on 127.0.0.1:8101";
