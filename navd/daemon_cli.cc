@@ -219,8 +219,9 @@ int RunRecordRobotCommand(DaemonCli& cli) {
 namespace {
 
 // Options of `run` that only mean something in the simulator.
-const char* const kSimOnlyRunOptions[] = {"--start-at",  "--start-pose",  "--seed",  "--light",
-                                          "--occluders", "--teach-truth", "--report"};
+const char* const kSimOnlyRunOptions[] = {"--start-at",       "--start-pose", "--start-offset", "--seed",
+                                          "--light",          "--occluders",  "--teach-truth",  "--report",
+                                          "--odometry-error", "--wheel-slip"};
 
 std::optional<double> ParseDouble(const std::string& text) {
   double v = 0;
@@ -329,6 +330,19 @@ int RunSim(DaemonCli& cli) {
       return Usage("run",
                    "--start-pose: expected x,y,theta (m, m, rad), got '" + r.start_pose + "'");
   }
+  if (!r.start_offset.empty()) {
+    const auto comma = r.start_offset.find(',');
+    const auto lateral = ParseDouble(r.start_offset.substr(0, comma));
+    const auto degrees = comma == std::string::npos ? std::optional<double>(0.0)
+                                                    : ParseDouble(r.start_offset.substr(comma + 1));
+    if (!lateral || !degrees)
+      return Fail("run", vmap::InvalidArgument("--start-offset: expected M[,DEG] (m to the left, degrees), got '" +
+                                               r.start_offset + "'"));
+    so.start_lateral_m = *lateral;
+    so.start_heading_rad = *degrees * M_PI / 180.0;
+  }
+  so.odometry_error = r.odometry_error;
+  so.wheel_slip = r.wheel_slip;
   so.seed = r.seed;
   if (!r.light.empty()) {
     if (auto gain = ParseDouble(r.light)) {
@@ -550,6 +564,10 @@ int BenchSim(DaemonCli& cli) {
     if (b.occluders != "on") o.conditions.push_back({c.light_gain, false});
   }
   o.reuse_teach = b.reuse_teach;
+  o.draws = b.draws;
+  o.first_draw = b.first_draw;
+  o.seed_set = b.set == "tune" ? vmap::navsim::SeedSet::kTune : vmap::navsim::SeedSet::kHeldOut;
+  o.jobs = b.jobs;
   auto config = Resolve(cli);
   if (!config.ok()) return Fail("bench-sim", config.status());
   o.navigator = config->navigator;
@@ -600,7 +618,18 @@ void AddNavigationCommands(CLI::App& app, DaemonCli& cli) {
   CLI::Option* pose = run->add_option("--start-pose", r.start_pose,
                                       "--sim: start at this world pose x,y,theta (m, m, rad)");
   at->excludes(pose);
+  run->add_option("--start-offset", r.start_offset,
+                  "--sim: start off the taught path by M metres to its left (negative: right) and turned by DEG "
+                  "degrees, M[,DEG] (with --start-at or the teach start)")
+      ->excludes(pose);
   run->add_option("--seed", r.seed, "--sim: seed of the odometry and image noise and the occluders")
+      ->capture_default_str();
+  run->add_option("--odometry-error", r.odometry_error,
+                  "--sim: the odometry's scale and heading error as a multiple of the simulated Pioneer's "
+                  "(about 1-3 % of the distance; 0 = exact)")
+      ->capture_default_str();
+  run->add_option("--wheel-slip", r.wheel_slip,
+                  "--sim: the wheels' slip noise as a multiple of the simulated Pioneer's (0 = none)")
       ->capture_default_str();
   run->add_option("--light", r.light,
                   "--sim: light gain of the repeat run (1 = as taught), or a light spec like "
@@ -664,19 +693,42 @@ void AddNavigationCommands(CLI::App& app, DaemonCli& cli) {
                     "Folder of the world files (default: ./data/worlds, else the source tree's)");
   bench->add_option("--world", b.worlds,
                     "World to run (repeatable; default room, corridor, room_corridor)");
-  bench->add_option("--fps", b.fps, "Camera rate of the repeat runs, frames/s")
+  CLI::Option* fps = bench->add_option("--fps", b.fps, "Camera rate of the repeat runs, frames/s")
       ->capture_default_str();
-  bench
-      ->add_option("--seeds", b.seeds,
-                   "Seeds of the repeat runs (noise, walkers), comma-separated: every row runs once per seed")
-      ->delimiter(',')
-      ->expected(1, 1000)
+  CLI::Option* seeds =
+      bench
+          ->add_option("--seeds", b.seeds,
+                       "Seeds of the repeat runs (noise, walkers), comma-separated: every row runs once per seed")
+          ->delimiter(',')
+          ->expected(1, 1000)
+          ->capture_default_str();
+  CLI::Option* occluders =
+      bench
+          ->add_option("--occluders", b.occluders,
+                       "People walking across the route in the repeat runs: on (the goals' condition), off, or "
+                       "both (every light twice, with and without them)")
+          ->check(CLI::IsMember({"on", "off", "both"}))
+          ->capture_default_str();
+  CLI::Option* draws =
+      bench
+          ->add_option("--draws", b.draws,
+                       "The held-out evaluation: this many runs per world and family/law, each under conditions "
+                       "drawn at random from --set (start in the first 40 % of the route, up to 0.1 m and 5 degrees "
+                       "off it; light 0.6-1.4 with ramps, flicker and dead lamps; walkers; 10, 15 or 30 frames/s; "
+                       "odometry error and wheel slip at 0.5-4 times the simulated Pioneer's), instead of the "
+                       "grid of starts, lights and --seeds")
+          ->check(CLI::Range(0, 10000));
+  draws->excludes(fps)->excludes(seeds)->excludes(occluders);
+  bench->add_option("--set", b.set,
+                    "Seed set of the draws: tune (to tune on) or held-out (only ever reported); the two share no "
+                    "seed")
+      ->check(CLI::IsMember({"tune", "held-out"}))
       ->capture_default_str();
-  bench
-      ->add_option("--occluders", b.occluders,
-                   "People walking across the route in the repeat runs: on (the goals' condition), off, or both "
-                   "(every light twice, with and without them)")
-      ->check(CLI::IsMember({"on", "off", "both"}))
+  bench->add_option("--first-draw", b.first_draw, "First draw number (draws --first-draw .. + --draws - 1)")
+      ->check(CLI::Range(0, 1000000))
+      ->capture_default_str();
+  bench->add_option("--jobs,-j", b.jobs, "Runs at once (one thread each)")
+      ->check(CLI::Range(1, 64))
       ->capture_default_str();
   bench->add_flag("--reuse-teach", b.reuse_teach,
                   "Reuse a world's teach recording and maps left in --work by an earlier bench with the same "

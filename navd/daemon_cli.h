@@ -33,6 +33,9 @@ struct RunCli {
   std::string world;               // --sim
   std::optional<double> start_at;  // --start-at, m
   std::string start_pose;          // --start-pose x,y,theta
+  std::string start_offset;        // --start-offset M,DEG
+  double odometry_error = 1.0;     // --odometry-error
+  double wheel_slip = 1.0;         // --wheel-slip
   uint64_t seed = 0;
   std::string light;              // --light GAIN (or a LightSpec text)
   std::string occluders = "off";  // on | off
@@ -58,6 +61,10 @@ struct BenchCli {
   double fps = 15.0;
   std::vector<uint64_t> seeds = {1};
   std::string occluders = "on";  // on, off or both
+  int draws = 0;                 // --draws: conditions drawn at random per world and family
+  std::string set = "held-out";  // --set tune | held-out
+  int first_draw = 0;            // --first-draw
+  int jobs = 1;                  // --jobs
   bool reuse_teach = false;
   bool json = false;
   bool quiet = false;

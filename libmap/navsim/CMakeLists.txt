@@ -1,10 +1,10 @@
 # Closed-loop repeat runs in the simulator (navd run --sim, navd bench-sim): the Navigator against
 # the simulated camera and Pioneer, scored against the teach run's ground truth.
 vmap_add_module(navsim
-  SOURCES navsim.cc bench_sim.cc
+  SOURCES navsim.cc bench_sim.cc bench_draws.cc
   HEADERS navsim.h
   PUBLIC_LIBS vmap_navigation vmap_sim nlohmann_json::nlohmann_json
-  PRIVATE_LIBS vmap_ops vmap_mapping vmap_store vmap_io opencv_core)
+  PRIVATE_LIBS vmap_ops vmap_mapping vmap_store vmap_io opencv_core opencv_imgproc)
 
 if(VMAP_BUILD_TESTS)
   # Test support: teach maps recorded once per build and shared by the test processes.
@@ -23,3 +23,6 @@ if(VMAP_BUILD_BENCHMARKS)
                         vmap_warnings)
   target_compile_definitions(vmap_navigation_benchmark PRIVATE VMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()
+
+# The held-out evaluation's random conditions (navd bench-sim --draws).
+vmap_add_test(vmap_bench_draws_test SOURCES bench_draws_test.cc LIBS vmap_navsim vmap_sim)

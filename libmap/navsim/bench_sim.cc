@@ -5,6 +5,9 @@
 #include <fstream>
 #include <optional>
 #include <sstream>
+#include <map>
+#include <mutex>
+#include <thread>
 
 #include "libmap/core/files.h"
 #include "libmap/core/sha256.h"
@@ -12,6 +15,7 @@
 #include "libmap/navsim/navsim.h"
 #include "libmap/ops/import.h"
 #include "libmap/sim/record.h"
+#include "libmap/sim/world.h"
 
 namespace vmap::navsim {
 namespace {
@@ -253,13 +257,241 @@ Status BenchSimOptions::Validate() const {
   }
   if (start_fractions.empty() || conditions.empty() || seeds.empty())
     return InvalidArgument("bench-sim: nothing to run");
+  if (draws < 0 || first_draw < 0) return InvalidArgument("bench-sim: --draws and --first-draw must be >= 0");
+  if (jobs < 1 || jobs > 64) return InvalidArgument("bench-sim: --jobs must be in [1, 64]");
   return navigator.Validate();
+}
+
+// One run of the bench: its options and the row's fields that describe its conditions.
+struct PlannedRun {
+  SimRunOptions options;
+  nlohmann::json row;
+  KeyFamily family;
+  std::string label;  // for the progress line
+};
+
+// The navd run command that repeats a planned run (the bench's tuning options not included).
+std::string RunCommand(const SimRunOptions& so, const BenchLaw& law) {
+  std::ostringstream c;
+  c << "navd run --sim " << so.world_file.string() << " --db " << so.map_path.string() << " --route " << so.route;
+  if (law.family == KeyFamily::kLinesPoints) c << " --law " << CombineLawName(law.law);
+  char buf[96];
+  if (so.start_at) {
+    std::snprintf(buf, sizeof buf, " --start-at %.3f", *so.start_at);
+    c << buf;
+  }
+  if (so.start_lateral_m != 0 || so.start_heading_rad != 0) {
+    std::snprintf(buf, sizeof buf, " --start-offset %.3f,%.2f", so.start_lateral_m, so.start_heading_rad * 180.0 / M_PI);
+    c << buf;
+  }
+  c << " --seed " << so.seed;
+  if (!so.light.empty()) {
+    c << " --light " << so.light;
+  } else {
+    std::snprintf(buf, sizeof buf, " --light %.2f", so.light_gain);
+    c << buf;
+  }
+  c << " --occluders " << (so.occluders ? "on" : "off");
+  std::snprintf(buf, sizeof buf, " --fps %g", so.fps);
+  c << buf;
+  if (so.odometry_error != 1.0 || so.wheel_slip != 1.0) {
+    std::snprintf(buf, sizeof buf, " --odometry-error %g --wheel-slip %g", so.odometry_error, so.wheel_slip);
+    c << buf;
+  }
+  return c.str();
+}
+
+// Why a row misses the held-out target: the failure, the lost events, or the lateral p95 over
+// the goal; empty when it meets it.
+std::string MissCause(const nlohmann::json& row) {
+  if (!row["success"].get<bool>()) return row["failure"].get<std::string>();
+  char buf[160];
+  if (row["lost_events"].get<int>() > 0) {
+    std::snprintf(buf, sizeof buf, "%d lost event(s), %d relocalization(s)", row["lost_events"].get<int>(),
+                  row["relocalizations"].get<int>());
+    return buf;
+  }
+  if (!row["within_goal"].get<bool>()) {
+    std::snprintf(buf, sizeof buf, "lateral p95 %.1f cm over the %.0f cm goal", 100 * row["lateral_p95_m"].get<double>(),
+                  100 * row["lateral_goal_m"].get<double>());
+    return buf;
+  }
+  return {};
+}
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// The held-out evaluation's summary per (world, family, law), and its failures.
+nlohmann::json DrawSummaries(const nlohmann::json& rows) {
+  nlohmann::json out = nlohmann::json::array();
+  size_t i = 0;
+  while (i < rows.size()) {
+    size_t j = i;
+    std::vector<double> p95, place;
+    std::map<double, std::vector<double>> by_fps;
+    int ok = 0, within = 0, no_lost = 0, meets = 0;
+    nlohmann::json misses = nlohmann::json::array();
+    while (j < rows.size() && rows[j]["world"] == rows[i]["world"] && rows[j]["family"] == rows[i]["family"] &&
+           rows[j]["law"] == rows[i]["law"]) {
+      const auto& r = rows[j];
+      p95.push_back(r["lateral_p95_m"].get<double>());
+      place.push_back(r["place_p95_m"].get<double>());
+      by_fps[r["fps"].get<double>()].push_back(r["lateral_p95_m"].get<double>());
+      ok += r["success"].get<bool>();
+      within += r["within_goal"].get<bool>();
+      no_lost += r["lost_events"].get<int>() == 0;
+      meets += r["meets_target"].get<bool>();
+      if (!r["meets_target"].get<bool>())
+        misses.push_back({{"draw", r["draw"]}, {"cause", r["cause"]}, {"command", r["command"]}});
+      ++j;
+    }
+    nlohmann::json fps = nlohmann::json::object();
+    for (const auto& [rate, v] : by_fps) {
+      char key[16];
+      std::snprintf(key, sizeof key, "%g", rate);
+      fps[key] = {{"runs", int(v.size())}, {"lateral_p95_median_m", Median(v)},
+                  {"lateral_p95_max_m", *std::max_element(v.begin(), v.end())}};
+    }
+    out.push_back({{"world", rows[i]["world"]},
+                   {"family", rows[i]["family"]},
+                   {"law", rows[i]["law"]},
+                   {"runs", int(p95.size())},
+                   {"succeeded", ok},
+                   {"without_lost", no_lost},
+                   {"within_goal", within},
+                   {"meets_target", meets},
+                   {"lateral_p95_median_m", Median(p95)},
+                   {"lateral_p95_max_m", *std::max_element(p95.begin(), p95.end())},
+                   {"place_p95_median_m", Median(place)},
+                   {"place_p95_max_m", *std::max_element(place.begin(), place.end())},
+                   {"by_fps", fps},
+                   {"misses", misses}});
+    i = j;
+  }
+  return out;
+}
+
+std::string DrawTableText(const nlohmann::json& rows, const nlohmann::json& summary, SeedSet set) {
+  std::ostringstream out;
+  char buf[400];
+  std::snprintf(buf, sizeof buf, "%-14s %-12s %-13s %4s %7s %6s %5s %4s %-26s %4s %-7s %4s %8s %9s  %s\n", "world",
+                "family", "law", "draw", "start_m", "off_m", "fps", "odo", "light", "lost", "result", "goal",
+                "lat_p95", "place_p95", "cause");
+  out << buf;
+  for (const auto& r : rows) {
+    std::snprintf(buf, sizeof buf, "%-14s %-12s %-13s %4d %7.2f %6.3f %5g %4g %-26s %4d %-7s %4s %8.3f %9.3f  %s\n",
+                  r["world"].get<std::string>().c_str(), r["family"].get<std::string>().c_str(),
+                  r["law"].get<std::string>().c_str(), r["draw"].get<int>(), r["start_m"].get<double>(),
+                  r["start_lateral_m"].get<double>(), r["fps"].get<double>(), r["odometry_error"].get<double>(),
+                  r["light_spec"].get<std::string>().c_str(), r["lost_events"].get<int>(),
+                  r["success"].get<bool>() ? "ok" : "FAIL", r["within_goal"].get<bool>() ? "ok" : "over",
+                  r["lateral_p95_m"].get<double>(), r["place_p95_m"].get<double>(), r["cause"].get<std::string>().c_str());
+    out << buf;
+  }
+  int meets = 0;
+  for (const auto& r : rows) meets += r["meets_target"].get<bool>();
+  out << "\n" << SeedSetName(set) << " set: " << meets << " of " << rows.size()
+      << " runs meet the target (success, no lost event, lateral p95 within 5 cm lines families, 10 cm MI)\n\n";
+  std::snprintf(buf, sizeof buf, "%-14s %-12s %-13s %5s %5s %7s %6s %5s %11s %10s %10s  %s\n", "world", "family", "law",
+                "runs", "ok", "no_lost", "within", "meets", "p95_median", "p95_worst", "place_p95", "p95 median by fps");
+  out << buf;
+  for (const auto& f : summary) {
+    std::string by_fps;
+    for (const auto& [rate, v] : f["by_fps"].items()) {
+      char part[64];
+      std::snprintf(part, sizeof part, "%s%s: %.3f (%d)", by_fps.empty() ? "" : ", ", rate.c_str(),
+                    v["lateral_p95_median_m"].get<double>(), v["runs"].get<int>());
+      by_fps += part;
+    }
+    std::snprintf(buf, sizeof buf, "%-14s %-12s %-13s %5d %5d %7d %6d %5d %11.3f %10.3f %10.3f  %s\n",
+                  f["world"].get<std::string>().c_str(), f["family"].get<std::string>().c_str(),
+                  f["law"].get<std::string>().c_str(), f["runs"].get<int>(), f["succeeded"].get<int>(),
+                  f["without_lost"].get<int>(), f["within_goal"].get<int>(), f["meets_target"].get<int>(),
+                  f["lateral_p95_median_m"].get<double>(), f["lateral_p95_max_m"].get<double>(),
+                  f["place_p95_median_m"].get<double>(), by_fps.c_str());
+    out << buf;
+  }
+  return out.str();
+}
+
+// Runs the planned runs, `jobs` at a time; the rows keep the plan's order. The first error stops
+// the runs not yet started and is returned.
+StatusOr<nlohmann::json> RunPlanned(std::vector<PlannedRun>& plan, int jobs, const BenchSimProgressFn& progress,
+                                    const std::atomic<bool>* cancel) {
+  std::vector<std::optional<SimRunSummary>> results(plan.size());
+  std::atomic<size_t> next{0};
+  std::atomic<bool> stop{false};
+  std::mutex mu;
+  Status first_error = Status::Ok();
+  std::atomic<int> done{0};
+  auto worker = [&] {
+    for (;;) {
+      if (stop.load() || (cancel && cancel->load())) return;
+      const size_t i = next.fetch_add(1);
+      if (i >= plan.size()) return;
+      auto r = RunNavSim(plan[i].options, {}, cancel);
+      std::lock_guard<std::mutex> lock(mu);
+      if (!r.ok()) {
+        if (first_error.ok()) first_error = r.status();
+        stop.store(true);
+        return;
+      }
+      results[i] = std::move(*r);
+      results[i]->log.clear();  // the frames are not kept: a bench holds hundreds of runs
+      ++done;
+      if (progress) {
+        const SimRunSummary& s = *results[i];
+        char buf[360];
+        std::snprintf(buf, sizeof buf, "[%d/%zu] %s: %s, lateral p95 %.3f m%s", done.load(), plan.size(),
+                      plan[i].label.c_str(), s.success ? "ok" : s.failure.c_str(), s.lateral_error_m.p95,
+                      s.lost_events > 0 ? ", lost" : "");
+        progress(buf);
+      }
+    }
+  };
+  const int n = std::max(1, std::min<int>(jobs, int(plan.size())));
+  std::vector<std::thread> threads;
+  for (int t = 1; t < n; ++t) threads.emplace_back(worker);
+  worker();
+  for (auto& t : threads) t.join();
+  if (!first_error.ok()) return first_error;
+  if (cancel && cancel->load()) return Cancelled("bench interrupted");
+  nlohmann::json rows = nlohmann::json::array();
+  for (size_t i = 0; i < plan.size(); ++i) {
+    const SimRunSummary& r = *results[i];
+    nlohmann::json row = std::move(plan[i].row);
+    const double goal = LateralGoalM(plan[i].family);
+    row["success"] = r.success;
+    row["reached_end"] = r.reached_end;
+    row["failure"] = r.failure;
+    row["lateral_p95_m"] = r.lateral_error_m.p95;
+    row["lateral_max_m"] = r.lateral_error_m.max;
+    row["lateral_goal_m"] = goal;
+    row["within_goal"] = r.success && r.lateral_error_m.p95 <= goal;
+    row["place_p95_m"] = r.place_error_m.p95;
+    row["end_error_m"] = r.end_error_m;
+    row["key_switches"] = r.key_switches;
+    row["relocalizations"] = r.relocalizations;
+    row["lost_events"] = r.lost_events;
+    row["meets_target"] = r.success && r.lateral_error_m.p95 <= goal && r.lost_events == 0;
+    row["processing_ms_median"] = r.processing_ms.median;
+    row["frames"] = r.frames;
+    row["cause"] = MissCause(row);
+    rows.push_back(std::move(row));
+  }
+  return rows;
 }
 
 StatusOr<nlohmann::json> RunBenchSim(const BenchSimOptions& o, const BenchSimProgressFn& progress,
                                      const std::atomic<bool>* cancel) {
   VMAP_RETURN_IF_ERROR(o.Validate());
-  nlohmann::json rows = nlohmann::json::array(), teach = nlohmann::json::array();
+  nlohmann::json teach = nlohmann::json::array();
+  std::vector<PlannedRun> plan;
   for (const std::string& world : o.worlds) {
     const fs::path world_file = o.worlds_dir / (world + ".yaml");
     TeachMapsOptions to;
@@ -295,63 +527,103 @@ StatusOr<nlohmann::json> RunBenchSim(const BenchSimOptions& o, const BenchSimPro
                     static_cast<long long>(maps.frames), maps.path_length_m, note.c_str());
       progress(buf);
     }
+    std::vector<std::string> bulbs;
+    if (o.draws > 0) {
+      VMAP_ASSIGN_OR_RETURN(const sim::World w, sim::LoadWorld(world_file));
+      for (const auto& b : w.bulbs) bulbs.push_back(b.name);
+    }
     for (const BenchLaw& law : kBenchLaws) {
       const TeachMap* map = maps.Find(law.family);
+      auto base = [&] {
+        PlannedRun p;
+        p.family = law.family;
+        p.options.map_path = map->map;
+        p.options.route = "teach";
+        p.options.world_file = world_file;
+        p.options.navigator = o.navigator;
+        p.options.navigator.settings.law = law.law;
+        p.row = {{"world", world}, {"family", KeyFamilyName(law.family)}, {"law", LawLabel(law)}};
+        return p;
+      };
+      if (o.draws > 0) {
+        for (int k = o.first_draw; k < o.first_draw + o.draws; ++k) {
+          const DrawnCondition d = DrawCondition(o.seed_set, world, k, bulbs);
+          PlannedRun p = base();
+          SimRunOptions& so = p.options;
+          if (d.start_fraction > 0) so.start_at = d.start_fraction * maps.path_length_m;
+          so.start_lateral_m = d.start_lateral_m;
+          so.start_heading_rad = d.start_heading_rad;
+          so.seed = d.seed;
+          so.light = d.light;
+          so.light_gain = d.light_gain;
+          so.occluders = true;
+          so.fps = d.fps;
+          so.odometry_error = d.odometry_error;
+          so.wheel_slip = d.wheel_slip;
+          p.row["set"] = SeedSetName(o.seed_set);
+          p.row["draw"] = k;
+          p.row["start"] = d.start_fraction > 0 ? "part-way" : "start";
+          p.row["start_m"] = so.start_at.value_or(0.0);
+          p.row["start_lateral_m"] = d.start_lateral_m;
+          p.row["start_heading_deg"] = d.start_heading_rad * 180.0 / M_PI;
+          p.row["light"] = d.light_gain;
+          p.row["light_spec"] = d.light;
+          p.row["occluders"] = true;
+          p.row["seed"] = d.seed;
+          p.row["fps"] = d.fps;
+          p.row["odometry_error"] = d.odometry_error;
+          p.row["wheel_slip"] = d.wheel_slip;
+          p.row["command"] = RunCommand(so, law);
+          char buf[200];
+          std::snprintf(buf, sizeof buf, "%s %s %s draw %d", world.c_str(), KeyFamilyName(law.family),
+                        LawLabel(law).c_str(), k);
+          p.label = buf;
+          plan.push_back(std::move(p));
+        }
+        continue;
+      }
       for (double fraction : o.start_fractions) {
         for (const auto& condition : o.conditions) {
           for (uint64_t seed : o.seeds) {
-            SimRunOptions so;
-            so.map_path = map->map;
-            so.route = "teach";
-            so.world_file = world_file;
-            so.navigator = o.navigator;
-            so.navigator.settings.law = law.law;
+            PlannedRun p = base();
+            SimRunOptions& so = p.options;
             if (fraction > 0) so.start_at = fraction * maps.path_length_m;
             so.seed = seed;
             so.light_gain = condition.light_gain;
             so.occluders = condition.occluders;
             so.fps = o.fps;
-            VMAP_ASSIGN_OR_RETURN(SimRunSummary r, RunNavSim(so, {}, cancel));
-            nlohmann::json row = {{"world", world},
-                                  {"family", KeyFamilyName(law.family)},
-                                  {"law", LawLabel(law)},
-                                  {"start", fraction > 0 ? "part-way" : "start"},
-                                  {"start_m", so.start_at.value_or(0.0)},
-                                  {"light", condition.light_gain},
-                                  {"occluders", condition.occluders},
-                                  {"seed", seed},
-                                  {"success", r.success},
-                                  {"reached_end", r.reached_end},
-                                  {"failure", r.failure},
-                                  {"lateral_p95_m", r.lateral_error_m.p95},
-                                  {"lateral_max_m", r.lateral_error_m.max},
-                                  {"lateral_goal_m", LateralGoalM(law.family)},
-                                  {"within_goal", r.success && r.lateral_error_m.p95 <= LateralGoalM(law.family)},
-                                  {"place_p95_m", r.place_error_m.p95},
-                                  {"end_error_m", r.end_error_m},
-                                  {"key_switches", r.key_switches},
-                                  {"relocalizations", r.relocalizations},
-                                  {"processing_ms_median", r.processing_ms.median},
-                                  {"frames", r.frames}};
-            if (progress) {
-              char buf[320];
-              std::snprintf(buf, sizeof buf, "%s %s %s start %.1f m light %.1f occluders %s seed %llu: %s, lateral p95 %.3f m",
-                            world.c_str(), KeyFamilyName(law.family), LawLabel(law).c_str(), so.start_at.value_or(0.0),
-                            condition.light_gain, condition.occluders ? "on" : "off",
-                            static_cast<unsigned long long>(seed), r.success ? "ok" : r.failure.c_str(), r.lateral_error_m.p95);
-              progress(buf);
-            }
-            rows.push_back(std::move(row));
+            p.row["start"] = fraction > 0 ? "part-way" : "start";
+            p.row["start_m"] = so.start_at.value_or(0.0);
+            p.row["light"] = condition.light_gain;
+            p.row["occluders"] = condition.occluders;
+            p.row["seed"] = seed;
+            p.row["fps"] = o.fps;
+            p.row["command"] = RunCommand(so, law);
+            char buf[240];
+            std::snprintf(buf, sizeof buf, "%s %s %s start %.1f m light %.1f occluders %s seed %llu", world.c_str(),
+                          KeyFamilyName(law.family), LawLabel(law).c_str(), so.start_at.value_or(0.0),
+                          condition.light_gain, condition.occluders ? "on" : "off",
+                          static_cast<unsigned long long>(seed));
+            p.label = buf;
+            plan.push_back(std::move(p));
           }
         }
       }
     }
   }
+  VMAP_ASSIGN_OR_RETURN(nlohmann::json rows, RunPlanned(plan, o.jobs, progress, cancel));
   nlohmann::json out;
-  nlohmann::json summary = FamilySummaries(rows);
-  out["text"] = TableText(rows, summary);
+  if (o.draws > 0) {
+    nlohmann::json summary = DrawSummaries(rows);
+    out["set"] = SeedSetName(o.seed_set);
+    out["text"] = DrawTableText(rows, summary, o.seed_set);
+    out["summary"] = std::move(summary);
+  } else {
+    nlohmann::json summary = FamilySummaries(rows);
+    out["text"] = TableText(rows, summary);
+    out["summary"] = std::move(summary);
+  }
   out["rows"] = std::move(rows);
-  out["summary"] = std::move(summary);
   out["teach"] = std::move(teach);
   return out;
 }

@@ -312,9 +312,15 @@ Status SimRunOptions::Validate() const {
   if (start_at && !(*start_at >= 0 && std::isfinite(*start_at))) return InvalidArgument("--start-at must be >= 0 m");
   if (start_pose && !(std::isfinite(start_pose->x) && std::isfinite(start_pose->y) && std::isfinite(start_pose->theta)))
     return InvalidArgument("--start-pose must be finite");
+  if (!(std::abs(start_lateral_m) <= 1.0 && std::abs(start_heading_rad) <= 0.8))
+    return InvalidArgument("--start-offset: at most 1 m and 45 degrees off the path");
+  if (start_pose && (start_lateral_m != 0 || start_heading_rad != 0))
+    return InvalidArgument("--start-offset and --start-pose are exclusive");
   if (!(light_gain > 0 && light_gain < 10)) return InvalidArgument("--light: the gain must be in (0, 10)");
   if (!(fps > 0 && fps <= 100)) return InvalidArgument("fps must be in (0, 100]");
   if (!(max_seconds >= 0)) return InvalidArgument("max seconds must be >= 0");
+  if (!(odometry_error >= 0 && odometry_error <= 100)) return InvalidArgument("odometry error must be in [0, 100]");
+  if (!(wheel_slip >= 0 && wheel_slip <= 100)) return InvalidArgument("wheel slip must be in [0, 100]");
   if (!(stall_seconds >= 0 && std::isfinite(stall_seconds))) return InvalidArgument("stall seconds must be >= 0");
   VMAP_RETURN_IF_ERROR(route_options.Validate());
   return navigator.Validate();
@@ -407,6 +413,11 @@ StatusOr<SimRunSummary> RunNavSim(const SimRunOptions& o, const SimRunProgressFn
     }
     start = PoseAlong(truth.path, cum, *o.start_at);
   }
+  if (!o.start_pose) {
+    start.x -= std::sin(start.theta) * o.start_lateral_m;
+    start.y += std::cos(start.theta) * o.start_lateral_m;
+    start.theta = WrapAngle(start.theta + o.start_heading_rad);
+  }
   Pose2 goal = truth.path.back();
   if (auto it = truth.by_frame.find(route->keys.back().frame_index); it != truth.by_frame.end()) goal = it->second;
 
@@ -420,6 +431,9 @@ StatusOr<SimRunSummary> RunNavSim(const SimRunOptions& o, const SimRunProgressFn
 
   sim::SimPioneerOptions robot_options;
   robot_options.seed = o.seed;
+  robot_options.scale_error *= o.odometry_error;
+  robot_options.differential_error *= o.odometry_error;
+  robot_options.slip_noise *= o.wheel_slip;
   const double frame_period = 1.0 / o.fps;
   robot_options.step = frame_period / std::ceil(frame_period / 0.01 - 1e-9);
   sim::SimPioneer robot(world, start, robot_options);
@@ -433,6 +447,11 @@ StatusOr<SimRunSummary> RunNavSim(const SimRunOptions& o, const SimRunProgressFn
   summary.route = route->name;
   summary.features = KeyFamilyName(route->family);
   summary.law = CombineLawName(o.navigator.settings.law);
+  summary.taught_path = truth.path;
+  for (size_t i = 0; i < route->keys.size(); ++i) {
+    const auto it = truth.by_frame.find(route->keys[i].frame_index);
+    if (it != truth.by_frame.end()) summary.key_places.push_back({int(i), route->keys[i].id, it->second});
+  }
   const double max_seconds =
       o.max_seconds > 0 ? o.max_seconds
                         : std::max(60.0, 3.0 * taught_length / o.navigator.settings.turn_speed);
@@ -455,6 +474,7 @@ StatusOr<SimRunSummary> RunNavSim(const SimRunOptions& o, const SimRunProgressFn
   bool cancelled = false;
   Pose2 previous = start;
   NavState state = NavState::kLocalized;
+  bool localized_once = false;
   std::string final_reason;
   std::optional<double> stalled_since;
   std::string stalled;  // the failure when the wheels stalled too long
@@ -508,6 +528,10 @@ StatusOr<SimRunSummary> RunNavSim(const SimRunOptions& o, const SimRunProgressFn
     lateral.push_back(f.lateral_error);
     ms.push_back(step.ms);
     ++summary.frames;
+    // A lost event: lost after having been localized (the frames before the first localization
+    // are the start, not a loss).
+    if (step.state == NavState::kLost && state == NavState::kLocalized && localized_once) ++summary.lost_events;
+    localized_once = localized_once || step.state == NavState::kLocalized;
     state = step.state;
     bool occluded = false;
     for (size_t i = 0; i < crossings.size(); ++i) {
@@ -584,6 +608,7 @@ nlohmann::json ToJson(const SimRunSummary& s, bool with_frames) {
                   {"place_known_frames", s.place_known_frames},
                   {"key_switches", s.key_switches},
                   {"relocalizations", s.relocalizations},
+                  {"lost_events", s.lost_events},
                   {"initial_localization", InitialJson(s.initial)},
                   {"frames", s.frames},
                   {"processing_ms", StatsJson(s.processing_ms, false)},
@@ -593,6 +618,14 @@ nlohmann::json ToJson(const SimRunSummary& s, bool with_frames) {
                   {"closest_walker_m", std::isfinite(s.closest_walker_m) ? nlohmann::json(s.closest_walker_m)
                                                                           : nlohmann::json(nullptr)}};
   if (with_frames) {
+    nlohmann::json taught = nlohmann::json::array();
+    for (const Pose2& p : s.taught_path) taught.push_back(PoseJson(p));
+    j["summary"]["taught_path"] = std::move(taught);
+    nlohmann::json keys = nlohmann::json::array();
+    for (const SimKeyPlace& k : s.key_places) {
+      keys.push_back({{"index", k.index}, {"id", k.id.value}, {"truth", PoseJson(k.truth)}});
+    }
+    j["summary"]["key_places"] = std::move(keys);
     nlohmann::json frames = nlohmann::json::array();
     for (const auto& f : s.log) {
       nlohmann::json fj = NavStepJson(f.step);

@@ -31,10 +31,19 @@ struct SimRunOptions {
   NavigatorOptions navigator;          // --law goes to navigator.settings.law
   std::optional<double> start_at;      // m along the taught path (ground truth) to start from
   std::optional<Pose2> start_pose;     // world frame; exclusive with start_at; neither: the teach start
+  // Off the taught path at the start (with start_at or the teach start, not with start_pose):
+  // this far to the left of it (m, negative: right) and turned this much from its heading (rad).
+  double start_lateral_m = 0.0;
+  double start_heading_rad = 0.0;
   uint64_t seed = 0;                   // odometry, image noise, occluder placement
   double light_gain = 1.0;             // global image gain of the repeat run (1 = as taught)
   std::string light;                   // optional LightSpec text (libmap/sim/record.h), overrides gain
   bool occluders = false;              // people walking across the route during the run
+  // The simulated odometry's error, as multiples of SimPioneerOptions' defaults (about 1-3 % of
+  // the distance driven): odometry_error scales the encoders' scale and differential errors,
+  // wheel_slip the per-step slip noise. 1 = the defaults, 0 = exact odometry.
+  double odometry_error = 1.0;
+  double wheel_slip = 1.0;
   double fps = 15.0;                   // camera rate; the controller runs at every frame
   double max_seconds = 0.0;            // 0: 3 x the taught path length / v_turn, at least 60 s
   // The run fails when the wheels stall this long without a break (the robot pushes against a
@@ -67,6 +76,13 @@ struct SimRunFrame {
   bool occluded = false;
 };
 
+// A key image of the route at the true place of its source frame (world frame).
+struct SimKeyPlace {
+  int index = 0;  // position in the route (0 = its first key image)
+  KeyId id{-1};
+  Pose2 truth;
+};
+
 struct SimRunSummary {
   bool success = false;      // stopped by itself at the end, within 0.5 m of the last key image's true place, no failure
   bool reached_end = false;  // the navigator entered kEnd
@@ -81,6 +97,7 @@ struct SimRunSummary {
   int64_t place_known_frames = 0;
   int key_switches = 0;
   int relocalizations = 0;
+  int lost_events = 0;       // times the navigator went from localized to lost (not the start)
   std::optional<InitialLocalization> initial;  // the initial localization that started the run (or its last attempt)
   int64_t frames = 0;
   Stats processing_ms;       // Stats::max unused in the JSON
@@ -90,6 +107,11 @@ struct SimRunSummary {
   // and the smallest distance (m) between the robot's centre and a walker's (infinity: none).
   int64_t occluded_frames = 0;
   double closest_walker_m = std::numeric_limits<double>::infinity();
+  // What the run is scored against (world frame), for plots: the teach run's ground truth, one
+  // pose per teach frame in frame order, and the true places of the route's key images whose
+  // source frame has one, in route order.
+  std::vector<Pose2> taught_path;
+  std::vector<SimKeyPlace> key_places;
   std::vector<SimRunFrame> log;
 };
 
@@ -105,11 +127,15 @@ StatusOr<SimRunSummary> RunNavSim(const SimRunOptions& options, const SimRunProg
 //   end_error_m, lateral_error_m: {median, p95, max}, place_error_m: {median, p95, max},
 //   place_known_frames, key_switches, relocalizations, frames, processing_ms: {median, p95},
 //   rate_hz, sim_seconds, occluded_frames, closest_walker_m (null without walkers),
-//   initial_localization: {ok, best, prev, next, best_score, whole_route, by_points, candidates, scores, ms}},
+//   initial_localization: {ok, best, prev, next, best_score, whole_route, by_points, candidates, scores, ms},
+//   taught_path: [[x, y, theta], ...], key_places: [{index, id, truth: [x, y, theta]}, ...]},
 //  "frames": [{t, truth: [x, y, theta], odometry: [x, y, theta], state, prev_key, next_key, v,
 //   omega, omega_law, omega_feedforward, omega_lead, omega_lines, omega_points, switch_rule,
 //   shared_n, shared_nn, lines, points, mi_n, mi_nn, edge_fraction, edge_fraction_measured,
 //   edge_fraction_source, place_m, place_known, lateral_error_m, place_error_m, ms}, ...]}
+// taught_path (SimRunSummary::taught_path, world frame) and key_places (index: position in the
+// route, id: key image id, truth: its source frame's true pose) come with the frames only:
+// with_frames = false is the summary alone, small enough to print.
 nlohmann::json ToJson(const SimRunSummary& summary, bool with_frames = true);
 
 // The people that `occluders` adds to a world: `count` walkers crossing the taught path (the
@@ -176,6 +202,33 @@ struct TeachMaps {
 // steps and inside them.
 StatusOr<TeachMaps> RecordTeachMaps(const TeachMapsOptions& options, const std::atomic<bool>* cancel = nullptr);
 
+// The held-out evaluation (`navd bench-sim --draws N --set tune|held-out`): each run's
+// conditions drawn at random from (set, world, draw index), the same draw for every family and
+// law of a world so that they are compared on equal terms.
+enum class SeedSet { kTune, kHeldOut };
+const char* SeedSetName(SeedSet set);  // "tune", "held-out"
+
+struct DrawnCondition {
+  int index = 0;               // the draw's number within its set and world
+  // The run's seed (image noise, odometry, walkers). Its lowest bit is the set's (0 tune, 1 held
+  // out), so the two sets never share a seed.
+  uint64_t seed = 0;
+  double start_fraction = 0;   // of the taught length, in [0, 0.4): anywhere, mid-turn included
+  double start_lateral_m = 0;  // off the path at the start, |.| <= 0.1 m
+  double start_heading_rad = 0;  // |.| <= 5 degrees
+  double fps = 15;             // 10, 15 or 30
+  // LightSpec text: a gain in [0.6, 1.4]; in some draws a ramp to another gain in that range, a
+  // flicker, or a lamp of the world that dies.
+  std::string light;
+  double light_gain = 1;       // the gain at the start
+  double odometry_error = 1;   // SimRunOptions::odometry_error: 0.5, 1, 2 or 4
+  double wheel_slip = 1;       // SimRunOptions::wheel_slip: 0.5, 1, 2 or 4
+};
+
+// The draw `index` of `set` in `world` (`bulbs`: the names of its lamps, for the dead one).
+// Deterministic; walkers are always on in the held-out evaluation.
+DrawnCondition DrawCondition(SeedSet set, const std::string& world, int index, const std::vector<std::string>& bulbs);
+
 // `navd bench-sim`: repeat runs over worlds, feature families, laws, start places and light.
 struct BenchSimCondition {
   double light_gain = 1.0;
@@ -203,6 +256,13 @@ struct BenchSimOptions {
   // not detected: leave this off after such a change.
   bool reuse_teach = false;
   NavigatorOptions navigator;        // navigator.settings.law is overridden per row
+  // The held-out evaluation: draws > 0 runs draws first_draw .. first_draw + draws - 1 of
+  // seed_set per world and family/law (DrawCondition) instead of the grid of start_fractions x
+  // conditions x seeds at fps.
+  int draws = 0;
+  int first_draw = 0;
+  SeedSet seed_set = SeedSet::kHeldOut;
+  int jobs = 1;                      // runs at once (threads); each run is independent
   Status Validate() const;
 };
 
