@@ -3,7 +3,8 @@ target_link_libraries(navd PRIVATE vmap_sim vmap_io CLI11::CLI11 nlohmann_json::
 # Robot-side commands (issue 7): record --robot, status/pause/resume/stop.
 target_sources(navd PRIVATE daemon_cli.cc)
 target_link_libraries(navd PRIVATE vmap_daemon vmap_daemon_spdlog)
-# Navigation commands (issue 6): run (--sim and --robot), replay, bench-sim.
+# Navigation commands (issue 6): run (--sim and --robot), replay, bench-sim; plot of a RUN.json.
+target_sources(navd PRIVATE plot_cli.cc)
 target_link_libraries(navd PRIVATE vmap_navigation vmap_navsim)
 target_compile_definitions(navd PRIVATE VMAP_WORLDS_DIR="${PROJECT_SOURCE_DIR}/data/worlds")
 target_compile_definitions(navd PRIVATE VMAP_VERSION="${PROJECT_VERSION}")

@@ -14,6 +14,7 @@
 #include "libmap/io/calibration.h"
 #include "libmap/sim/record.h"
 #include "navd/daemon_cli.h"
+#include "navd/plot_cli.h"
 
 namespace {
 
@@ -110,6 +111,8 @@ int main(int argc, char** argv) {
   navd::AddDaemonCommands(app, daemon_cli);
   navd::AddNavigationCommands(app, daemon_cli);
   navd::AddConfigCommand(app, daemon_cli);
+  navd::PlotCli plot_cli;  // navd plot RUN.json OUT.svg|png (plot_cli.h)
+  navd::AddPlotCommand(app, &plot_cli);
 
   try {
     app.parse(argc, argv);
@@ -139,6 +142,7 @@ int main(int argc, char** argv) {
   if (navd::DaemonCommandParsed(daemon_cli)) return navd::RunDaemonCommand(daemon_cli);
   if (navd::NavigationCommandParsed(daemon_cli)) return navd::RunNavigationCommand(daemon_cli);
   if (navd::ConfigCommandParsed(daemon_cli)) return navd::RunConfigCommand(daemon_cli);
+  if (plot_cli.command->parsed()) return navd::RunPlotCommand(plot_cli);
   std::fputs(app.help().c_str(), stdout);
   return 0;
 }

@@ -1,8 +1,8 @@
 # Closed-loop repeat runs in the simulator (navd run --sim, navd bench-sim): the Navigator against
 # the simulated camera and Pioneer, scored against the teach run's ground truth.
 vmap_add_module(navsim
-  SOURCES navsim.cc bench_sim.cc bench_draws.cc
-  HEADERS navsim.h
+  SOURCES navsim.cc bench_sim.cc bench_draws.cc run_plot.cc
+  HEADERS navsim.h run_plot.h
   PUBLIC_LIBS vmap_navigation vmap_sim nlohmann_json::nlohmann_json
   PRIVATE_LIBS vmap_ops vmap_mapping vmap_store vmap_io opencv_core opencv_imgproc)
 
@@ -16,6 +16,10 @@ endif()
 vmap_add_test(vmap_navsim_test LABELS closed-loop
   SOURCES navsim_test.cc
   LIBS vmap_navsim vmap_navsim_testing vmap_io)
+
+# navd plot: the picture of a RUN.json, drawn from synthetic runs.
+vmap_add_test(vmap_navsim_plot_test SOURCES run_plot_test.cc
+  LIBS vmap_navsim nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs)
 
 if(VMAP_BUILD_BENCHMARKS)
   add_executable(vmap_navigation_benchmark navigation_benchmark.cc)
