@@ -568,6 +568,7 @@ int BenchSim(DaemonCli& cli) {
   o.first_draw = b.first_draw;
   o.seed_set = b.set == "tune" ? vmap::navsim::SeedSet::kTune : vmap::navsim::SeedSet::kHeldOut;
   o.jobs = b.jobs;
+  o.plan_only = b.plan;
   auto config = Resolve(cli);
   if (!config.ok()) return Fail("bench-sim", config.status());
   o.navigator = config->navigator;
@@ -730,6 +731,9 @@ void AddNavigationCommands(CLI::App& app, DaemonCli& cli) {
   bench->add_option("--jobs,-j", b.jobs, "Runs at once (one thread each)")
       ->check(CLI::Range(1, 64))
       ->capture_default_str();
+  bench->add_flag("--plan", b.plan,
+                  "Print each run's conditions and the navd run command that repeats it, without running (the "
+                  "teach maps are made when missing)");
   bench->add_flag("--reuse-teach", b.reuse_teach,
                   "Reuse a world's teach recording and maps left in --work by an earlier bench with the same "
                   "world file and teach settings (teach.json says so)");

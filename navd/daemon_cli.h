@@ -65,6 +65,7 @@ struct BenchCli {
   std::string set = "held-out";  // --set tune | held-out
   int first_draw = 0;            // --first-draw
   int jobs = 1;                  // --jobs
+  bool plan = false;             // --plan
   bool reuse_teach = false;
   bool json = false;
   bool quiet = false;

@@ -162,6 +162,14 @@ joystick: /dev/input/js0
 #     odometry-switch-factor: 1.5
 #     # The margin of odometry-switch-factor, m
 #     odometry-switch-margin-m: 0.15
+#     # An image rule may not put I_P further along the route than the odometry since the last
+#     # localization allows (its place give or take half its edge, plus the odometry times 1 +
+#     # odometry-bound-rate, plus odometry-bound-margin-m)
+#     odometry-bound: true
+#     # The odometry's error allowed by odometry-bound, per metre driven
+#     odometry-bound-rate: 0.15
+#     # The margin of odometry-bound, m
+#     odometry-bound-margin-m: 0.3
 #   # The place along the edge
 #   place:
 #     # MI: the place from the view's zoom towards both I_P and I_N (false: the zoom towards I_N

@@ -445,6 +445,15 @@ void AddTuningSections(Table& t) {
       Tuned(&NavTuning::switching, &S::odometry_switch_factor)));
   t.Add(Number("odometry-switch-margin-m", "The margin of odometry-switch-factor, m",
                Tuned(&NavTuning::switching, &S::odometry_switch_margin_m)));
+  t.Add(Bool("odometry-bound",
+             "An image rule may not put I_P further along the route than the odometry since the last "
+             "localization allows (its place give or take half its edge, plus the odometry times 1 + "
+             "odometry-bound-rate, plus odometry-bound-margin-m)",
+             Tuned(&NavTuning::switching, &S::odometry_bound)));
+  t.Add(Number("odometry-bound-rate", "The odometry's error allowed by odometry-bound, per metre driven",
+               Tuned(&NavTuning::switching, &S::odometry_bound_rate)));
+  t.Add(Number("odometry-bound-margin-m", "The margin of odometry-bound, m",
+               Tuned(&NavTuning::switching, &S::odometry_bound_margin_m)));
 
   using P = PlaceTuning;
   t.Section(ConfigKeyKind::kTuning, "place", Navigation());

@@ -397,7 +397,7 @@ void AddLeaves(const T& t, const unsigned char* base, const std::string& path,
     out.push_back({size_t(reinterpret_cast<const unsigned char*>(&t) - base), sizeof(T), path});
   } else {
     constexpr size_t n = FieldCount<T>();
-    static_assert(n >= 1 && n <= 12, "AddLeaves walks aggregates of 1 to 12 members: extend it");
+    static_assert(n >= 1 && n <= 16, "AddLeaves walks aggregates of 1 to 16 members: extend it");
     int i = 0;
     auto each = [&](const auto&... m) {
       ((AddLeaves(m, base, path + (path.empty() ? "" : ".") + std::to_string(i++), out)), ...);
@@ -435,9 +435,21 @@ void AddLeaves(const T& t, const unsigned char* base, const std::string& path,
     } else if constexpr (n == 11) {
       const auto& [a, b, c, d, e, f, g, h, j, k, l] = t;
       each(a, b, c, d, e, f, g, h, j, k, l);
-    } else {
+    } else if constexpr (n == 12) {
       const auto& [a, b, c, d, e, f, g, h, j, k, l, m] = t;
       each(a, b, c, d, e, f, g, h, j, k, l, m);
+    } else if constexpr (n == 13) {
+      const auto& [a, b, c, d, e, f, g, h, j, k, l, m, o] = t;
+      each(a, b, c, d, e, f, g, h, j, k, l, m, o);
+    } else if constexpr (n == 14) {
+      const auto& [a, b, c, d, e, f, g, h, j, k, l, m, o, p] = t;
+      each(a, b, c, d, e, f, g, h, j, k, l, m, o, p);
+    } else if constexpr (n == 15) {
+      const auto& [a, b, c, d, e, f, g, h, j, k, l, m, o, p, q] = t;
+      each(a, b, c, d, e, f, g, h, j, k, l, m, o, p, q);
+    } else {
+      const auto& [a, b, c, d, e, f, g, h, j, k, l, m, o, p, q, r] = t;
+      each(a, b, c, d, e, f, g, h, j, k, l, m, o, p, q, r);
     }
   }
 }

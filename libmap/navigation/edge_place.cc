@@ -25,6 +25,20 @@ bool EdgePlace::Known() const {
   return mi_ && counted_ && Remaining() <= kBlindFinishM;
 }
 
+double EdgePlace::RouteAt(int p) const {
+  double at = 0;
+  for (int q = 0; q < p && q + 1 < path_.n_keys(); ++q) {
+    const double len = path_.EdgeLength(q);
+    if (len < 0) return std::numeric_limits<double>::infinity();
+    at += len;
+  }
+  return at;
+}
+
+double EdgePlace::MaxRouteByOdometry(double rate, double margin) const {
+  return localization_route_ + localization_slack_ + (1 + rate) * since_localization_ + margin;
+}
+
 double EdgePlace::SwitchSpan(int p) const {
   const double len = path_.EdgeLength(p);
   if (!MiHalfway() || len <= 0 || p + 1 >= path_.n_keys() - 1) return len;
@@ -49,7 +63,14 @@ void EdgePlace::Enter(int p, bool by_switch) {
   if (!Known() || !by_switch) candidate_.reset();
   if (!Known() || !by_switch) outlier_.reset();
   prev_ = p;
-  if (!by_switch) since_anchor_ = std::numeric_limits<double>::infinity();
+  if (!by_switch) {
+    since_anchor_ = std::numeric_limits<double>::infinity();
+    // A localization places the robot on edge (p, p + 1), somewhere along it.
+    const double len = p + 1 < path_.n_keys() ? path_.EdgeLength(p) : 0.0;
+    localization_route_ = len >= 0 ? RouteAt(p) + 0.5 * len : std::numeric_limits<double>::infinity();
+    localization_slack_ = 0.5 * std::max(0.0, len);
+    since_localization_ = 0;
+  }
   since_switch_ = carried;
   counted_ = by_switch;
 }

@@ -46,7 +46,15 @@ class EdgePlace {
   void Advance(double travelled) {
     since_switch_ += travelled;
     since_anchor_ += travelled;
+    since_localization_ += travelled;
   }
+  // How far along the route (m of taught odometry from the first key image) the odometry allows
+  // the robot to be: the place of the last localization (the middle of its edge, give or take
+  // half of it) plus the odometry driven since, that times 1 + rate, plus margin. Infinity where
+  // the route's edges have no length up to there or before the first localization.
+  double MaxRouteByOdometry(double rate, double margin) const;
+  // Where key image p is along the route, m (infinity where an edge before it has no length).
+  double RouteAt(int p) const;
   // A measure of the place along the edge (fraction of it, 0 at I_P), or none; `by_lines`: the
   // lines measured it (not the corners or MI's zoom), `odometry`: the frame has odometry.
   // Returns the measure where it was taken (the gate and the votes may leave it out).
@@ -64,6 +72,11 @@ class EdgePlace {
   bool counted_ = false;
   // Odometry since the view last set or pulled the place.
   double since_anchor_ = std::numeric_limits<double>::infinity();
+  // The last localization's place along the route, give or take localization_slack_, and the
+  // odometry since (MaxRouteByOdometry).
+  double localization_route_ = std::numeric_limits<double>::infinity();
+  double localization_slack_ = 0;
+  double since_localization_ = 0;
   // A place not yet trusted: its offset from since_switch_, and the measures in a row that agree.
   std::optional<double> candidate_;
   int candidate_votes_ = 0;

@@ -1,6 +1,7 @@
 #include "libmap/navigation/key_switcher.h"
 
 #include <algorithm>
+#include <cmath>
 
 namespace vmap {
 
@@ -69,6 +70,13 @@ SwitchDecision KeySwitcher::Decide(SwitchRule criterion, const EdgePlace& place,
   if (place.Known() && veto > 0 && edge_len > 0 && has_nn &&
       edge_len - place.place_m() > std::max((1 - veto) * edge_len, kMinVetoM)) {
     d.rule = SwitchRule::kNone;
+  }
+  // An image rule that would put I_P (the new one: I_N) further along than the odometry allows is
+  // a walker or a repeated pattern, not the robot's progress (SwitchTuning::odometry_bound).
+  if (d.rule != SwitchRule::kNone && odometry && tuning_.odometry_bound) {
+    const double at = place.RouteAt(prev + 1);
+    if (std::isfinite(at) && at > place.MaxRouteByOdometry(tuning_.odometry_bound_rate, tuning_.odometry_bound_margin_m))
+      d.rule = SwitchRule::kNone;
   }
   // (A known place implies a counted one: a place measured after an initial localization counts.)
   if (d.rule == SwitchRule::kNone && place.counted() && odometry && has_nn && OdometryPastEdge(place)) {

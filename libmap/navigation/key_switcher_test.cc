@@ -330,5 +330,39 @@ TEST(KeySwitcherTest, SwitchRuleName) {
   EXPECT_STREQ(SwitchRuleName(SwitchRule::kViewAhead), "view-ahead");
 }
 
+// An image rule may not put I_P further along than the odometry since the localization allows:
+// localized on edge 0 of 1 m edges (its middle, give or take 0.5 m), the robot can be at most
+// 0.5 + 0.5 + 1.15 x driven + 0.3 m along the route.
+TEST(KeySwitcherTest, OdometryBoundVetoesImageRulesAheadOfTheOdometry) {
+  Fixture f;
+  f.place.Enter(0, false);
+  f.place.Advance(0.2);
+  EXPECT_NEAR(f.place.MaxRouteByOdometry(0.15, 0.3), 0.5 + 0.5 + 1.15 * 0.2 + 0.3, 1e-12);
+  EXPECT_DOUBLE_EQ(f.place.RouteAt(3), 3.0);
+  // Onto I_N = key 1 (1 m along): within the bound.
+  EXPECT_EQ(f.sw.Decide(SwitchRule::kThreeView, f.place, true).rule, SwitchRule::kThreeView);
+  // Two switches on without driving (a walker's lines, a repeated pattern): key 2 at 2 m is out.
+  f.place.Enter(1, true);
+  f.sw.Entered(true);
+  EXPECT_EQ(f.sw.Decide(SwitchRule::kThreeView, f.place, true).rule, SwitchRule::kNone);
+  EXPECT_EQ(f.sw.Decide(SwitchRule::kTwoView, f.place, true).rule, SwitchRule::kNone);
+  // Once the odometry has driven far enough the rule holds again.
+  f.place.Advance(0.7);  // 0.5 + 0.5 + 1.15 x 0.9 + 0.3 = 2.335 >= 2
+  EXPECT_EQ(f.sw.Decide(SwitchRule::kThreeView, f.place, true).rule, SwitchRule::kThreeView);
+  // Without odometry, or with the bound off, nothing is vetoed.
+  Fixture g;
+  g.place.Enter(0, false);
+  g.place.Enter(1, true);
+  g.place.Enter(2, true);
+  EXPECT_EQ(g.sw.Decide(SwitchRule::kThreeView, g.place, false).rule, SwitchRule::kThreeView);
+  g.tuning.switching.odometry_bound = false;
+  EXPECT_EQ(g.sw.Decide(SwitchRule::kThreeView, g.place, true).rule, SwitchRule::kThreeView);
+  // A new localization re-anchors the bound where it puts the robot.
+  g.tuning.switching.odometry_bound = true;
+  EXPECT_EQ(g.sw.Decide(SwitchRule::kThreeView, g.place, true).rule, SwitchRule::kNone);
+  g.place.Enter(2, false);
+  EXPECT_EQ(g.sw.Decide(SwitchRule::kThreeView, g.place, true).rule, SwitchRule::kThreeView);
+}
+
 }  // namespace
 }  // namespace vmap

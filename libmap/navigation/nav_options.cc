@@ -61,6 +61,9 @@ Status SwitchTuning::Validate() const {
       !Finite(odometry_switch_margin_m)) {
     return InvalidArgument("odometry_switch_factor and odometry_switch_margin_m must be >= 0");
   }
+  if (!(odometry_bound_rate >= 0 && odometry_bound_rate <= 10 && odometry_bound_margin_m >= 0 &&
+        odometry_bound_margin_m <= 100))
+    return InvalidArgument("odometry_bound_rate must be in [0, 10] and odometry_bound_margin_m in [0, 100]");
   return Status::Ok();
 }
 

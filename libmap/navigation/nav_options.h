@@ -125,6 +125,14 @@ struct SwitchTuning {
   // x the edge's taught length + margin: switch on odometry. factor 0 = off.
   double odometry_switch_factor = 1.5;
   double odometry_switch_margin_m = 0.15;
+  // An image rule may not put I_P further along the route than the odometry since the last
+  // localization allows: the localization's place (the middle of its edge, give or take half the
+  // edge) plus the odometry driven, (1 + odometry_bound_rate) times it, plus
+  // odometry_bound_margin_m. A walker or a repeated pattern then cannot push the key images metres
+  // ahead of the robot. Off without odometry.
+  bool odometry_bound = true;
+  double odometry_bound_rate = 0.15;
+  double odometry_bound_margin_m = 0.3;
   Status Validate() const;
 };
 

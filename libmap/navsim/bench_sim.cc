@@ -85,6 +85,14 @@ std::string TableText(const nlohmann::json& rows, const nlohmann::json& families
   return out.str();
 }
 
+// The median of `v` (0 when empty).
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
 // One summary per (world, family, law) over its rows (consecutive in `rows`).
 nlohmann::json FamilySummaries(const nlohmann::json& rows) {
   nlohmann::json out = nlohmann::json::array();
@@ -102,7 +110,7 @@ nlohmann::json FamilySummaries(const nlohmann::json& rows) {
     }
     std::sort(p95.begin(), p95.end());
     const size_t n = p95.size();
-    const double median = n % 2 ? p95[n / 2] : 0.5 * (p95[n / 2 - 1] + p95[n / 2]);
+    const double median = Median(p95);
     out.push_back({{"world", rows[i]["world"]},
                    {"family", rows[i]["family"]},
                    {"law", rows[i]["law"]},
@@ -319,13 +327,6 @@ std::string MissCause(const nlohmann::json& row) {
   return {};
 }
 
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
 // The held-out evaluation's summary per (world, family, law), and its failures.
 nlohmann::json DrawSummaries(const nlohmann::json& rows) {
   nlohmann::json out = nlohmann::json::array();
@@ -379,16 +380,16 @@ nlohmann::json DrawSummaries(const nlohmann::json& rows) {
 std::string DrawTableText(const nlohmann::json& rows, const nlohmann::json& summary, SeedSet set) {
   std::ostringstream out;
   char buf[400];
-  std::snprintf(buf, sizeof buf, "%-14s %-12s %-13s %4s %7s %6s %5s %4s %-26s %4s %-7s %4s %8s %9s  %s\n", "world",
-                "family", "law", "draw", "start_m", "off_m", "fps", "odo", "light", "lost", "result", "goal",
+  std::snprintf(buf, sizeof buf, "%-14s %-12s %-13s %4s %7s %6s %5s %4s %4s %-26s %4s %-7s %4s %8s %9s  %s\n", "world",
+                "family", "law", "draw", "start_m", "off_m", "fps", "odo", "slip", "light", "lost", "result", "goal",
                 "lat_p95", "place_p95", "cause");
   out << buf;
   for (const auto& r : rows) {
-    std::snprintf(buf, sizeof buf, "%-14s %-12s %-13s %4d %7.2f %6.3f %5g %4g %-26s %4d %-7s %4s %8.3f %9.3f  %s\n",
+    std::snprintf(buf, sizeof buf, "%-14s %-12s %-13s %4d %7.2f %6.3f %5g %4g %4g %-26s %4d %-7s %4s %8.3f %9.3f  %s\n",
                   r["world"].get<std::string>().c_str(), r["family"].get<std::string>().c_str(),
                   r["law"].get<std::string>().c_str(), r["draw"].get<int>(), r["start_m"].get<double>(),
                   r["start_lateral_m"].get<double>(), r["fps"].get<double>(), r["odometry_error"].get<double>(),
-                  r["light_spec"].get<std::string>().c_str(), r["lost_events"].get<int>(),
+                  r["wheel_slip"].get<double>(), r["light_spec"].get<std::string>().c_str(), r["lost_events"].get<int>(),
                   r["success"].get<bool>() ? "ok" : "FAIL", r["within_goal"].get<bool>() ? "ok" : "over",
                   r["lateral_p95_m"].get<double>(), r["place_p95_m"].get<double>(), r["cause"].get<std::string>().c_str());
     out << buf;
@@ -611,8 +612,20 @@ StatusOr<nlohmann::json> RunBenchSim(const BenchSimOptions& o, const BenchSimPro
       }
     }
   }
-  VMAP_ASSIGN_OR_RETURN(nlohmann::json rows, RunPlanned(plan, o.jobs, progress, cancel));
   nlohmann::json out;
+  if (o.plan_only) {
+    nlohmann::json rows = nlohmann::json::array();
+    std::string text;
+    for (auto& p : plan) {
+      text += p.label + ": " + p.row["command"].get<std::string>() + "\n";
+      rows.push_back(std::move(p.row));
+    }
+    out["text"] = text;
+    out["rows"] = std::move(rows);
+    out["teach"] = std::move(teach);
+    return out;
+  }
+  VMAP_ASSIGN_OR_RETURN(nlohmann::json rows, RunPlanned(plan, o.jobs, progress, cancel));
   if (o.draws > 0) {
     nlohmann::json summary = DrawSummaries(rows);
     out["set"] = SeedSetName(o.seed_set);

@@ -263,6 +263,8 @@ struct BenchSimOptions {
   int first_draw = 0;
   SeedSet seed_set = SeedSet::kHeldOut;
   int jobs = 1;                      // runs at once (threads); each run is independent
+  // Plan only: the rows' conditions and commands (after the teach maps are there), no run.
+  bool plan_only = false;
   Status Validate() const;
 };
 

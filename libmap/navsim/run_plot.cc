@@ -720,7 +720,7 @@ void DrawErrorPanel(const PlotRun& r, Canvas& c) {
 void DrawTitle(const PlotRun& r, Canvas& c) {
   const auto or_unknown = [](const std::string& s) { return s.empty() ? std::string("?") : s; };
   const std::string title = or_unknown(r.world) + " / route " + or_unknown(r.route) + ": " +
-                            r.features + (r.law.empty() ? "" : ", " + r.law);
+                            r.features + (r.law.empty() || r.features != "lines+points" ? "" : ", " + r.law);
   const bool failed = r.success.has_value() && !*r.success;
   c.Text({20, 30}, title, 21, kBlack, Anchor::kStart, true);
   const std::string verdict = !r.success ? "" : *r.success ? "SUCCESS" : "FAILED";

@@ -152,7 +152,7 @@ TEST(RunPlotSvg, DrawsThePathsTheSwitchTheLostFrameAndTheGoal) {
   EXPECT_NE(s.find("goal 5 cm (lines)"), std::string::npos);
   EXPECT_NE(s.find("lateral error p95 8.5 cm"), std::string::npos);
   EXPECT_NE(s.find("FAILED"), std::string::npos);
-  EXPECT_NE(s.find("room / route teach: lines, weighted"), std::string::npos);
+  EXPECT_NE(s.find("room / route teach: lines<"), std::string::npos);  // the law only for lines+points
 }
 
 // The goal line is the family's: 5 cm for the line families, 10 cm for MI, drawn where the
